@@ -1,0 +1,290 @@
+"""Vehicle parameters: the schema, loading and validating `configs/xv15.yaml`, overrides, the CasADi vector."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from model.paths import VEHICLE_CONFIG
+
+
+class ConfigError(ValueError):
+    """A configuration problem, carrying the one-line message shown to the user."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a parameter must be: its unit and its physically possible range."""
+
+    unit: str
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+
+    def check(self, value: float) -> str | None:
+        if not math.isfinite(value):
+            return f"must be a finite number (got {value})"
+        for bound, ok, word in (
+            (self.gt, lambda b: value > b, ">"),
+            (self.ge, lambda b: value >= b, ">="),
+            (self.lt, lambda b: value < b, "<"),
+            (self.le, lambda b: value <= b, "<="),
+        ):
+            if bound is not None and not ok(bound):
+                return f"must be {word} {bound:g} (got {value:g})"
+        return None
+
+
+# Every parameter of the model, by section. Names are unique across sections so `--set NAME=VALUE` needs no
+# section. Geometry is stored as fuselage stations (SL aft-positive, WL up-positive, inches) so that moving the
+# c.g. moves every moment arm consistently; the arms of the paper (l, h) are derived in `Vehicle.derived`.
+SCHEMA: dict[str, dict[str, Spec]] = {
+    "mass": {
+        "weight_lb": Spec("lb", gt=0),
+        "g_ft_s2": Spec("ft/s^2", gt=0),
+        "rho_slug_ft3": Spec("slug/ft^3", gt=0),
+        "I_y_slug_ft2": Spec("slug*ft^2", gt=0),
+        "I_R_slug_ft2": Spec("slug*ft^2", gt=0),
+    },
+    "rotor": {
+        "R_ft": Spec("ft", gt=0),
+        "Omega0_rad_s": Spec("rad/s", gt=0),
+        "sigma": Spec("-", gt=0, lt=1),
+        "K_ind": Spec("-", ge=1),
+        "f_G": Spec("-", gt=0, le=1),
+        "c_d": Spec("-", gt=0, lt=1),
+        "eta_p": Spec("-", gt=0, le=1),
+        "C_T_max_over_sigma": Spec("-", gt=0, lt=1),
+        "C_T_min_over_sigma": Spec("-", ge=0, lt=1),
+        "Omega_bar_max": Spec("-", gt=0),
+    },
+    "power": {
+        "P_OEI_hp": Spec("hp", ge=0),
+        "t_p_s": Spec("s", gt=0),
+    },
+    "wing": {
+        "S_w_ft2": Spec("ft^2", gt=0),
+        "c_w_ft": Spec("ft", gt=0),
+        "flap_deg": Spec("deg", ge=0, le=75),
+        "eta_ss": Spec("-", gt=0, le=1),
+        "eta_i": Spec("-", ge=1, le=2),
+        "u_cr_ft_s": Spec("ft/s", gt=0),
+        "slip_a": Spec("-", gt=0),
+        "slip_b": Spec("-", gt=0),
+        "slip_u_smooth_ft_s": Spec("ft/s", gt=0),
+        "slip_in_smooth": Spec("-", gt=0),
+    },
+    "tail": {
+        "S_hs_ft2": Spec("ft^2", gt=0),
+        "eta_hs": Spec("-", gt=0, le=1),
+    },
+    "geometry": {
+        "cg_SL_in": Spec("in", gt=0),
+        "cg_WL_in": Spec("in", gt=0),
+        "pivot_SL_in": Spec("in", gt=0),
+        "pivot_WL_in": Spec("in", gt=0),
+        "d_ft": Spec("ft", ge=0),
+        "wing_SL_in": Spec("in", gt=0),
+        "wing_WL_in": Spec("in", gt=0),
+        "fus_SL_in": Spec("in", gt=0),
+        "fus_WL_in": Spec("in", gt=0),
+        "hs_SL_in": Spec("in", gt=0),
+        "hs_WL_in": Spec("in", gt=0),
+    },
+    "controls": {
+        "s_max_in": Spec("in", gt=0),
+        "beta_max_deg": Spec("deg", gt=0, lt=90),
+        "de_max_deg": Spec("deg", gt=0, lt=90),
+        "i_n_min_deg": Spec("deg", ge=-10, le=95),
+        "i_n_max_deg": Spec("deg", ge=0, le=100),
+        "i_n_rate_max_deg_s": Spec("deg/s", gt=0),
+        "C_T_bar_rate_max": Spec("1/tau", gt=0),
+        "s_bar_rate_max": Spec("1/tau", gt=0),
+    },
+    "limits": {
+        "theta_min_deg": Spec("deg", ge=-90, le=0),
+        "theta_max_deg": Spec("deg", ge=0, le=90),
+        "Omega_bar_min": Spec("-", gt=0, lt=1),
+        "theta_f_min_deg": Spec("deg", ge=-90, le=90),
+        "theta_f_max_deg": Spec("deg", ge=-90, le=90),
+        "i_n_f_min_deg": Spec("deg", ge=0, le=95),
+        "w_f_max_ft_s": Spec("ft/s", gt=0),
+        "u_f_max_ft_s": Spec("ft/s", gt=0),
+    },
+    "numerics": {
+        "V_eps_ft_s": Spec("ft/s", gt=0, le=5),
+    },
+}
+
+FLAT_SCHEMA: dict[str, Spec] = {name: spec for section in SCHEMA.values() for name, spec in section.items()}
+
+# Cross-parameter conditions: (names, test, message).
+_RELATIONS = (
+    (("C_T_min_over_sigma", "C_T_max_over_sigma"), lambda a, b: a < b, "must be below C_T_max_over_sigma"),
+    (("theta_f_min_deg", "theta_f_max_deg"), lambda a, b: a < b, "must be below theta_f_max_deg"),
+    (("i_n_min_deg", "i_n_max_deg"), lambda a, b: a < b, "must be below i_n_max_deg"),
+    (("Omega_bar_min", "Omega_bar_max"), lambda a, b: a < b, "must be below Omega_bar_max"),
+)
+
+
+class _Entry(BaseModel):
+    """One parameter as written in the YAML file."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=True, strict=True)
+    value: float
+    unit: str
+    source: str
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A validated set of vehicle parameters (SI-free: the units in the names), with provenance."""
+
+    values: Mapping[str, float]
+    sources: Mapping[str, str] = field(default_factory=dict)
+    path: str = ""
+
+    def __getitem__(self, name: str) -> float:
+        return self.values[name]
+
+    def with_overrides(self, overrides: Mapping[str, float], origin: str = "--set") -> Vehicle:
+        """A copy with some parameters replaced, validated exactly like the file."""
+        values = dict(self.values)
+        for name, value in overrides.items():
+            if name not in FLAT_SCHEMA:
+                raise ConfigError(f"{origin}: unknown parameter '{name}'")
+            values[name] = float(value)
+        _check_values(values, origin)
+        sources = dict(self.sources) | {n: f"override ({origin})" for n in overrides}
+        return Vehicle(values, sources, self.path)
+
+    def with_weight(self, weight_lb: float) -> Vehicle:
+        return self.with_overrides({"weight_lb": weight_lb}, origin="--weight")
+
+    def derived(self) -> dict[str, float]:
+        """The paper's quantities computed from the stored ones: mass, moment arms (eq. 4, 8-10), limits."""
+        v = self.values
+        inch = 1.0 / 12.0
+
+        def arm(prefix: str) -> tuple[float, float]:
+            # l is positive behind the c.g., h positive above it (paper, Fig. 1).
+            return ((v[f"{prefix}_SL_in"] - v["cg_SL_in"]) * inch, (v[f"{prefix}_WL_in"] - v["cg_WL_in"]) * inch)
+
+        l_R, h_R = arm("pivot")
+        l_w, h_w = arm("wing")
+        l_f, h_f = arm("fus")
+        l_hs, h_hs = arm("hs")
+        return {
+            "m_slug": v["weight_lb"] / v["g_ft_s2"],
+            "l_R_ft": l_R, "h_R_ft": h_R,
+            "l_w_ft": l_w, "h_w_ft": h_w,
+            "l_f_ft": l_f, "h_f_ft": h_f,
+            "l_hs_ft": l_hs, "h_hs_ft": h_hs,
+            "P_OEI_ft_lb_s": v["P_OEI_hp"] * HP,
+            "C_T_max": v["C_T_max_over_sigma"] * v["sigma"],
+            "C_T_min": v["C_T_min_over_sigma"] * v["sigma"],
+        }
+
+    def vector(self) -> np.ndarray:
+        """The numeric parameter vector in the order of PARAM_NAMES (input `p` of every model function)."""
+        merged = dict(self.values) | self.derived()
+        return np.array([merged[n] for n in PARAM_NAMES], dtype=float)
+
+
+HP = 550.0  # ft*lb/s per horsepower
+
+# The CasADi parameter vector: every stored parameter, then the derived ones. One built function serves every
+# weight and every perturbed parameter set because all of these are inputs, never constants.
+PARAM_NAMES: tuple[str, ...] = tuple(FLAT_SCHEMA) + (
+    "m_slug", "l_R_ft", "h_R_ft", "l_w_ft", "h_w_ft", "l_f_ft", "h_f_ft", "l_hs_ft", "h_hs_ft",
+    "P_OEI_ft_lb_s", "C_T_max", "C_T_min",
+)
+PARAM_INDEX = {name: i for i, name in enumerate(PARAM_NAMES)}
+
+
+class SymParams:
+    """Named access to a parameter vector (CasADi symbol or numpy array): `P.K_ind` is `p[index of K_ind]`."""
+
+    def __init__(self, p):
+        self._p = p
+
+    def __getattr__(self, name: str):
+        try:
+            return self._p[PARAM_INDEX[name]]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+def _check_values(values: Mapping[str, float], origin: str) -> None:
+    for name, spec in FLAT_SCHEMA.items():
+        problem = spec.check(values[name])
+        if problem:
+            raise ConfigError(f"{origin}: {name}: {problem}")
+    for (a, b), ok, message in _RELATIONS:
+        if not ok(values[a], values[b]):
+            raise ConfigError(f"{origin}: {a}: {message} (got {values[a]:g} vs {values[b]:g})")
+
+
+def load_vehicle(path: Path | str = VEHICLE_CONFIG) -> Vehicle:
+    """Read and validate a vehicle file; any problem raises ConfigError naming the file and the key."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections")
+    values: dict[str, float] = {}
+    sources: dict[str, str] = {}
+    for section, entries in raw.items():
+        if section not in SCHEMA:
+            raise ConfigError(f"{path}: {section}: unknown section (expected one of {', '.join(SCHEMA)})")
+        if not isinstance(entries, dict):
+            raise ConfigError(f"{path}: {section}: expected a mapping of parameters")
+        for name, entry in entries.items():
+            key = f"{section}.{name}"
+            if name not in SCHEMA[section]:
+                raise ConfigError(f"{path}: {key}: unknown parameter")
+            try:
+                parsed = _Entry.model_validate(entry)
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                where = ".".join(str(x) for x in err["loc"])
+                raise ConfigError(f"{path}: {key}.{where}: {err['msg']}") from None
+            spec = SCHEMA[section][name]
+            if parsed.unit != spec.unit:
+                raise ConfigError(f"{path}: {key}.unit: expected '{spec.unit}' (got '{parsed.unit}')")
+            values[name] = parsed.value
+            sources[name] = parsed.source
+    missing = [n for n in FLAT_SCHEMA if n not in values]
+    if missing:
+        raise ConfigError(f"{path}: {missing[0]}: missing required parameter")
+    _check_values(values, str(path))
+    return Vehicle(values, sources, str(path))
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, float]:
+    """Turn `NAME=VALUE` strings (from repeated --set options) into a mapping, checking each."""
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ConfigError(f"--set {item}: expected NAME=VALUE")
+        if name not in FLAT_SCHEMA:
+            raise ConfigError(f"--set {item}: unknown parameter '{name}'")
+        try:
+            out[name] = float(text)
+        except ValueError:
+            raise ConfigError(f"--set {item}: value of '{name}' is not a number") from None
+    return out

@@ -1,0 +1,72 @@
+"""Proprotor thrust, power and inflow (eqs. 18-22), for both rotors of the symmetric aircraft."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from model.params import SymParams
+
+
+def hover_induced_velocity(C_T, Omega, P: SymParams):
+    """v_h = Omega R sqrt(C_T / 2), ft/s (the normalizing velocity of eqs. 20-22)."""
+    return Omega * P.R_ft * ca.sqrt(C_T / 2.0)
+
+
+def thrust(C_T, Omega, P: SymParams):
+    """Thrust of one rotor, lb (eq. 19)."""
+    return P.rho_slug_ft3 * ca.pi * P.R_ft**4 * Omega**2 * C_T
+
+
+def inflow_residual(vbar, U_c, U_t):
+    """Momentum theory, corrected eq. 21: vbar^2 [(vbar + U_c)^2 + U_t^2] - 1.
+
+    The seed printed 2 U_c^2 vbar^3; expanding vbar^2 [(vbar + U_c)^2 + U_t^2] = 1 gives 2 U_c vbar^3.
+    """
+    return vbar**4 + 2.0 * U_c * vbar**3 + (U_c**2 + U_t**2) * vbar**2 - 1.0
+
+
+def in_vortex_ring(U_c, U_t):
+    """The paper's vortex-ring test: (2 U_c + 3)^2 + U_t^2 <= 1."""
+    return (2.0 * U_c + 3.0) ** 2 + U_t**2 <= 1.0
+
+
+def vortex_ring_inflow(U_c, U_t):
+    """Johnson's empirical inflow inside the vortex-ring state (eq. 22)."""
+    return U_c * (0.373 * U_c**2 + 0.598 * U_t**2 - 1.991)
+
+
+def inflow_newton(U_c, U_t, damped_steps: int = 30, full_steps: int = 6):
+    """vbar for simulation, as the paper solves it: Newton on eq. 21 from vbar = 1 with step 0.75,
+    then a few full steps to machine precision; eq. 22 inside the vortex-ring state.
+
+    Unrolled into the expression graph so that one CasADi call evaluates it (no Python loop per sample).
+    """
+    v = 1.0
+    for k in range(damped_steps + full_steps):
+        f = inflow_residual(v, U_c, U_t)
+        df = 4.0 * v**3 + 6.0 * U_c * v**2 + 2.0 * (U_c**2 + U_t**2) * v
+        v = v - (0.75 if k < damped_steps else 1.0) * f / df
+    return ca.if_else(in_vortex_ring(U_c, U_t), vortex_ring_inflow(U_c, U_t), v)
+
+
+def power_coefficient(C_T, vbar, U_c, mu, P: SymParams):
+    """C_P of one rotor (eq. 20): induced + climb power, and profile power with the 4.7 mu^2 growth."""
+    return C_T * ca.sqrt(C_T / 2.0) * (P.K_ind * P.f_G * vbar + U_c) + P.sigma * P.c_d / 8.0 * (1 + 4.7 * mu**2)
+
+
+def power_required(C_T, Omega, vbar, U_c, mu, P: SymParams):
+    """Power required by both rotors including transmission losses, ft lb/s (eq. 18)."""
+    return 2.0 / P.eta_p * P.rho_slug_ft3 * ca.pi * P.R_ft**5 * Omega**3 * power_coefficient(C_T, vbar, U_c, mu, P)
+
+
+def rotor_flow(w, u, q, i_n, beta, v_h, P: SymParams):
+    """Flow through (U_c) and along (U_t) the rotor disk at the hub, normalized by v_h (below eq. 20).
+
+    The hub moves with the c.g. velocity plus q x (pivot offset) plus q x (mast length d along the thrust line).
+    """
+    tilt = i_n - beta
+    u_R = u - q * P.h_R_ft
+    w_R = w + q * P.l_R_ft
+    U_c = (u_R * ca.cos(tilt) - w_R * ca.sin(tilt) - q * P.d_ft * ca.sin(beta)) / v_h
+    U_t = (u_R * ca.sin(tilt) + w_R * ca.cos(tilt) - q * P.d_ft * ca.cos(beta)) / v_h
+    return U_c, U_t
