@@ -13,7 +13,14 @@ from model.forces import airframe_loads, stick_mixing
 from model.normalization import NU, NX, control_scale, normalized_rhs, state_scale
 from model.params import PARAM_NAMES, SymParams
 from model.paths import AERO_FITS_JSON
-from model.rotor import hover_induced_velocity, inflow_newton, inflow_residual, power_required, rotor_flow, thrust
+from model.rotor import (
+    hover_induced_velocity,
+    inflow_newton,
+    inflow_residual,
+    power_required,
+    rotor_flow,
+    thrust,
+)
 
 NP = len(PARAM_NAMES)
 OUTPUT_NAMES = ("thrust_total_lb", "power_required_ft_lb_s", "U_c", "U_t", "mu", "v_h_ft_s", "beta_rad",
@@ -22,7 +29,7 @@ OUTPUT_NAMES = ("thrust_total_lb", "power_required_ft_lb_s", "U_c", "U_t", "mu",
 
 def _equations(x, c, vbar, P_a, P: SymParams, aero: AeroModel, inflow=None):
     """Right-hand side of eqs. 1-7 and everything the power and load bookkeeping reports."""
-    w, u, theta, q, Omega, h, _ = (x[i] for i in range(NX))
+    w, u, theta, q, Omega = (x[i] for i in range(5))
     C_T, s_bar, i_n = c[0], c[1], c[2]
     beta, delta_e = stick_mixing(s_bar, i_n, P)
     tilt = i_n - beta

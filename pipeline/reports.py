@@ -11,10 +11,10 @@ def trim_table_text(points: Sequence) -> str:
     """Trim points (objects with TrimPoint's fields) beside Table 1 (or the GTRS points at 40-100 kn)."""
     weight = points[0].weight_lb if points else float("nan")
     lines = [
-        f"Steady level flight, W = {weight:,.0f} lb, nacelle {points[0].i_n_deg:.0f} deg"
-        + ("" if weight == paper_targets()["table1"]["weight_lb"] else "  (Table 1 is for 13,000 lb)"),
-        f"{'u kn':>6} {'w kn':>7} {'theta':>7} {'2T lb':>8} {'stick':>6} {'P_req hp':>9} {'status':<13}"
-        f" | {'paper:':<6} {'w kn':>6} {'theta':>7} {'2T lb':>7} {'stick':>6}",
+        (f"Steady level flight, W = {weight:,.0f} lb, nacelle {points[0].i_n_deg:.0f} deg"
+         + ("" if weight == paper_targets()["table1"]["weight_lb"] else "  (Table 1 is for 13,000 lb)")),
+        (f"{'u kn':>6} {'w kn':>7} {'theta':>7} {'2T lb':>8} {'stick':>6} {'P_req hp':>9} {'status':<13}"
+         f" | {'paper:':<6} {'w kn':>6} {'theta':>7} {'2T lb':>7} {'stick':>6}"),
     ]
     for p in points:
         ref = row_at("table1", "speed_kn", p.speed_kn)

@@ -1,0 +1,47 @@
+"""The `hv` command as a user runs it: JSON keys, readable tables, one-line errors with exit code 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+REQUIRED = {"speed_kn", "w_kn", "theta_deg", "thrust_total_lb", "stick", "power_required_hp", "status"}
+
+
+def hv(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True, timeout=300,
+                          check=False)
+
+
+def test_trim_json():
+    r = hv("trim", "--weight", "13000", "--speeds", "0,10,20,40", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    assert [row["speed_kn"] for row in rows] == pytest.approx([0, 10, 20, 40])
+    assert all(REQUIRED <= set(row) for row in rows)
+    assert all(row["status"] == "trimmed" for row in rows)
+
+
+def test_trim_table_shows_table1_beside():
+    r = hv("trim", "--speeds", "0,20")
+    assert r.returncode == 0, r.stderr
+    assert "T1" in r.stdout and "13870" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (("trim", "--set", "K_indd=1.2"), "unknown parameter 'K_indd'"),
+        (("trim", "--set", "sigma=1.5"), "sigma: must be < 1"),
+        (("trim", "--speeds", "a,b"), "--speeds"),
+        (("trim", "--weight", "-3"), "weight_lb"),
+        (("trim", "--config", "/nonexistent/x.yaml"), "/nonexistent/x.yaml: file not found"),
+    ],
+)
+def test_errors_are_one_line_exit_2(args, expected):
+    r = hv(*args)
+    assert r.returncode == 2
+    assert expected in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert r.stdout == ""
