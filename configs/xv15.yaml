@@ -57,7 +57,7 @@ tail:
   eta_hs: {value: 0.9, unit: "-", source: "paper Appendix"}
 
 geometry:
-  cg_SL_in: {value: 296.0, unit: in, source: "calibrated to Table 1 (hover pitch and stick)",
+  cg_SL_in: {value: 296.3, unit: in, source: "calibrated to Table 1 by `hv calibrate` (296.28; pitch, stick, w)",
              note: "reference c.g. is SL 301.2; TM X-62407 Fig. 3.2.1 allows FS 292-302 at 13,000 lb"}
   cg_WL_in: {value: 81.65, unit: in, source: "CR-166537 printouts (reference §1.1)"}
   pivot_SL_in: {value: 300.0, unit: in, source: "GTRS B-31/B-69 conversion spindle (reference §1.3, C1)"}

@@ -76,11 +76,11 @@ class AeroModel:
         wing = fits["wing"]
         self._flap_nodes = [float(f) for f in wing["flap_nodes_deg"]]
         self._wing: dict[tuple[str, str], list[list[float]]] = {}  # (coef, mode) -> per-flap coefficients
+        # One harmonic count for every wing series, so a wing block splits into four equal parts.
+        k = max(len(r["a"]) for coef in ("CL", "CD") for mode in ("heli", "airplane") for r in wing[coef][mode])
         for coef in ("CL", "CD"):
             for mode in ("heli", "airplane"):
-                recs = wing[coef][mode]
-                k = max(len(r["a"]) for r in recs)
-                self._wing[(coef, mode)] = [coeffs_from_record(r, k) for r in recs]
+                self._wing[(coef, mode)] = [coeffs_from_record(r, k) for r in wing[coef][mode]]
 
         cm = fits["wing_Cm"]
         self._cm_flap_nodes = [float(f) for f in cm["flap_nodes_deg"]]
@@ -107,26 +107,49 @@ class AeroModel:
         basis = harmonics_of(cos_a, sin_a, self._k_fuselage)
         return tuple(series(c, basis) for c in self._fuselage)
 
-    def wing_CL_CD(self, cos_a, sin_a, i_n_rad, flap_deg) -> tuple:
-        """(C_L, C_D) of wing + pylon at wing angle of attack, nacelle angle i_n (rad) and flap (deg)."""
-        basis = harmonics_of(cos_a, sin_a, self._k_wing)
-        flap_w = lagrange_weights(flap_deg, self._flap_nodes)
-        w = i_n_rad / (math.pi / 2.0)  # GTRS: linear in mast angle; beyond [0, pi/2] this extrapolates
-        out = []
-        for coef in ("CL", "CD"):
-            heli = series(blend(flap_w, self._wing[(coef, "heli")]), basis)
-            airplane = series(blend(flap_w, self._wing[(coef, "airplane")]), basis)
-            out.append(w * heli + (1.0 - w) * airplane)
-        return tuple(out)
+    def wing_block(self, flap_deg) -> list:
+        """The wing coefficients blended to one flap setting, flat: C_L heli, C_L airplane, C_D heli,
+        C_D airplane (Fourier), then the C_m polynomial in beta_M.
 
-    def wing_Cm(self, i_n_rad, flap_deg):
-        """C_m of wing + pylon (GTRS Table 4-VIII, no alpha dependence): quartic in beta_M, cubic in flap."""
+        The flap is constant within a solve, so callers compute this block once (numerically) and pass it
+        as parameters: each evaluation then costs one series per mode instead of four.
+        """
+        flap_w = lagrange_weights(flap_deg, self._flap_nodes)
+        block = []
+        for coef in ("CL", "CD"):
+            for mode in ("heli", "airplane"):
+                block += blend(flap_w, self._wing[(coef, mode)])
+        return block + blend(lagrange_weights(flap_deg, self._cm_flap_nodes), self._cm_polys)
+
+    @property
+    def wing_block_size(self) -> int:
+        return 4 * (2 * self._k_wing + 1) + len(self._cm_polys[0])
+
+    def wing_CL_CD_block(self, block, cos_a, sin_a, i_n_rad) -> tuple:
+        """(C_L, C_D) of wing + pylon from a wing block, at nacelle angle i_n (rad)."""
+        basis = harmonics_of(cos_a, sin_a, self._k_wing)
+        n = 2 * self._k_wing + 1
+        w = i_n_rad / (math.pi / 2.0)  # GTRS: linear in mast angle; beyond [0, pi/2] this extrapolates
+        heli_L, air_L, heli_D, air_D = (series([block[j] for j in range(i * n, (i + 1) * n)], basis) for i in range(4))
+        return w * heli_L + (1.0 - w) * air_L, w * heli_D + (1.0 - w) * air_D
+
+    def wing_Cm_block(self, block, i_n_rad):
+        """C_m of wing + pylon (GTRS Table 4-VIII, no alpha dependence) from a wing block: quartic in beta_M."""
+        start = 4 * (2 * self._k_wing + 1)
+        poly = [block[j] for j in range(start, start + len(self._cm_polys[0]))]
         u = 1.0 - i_n_rad / (math.pi / 2.0)  # beta_M / 90 deg
-        poly = blend(lagrange_weights(flap_deg, self._cm_flap_nodes), self._cm_polys)
         out = poly[-1]
         for c in reversed(poly[:-1]):  # Horner: fewest nodes in a CasADi graph
             out = out * u + c
         return out
+
+    def wing_CL_CD(self, cos_a, sin_a, i_n_rad, flap_deg) -> tuple:
+        """(C_L, C_D) of wing + pylon at wing angle of attack, nacelle angle i_n (rad) and flap (deg)."""
+        return self.wing_CL_CD_block(self.wing_block(flap_deg), cos_a, sin_a, i_n_rad)
+
+    def wing_Cm(self, i_n_rad, flap_deg):
+        """C_m of wing + pylon: quartic in beta_M, cubic Lagrange in flap."""
+        return self.wing_Cm_block(self.wing_block(flap_deg), i_n_rad)
 
     def htail_CL(self, cos_a, sin_a, de_rad):
         """C_L of the horizontal stabilizer: sum_j (de / de_ref)^j F_j(alpha_H), de in rad."""

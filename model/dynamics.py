@@ -7,11 +7,12 @@ from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 from model.aero import AeroModel
 from model.forces import airframe_loads, stick_mixing
 from model.normalization import NU, NX, control_scale, normalized_rhs, state_scale
-from model.params import PARAM_NAMES, SymParams
+from model.params import PARAM_NAMES, SymParams, Vehicle
 from model.paths import AERO_FITS_JSON
 from model.rotor import (
     hover_induced_velocity,
@@ -22,13 +23,14 @@ from model.rotor import (
     thrust,
 )
 
-NP = len(PARAM_NAMES)
+NP = len(PARAM_NAMES)  # vehicle parameters; the model's vector p appends the wing block (see parameters())
 OUTPUT_NAMES = ("thrust_total_lb", "power_required_ft_lb_s", "U_c", "U_t", "mu", "v_h_ft_s", "beta_rad",
                 "delta_e_rad", "A_x_lb", "A_z_lb", "M_lb_ft", "S_ss_ft2", "wing_z_lb", "fuselage_z_lb", "tail_z_lb")
 
 
-def _equations(x, c, vbar, P_a, P: SymParams, aero: AeroModel, inflow=None):
+def _equations(x, c, vbar, P_a, p, aero: AeroModel, inflow=None):
     """Right-hand side of eqs. 1-7 and everything the power and load bookkeeping reports."""
+    P = SymParams(p)
     w, u, theta, q, Omega = (x[i] for i in range(5))
     C_T, s_bar, i_n = c[0], c[1], c[2]
     beta, delta_e = stick_mixing(s_bar, i_n, P)
@@ -40,7 +42,7 @@ def _equations(x, c, vbar, P_a, P: SymParams, aero: AeroModel, inflow=None):
     mu = U_t * ca.sqrt(C_T / 2.0)
     T = thrust(C_T, Omega, P)
     P_r = power_required(C_T, Omega, vbar, U_c, mu, P)
-    loads = airframe_loads(w, u, q, i_n, s_bar, vbar * v_h, aero, P)
+    loads = airframe_loads(w, u, q, i_n, s_bar, vbar * v_h, aero, P, p[NP:])
     m = P.m_slug
     xdot = ca.vertcat(
         (loads.A_z - 2 * T * ca.sin(tilt)) / m + P.g_ft_s2 * ca.cos(theta) + q * u,                 # eq. 1
@@ -73,21 +75,29 @@ class ModelFunctions:
     outputs: ca.Function
     aero: AeroModel
 
+    @property
+    def n_p(self) -> int:
+        return NP + self.aero.wing_block_size
+
+    def parameters(self, vehicle: Vehicle) -> np.ndarray:
+        """The vector p of every function: vehicle parameters, then the wing coefficients at its flap."""
+        return np.concatenate([vehicle.vector(), self.aero.wing_block(vehicle["flap_deg"])])
+
 
 def build_model_functions(aero: AeroModel) -> ModelFunctions:
     x, c = ca.SX.sym("x", NX), ca.SX.sym("c", NU)
-    vbar, P_a, p = ca.SX.sym("vbar"), ca.SX.sym("P_a"), ca.SX.sym("p", NP)
+    vbar, P_a, p = ca.SX.sym("vbar"), ca.SX.sym("P_a"), ca.SX.sym("p", NP + aero.wing_block_size)
     P = SymParams(p)
-    xdot, res, out = _equations(x, c, vbar, P_a, P, aero)
+    xdot, res, out = _equations(x, c, vbar, P_a, p, aero)
     f = ca.Function("f", [x, c, vbar, P_a, p], [xdot, res], ["x", "c", "vbar", "P_a", "p"], ["xdot", "res"])
     outputs = ca.Function("outputs", [x, c, vbar, p], [out], ["x", "c", "vbar", "p"], ["out"])
 
     xb, cb = ca.SX.sym("x_bar", NX), ca.SX.sym("c_bar", NU)
-    xdot_b, res_b, _ = _equations(xb / state_scale(P), cb / control_scale(P), vbar, P_a, P, aero)
+    xdot_b, res_b, _ = _equations(xb / state_scale(P), cb / control_scale(P), vbar, P_a, p, aero)
     f_bar = ca.Function("f_bar", [xb, cb, vbar, P_a, p], [normalized_rhs(xdot_b, P), res_b],
                         ["x_bar", "c_bar", "vbar", "P_a", "p"], ["xdot_bar", "res"])
 
-    xdot_s, _, _ = _equations(x, c, vbar, P_a, P, aero, inflow=inflow_newton)
+    xdot_s, _, _ = _equations(x, c, vbar, P_a, p, aero, inflow=inflow_newton)
     f_sim = ca.Function("f_sim", [x, c, P_a, p], [xdot_s], ["x", "c", "P_a", "p"], ["xdot"])
     return ModelFunctions(f, f_bar, f_sim, outputs, aero)
 

@@ -56,8 +56,11 @@ class Loads:
     tail_z: object
 
 
-def airframe_loads(w, u, q, i_n, s_bar, v_i, aero: AeroModel, P: SymParams) -> Loads:
-    """Eqs. 8-16: sum of fuselage, free-stream wing, slipstream wing and tail contributions."""
+def airframe_loads(w, u, q, i_n, s_bar, v_i, aero: AeroModel, P: SymParams, wing_block) -> Loads:
+    """Eqs. 8-16: sum of fuselage, free-stream wing, slipstream wing and tail contributions.
+
+    wing_block: the wing coefficients at the vehicle's flap setting (AeroModel.wing_block), a parameter.
+    """
     rho = P.rho_slug_ft3
     beta, delta_e = stick_mixing(s_bar, i_n, P)
     tilt = i_n - beta
@@ -79,13 +82,13 @@ def airframe_loads(w, u, q, i_n, s_bar, v_i, aero: AeroModel, P: SymParams) -> L
     S_fs = P.S_w_ft2 - S_ss
     V2, c, s = _flow(u_w, w_w, P)
     q_fs = 0.5 * rho * V2
-    CL, CD = aero.wing_CL_CD(c, s, i_n, P.flap_deg)
+    CL, CD = aero.wing_CL_CD_block(wing_block, c, s, i_n)
     wfx, wfz = body_axes(q_fs * S_fs * CL, q_fs * S_fs * CD, c, s)
     V2, c, s = _flow(u_w + P.eta_i * v_i * ca.cos(tilt), w_w - P.eta_i * v_i * ca.sin(tilt), P)
     q_ss = 0.5 * rho * V2
-    CL, CD = aero.wing_CL_CD(c, s, i_n, P.flap_deg)
+    CL, CD = aero.wing_CL_CD_block(wing_block, c, s, i_n)
     wsx, wsz = body_axes(q_ss * S_ss * CL, q_ss * S_ss * CD, c, s)
-    M_w = (q_fs * S_fs + q_ss * S_ss) * P.c_w_ft * aero.wing_Cm(i_n, P.flap_deg)
+    M_w = (q_fs * S_fs + q_ss * S_ss) * P.c_w_ft * aero.wing_Cm_block(wing_block, i_n)
 
     # Horizontal stabilizer: lift only (the paper's eqs. 8-9 carry no tail drag).
     V2, c, s = _flow(u - q * P.h_hs_ft, w + q * P.l_hs_ft, P)

@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from model.dynamics import ModelFunctions, model_functions, named_outputs
-from model.params import PARAM_NAMES, SymParams, Vehicle
+from model.params import SymParams, Vehicle
 from model.units import DEG, FT_S_TO_KN, HP_TO_FT_LB_S, KN_TO_FT_S
 
 TRIM_STATUSES = ("trimmed", "out_of_limits", "not_converged")
@@ -65,7 +65,7 @@ def _unknowns_to_state(z, u, i_n, P: SymParams):
 def _trim_solvers(fns: ModelFunctions):
     """Newton rootfinder on the five trim equations, plus an IPOPT fallback; built once per model."""
     z = ca.SX.sym("z", 5)
-    u, i_n, p = ca.SX.sym("u"), ca.SX.sym("i_n"), ca.SX.sym("p", len(PARAM_NAMES))
+    u, i_n, p = ca.SX.sym("u"), ca.SX.sym("i_n"), ca.SX.sym("p", fns.n_p)
     P = SymParams(p)
     x, c, vbar = _unknowns_to_state(z, u, i_n, P)
     xdot, res = fns.f(x, c, vbar, 0.0, p)
@@ -85,7 +85,7 @@ def trim(vehicle: Vehicle, speed_kn: float, i_n_deg: float = 90.0, guess: np.nda
     """Trim at body-axis speed u = speed_kn (the paper's Table 1 is indexed by u) for the vehicle's weight."""
     fns = fns or model_functions()
     G, newton, ipopt = _trim_solvers(fns)
-    p = vehicle.vector()
+    p = fns.parameters(vehicle)
     P = SymParams(p)
     u = speed_kn * KN_TO_FT_S
     i_n = i_n_deg * DEG

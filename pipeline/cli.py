@@ -49,6 +49,25 @@ def cmd_trim(args) -> int:
     return 0
 
 
+def cmd_calibrate(args) -> int:
+    """Re-derive the calibrated c.g. station from Table 1 and print the residual differences."""
+    from model.calibration import calibrate_cg, deviations
+    from pipeline.targets import paper_targets
+
+    table1 = paper_targets()["table1"]
+    vehicle = _vehicle(args).with_weight(table1["weight_lb"])
+    cal = calibrate_cg(vehicle, table1["rows"], table1["i_n_deg"])
+    result = {"cg_SL_in": cal.cg_SL_in, "cost": cal.cost, "deviations": deviations(cal.points, table1["rows"])}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"best c.g. station SL {cal.cg_SL_in:.2f} in (configs/xv15.yaml has {vehicle['cg_SL_in']:.2f})")
+    print(f"{'u kn':>6} {'d theta deg':>12} {'d stick':>8} {'d w kn':>7} {'2T rel':>7}")
+    for d in result["deviations"]:
+        print(f"{d['speed_kn']:6.1f} {d['theta_deg']:12.3f} {d['stick']:8.3f} {d['w_kn']:7.3f} {d['thrust_rel']:7.3f}")
+    return 0
+
+
 def cmd_fit_aero(args) -> int:
     from model import aero_fit
 
@@ -98,6 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nacelle", type=float, default=90.0, help="nacelle angle i_n, deg (90 = helicopter)")
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per speed")
     p.set_defaults(func=cmd_trim)
+
+    p = sub.add_parser("calibrate", help="fit the c.g. station to Table 1 and print the residuals")
+    _common(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("fit-aero", help="refit the GTRS tables and rewrite configs/aero_fits.json")
     p.set_defaults(func=cmd_fit_aero)

@@ -37,7 +37,7 @@ def test_table1_within_tolerances(table1_points):
 def test_trim_is_an_equilibrium_of_the_dynamics(vehicle, table1_points):
     # Independent of the trim equations' scaling: every derivative but x-dot vanishes.
     fns = model_functions()
-    p = vehicle.vector()
+    p = fns.parameters(vehicle)
     for pt in table1_points:
         w, theta, C_T, s_bar, vbar = trim_unknowns(pt)
         x = [w, pt.speed_kn * KN_TO_FT_S, theta, 0.0, vehicle["Omega0_rad_s"], 100.0, 0.0]
