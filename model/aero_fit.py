@@ -38,22 +38,23 @@ WING_MODES = ("heli", "airplane")
 HTAIL_DE_REF_DEG = 20.0
 HTAIL_DE_POWER = 3
 
-# Harmonics per curve, chosen with --scan: the smallest K whose node RMS is within SCAN_RMS_MARGIN of
-# the largest K scanned (per flap; the largest over the four flaps of a wing curve), then checked for
-# ringing in the figure (model/aero_figure.py). With RIDGE = 3e-6 the k^4 penalty halves harmonics
-# near k = 30, so beyond K ~ 48 the penalty, not the truncation, sets the resolution; truncating
-# only where the penalty has already rolled the series off is what keeps Gibbs ringing away.
+# Harmonics per curve: an accuracy/cost compromise read off --scan. Every harmonic costs instructions in
+# every dynamics evaluation and, above all, in the exact Hessian IPOPT evaluates at every collocation point
+# (about 60x the function), so the count sets the speed of every boundary-point solve. At K = 24 the wing
+# C_L is within about 0.02 rms (0.05-0.07 at the stall peaks) and C_D within 0.004 rms; K = 48 would halve
+# those errors at twice the cost. With RIDGE = 3e-6 the k^4 penalty already damps k ~ 24 by a fifth, which
+# keeps truncation ringing below the table's own scatter (slope total-variation ratio 0.9-1.3 in --scan).
 SCAN_RMS_MARGIN = 1.1
 HARMONICS = {
-    "fuselage/L_over_q_ft2": 40,
-    "fuselage/D_over_q_ft2": 48,
-    "fuselage/M_over_q_ft3": 48,
-    "wing/CL/heli": 48,
-    "wing/CL/airplane": 48,
-    "wing/CD/heli": 48,
-    "wing/CD/airplane": 40,
-    "htail/CL": 48,
-    "htail/CD": 40,
+    "fuselage/L_over_q_ft2": 24,
+    "fuselage/D_over_q_ft2": 24,
+    "fuselage/M_over_q_ft3": 24,
+    "wing/CL/heli": 24,
+    "wing/CL/airplane": 24,
+    "wing/CD/heli": 24,
+    "wing/CD/airplane": 24,
+    "htail/CL": 24,
+    "htail/CD": 24,
 }
 
 

@@ -19,25 +19,26 @@ FUSELAGE = {"L_over_q_ft2": "fuselage_L", "D_over_q_ft2": "fuselage_D", "M_over_
 
 # Absolute caps on the node errors (max, rms). The tables are printed to 2-3 digits and have kinks
 # (stall breaks, the +-40/+-50 seam between the core and the extension pages, the fuselage M/q spike
-# at -90 deg) that any C2 fit must round; the caps sit ~20% above what the chosen fits achieve, so they
-# catch a regression, and all are small against each curve's range:
-#   fuselage L/q 0.5 ft^2 of +-45; D/q 0.6 ft^2 of 1.6..116 (and 0.2 ft^2 in the drag bucket |a| <= 20);
-#   M/q 12 ft^3 of -440..670 (~1%); wing C_L 0.05 (~2.5% of C_Lmax, at the stall peaks); wing C_D
-#   0.01, and in the attached range |a| <= 8 deg 0.0025 in airplane mode (cruise drag, C_D0 from
-#   0.017) and 0.006 in heli mode (bumpier table, C_D0 from 0.21); tail C_L 0.12 at its jagged
-#   -18..-12 deg stall nodes, rms 0.045 per elevator column and 0.03 over all; tail C_D 0.01.
+# at -90 deg) that any C2 fit must round; with K = 24 harmonics (model/aero_fit.py says why) the caps
+# sit ~10-20% above what the fits achieve, so they catch a regression, and all are small against each
+# curve's range:
+#   fuselage L/q 0.55 ft^2 of +-45; D/q 0.9 ft^2 of 1.6..116 (and 0.35 ft^2 in the drag bucket |a| <= 20);
+#   M/q 18 ft^3 of -440..670 (~1.5%); wing C_L 0.085 (~4% of C_Lmax, at the stall peaks), rms 0.022;
+#   wing C_D 0.011, and in the attached range |a| <= 8 deg 0.005 in airplane mode (cruise drag, C_D0
+#   from 0.017) and 0.011 in heli mode (bumpier table, C_D0 from 0.21); tail C_L 0.14 at its jagged
+#   -18..-12 deg stall nodes, rms 0.045 per elevator column and 0.034 over all; tail C_D 0.01.
 #   C_m interpolates its nodes exactly.
 CAPS = {
-    "fuselage/L_over_q_ft2": (0.5, 0.15),
-    "fuselage/D_over_q_ft2": (0.6, 0.2),
-    "fuselage/M_over_q_ft3": (12.0, 4.5),
-    "wing/CL": (0.05, 0.012),
-    "wing/CD": (0.01, 0.003),
-    "htail/CL": (0.12, 0.03),
-    "htail/CL/column": (0.12, 0.045),
-    "htail/CD": (0.01, 0.002),
+    "fuselage/L_over_q_ft2": (0.55, 0.18),
+    "fuselage/D_over_q_ft2": (0.9, 0.28),
+    "fuselage/M_over_q_ft3": (18.0, 7.0),
+    "wing/CL": (0.085, 0.022),
+    "wing/CD": (0.011, 0.0045),
+    "htail/CL": (0.14, 0.034),
+    "htail/CL/column": (0.14, 0.045),
+    "htail/CD": (0.01, 0.0023),
 }
-ATTACHED_CD_CAP = {"airplane": 0.0025, "heli": 0.006}
+ATTACHED_CD_CAP = {"airplane": 0.005, "heli": 0.011}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -119,7 +120,7 @@ def test_fuselage_node_errors(aero, fits):
         _check(fits["fuselage"][table], err, CAPS[f"fuselage/{table}"])
     alpha, values = _fuselage_nodes()["D_over_q_ft2"]
     bucket = np.abs(alpha) <= 20.0
-    assert np.abs(aero.at_alpha_deg("fuselage_D", alpha[bucket]) - values[bucket]).max() < 0.2
+    assert np.abs(aero.at_alpha_deg("fuselage_D", alpha[bucket]) - values[bucket]).max() < 0.35
 
 
 def test_wing_node_errors(aero, fits):
