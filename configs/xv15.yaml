@@ -9,8 +9,10 @@
 #   I_R unknown            -> 800 slug ft^2 for both rotors (estimate, middle of the 700-900 range, ref. §3.6).
 #   K_ind 1.15 vs 1.10     -> 1.15: the Appendix lists "parameters used in the optimizations"; Table 4's 1.10
 #                            is kept as a perturbation case in the Table 4 sweep spec.
-#   u_max 100 vs 40        -> 100 ft/s: the Appendix value used for all H-V diagrams; Table 4's 40 is kept as
-#                            a perturbation case.
+#   u_max 100 vs 40        -> 40 ft/s: Table 4 gives 40 as the nominal of the very case of Tables 2-4, and
+#                            with it the recomputed Tables 2-3 land within 10 % (h0) / 20 % (V0) of the
+#                            paper; with 100 the optimum lands at ~52 ft/s and V0 falls ~20 % short
+#                            (see README, "Calibration"). `--set u_f_max_ft_s=100` gives the Appendix value.
 
 mass:
   weight_lb: {value: 13000.0, unit: lb, source: "TM X-62407 §3.1.1 design gross weight; per-run input (--weight)"}
@@ -88,7 +90,7 @@ limits:
   theta_f_max_deg: {value: 10.0, unit: deg, source: "paper Appendix"}
   i_n_f_min_deg: {value: 60.0, unit: deg, source: "paper eq. 47"}
   w_f_max_ft_s: {value: 10.0, unit: ft/s, source: "paper Appendix"}
-  u_f_max_ft_s: {value: 100.0, unit: ft/s, source: "paper Appendix (Table 4 lists 40: see header)"}
+  u_f_max_ft_s: {value: 40.0, unit: ft/s, source: "paper Table 4 nominal (the Appendix prints 100: see header)"}
 
 numerics:
   V_eps_ft_s: {value: 0.5, unit: ft/s, source: "estimate: regularizes the flow direction at zero airspeed",

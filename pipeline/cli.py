@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from pipeline.reports import trim_table_text
+from pipeline.reports import point_text, trim_table_text
 
 EXIT_CONFIG = 2
 
@@ -68,6 +69,51 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_point(args) -> int:
+    """One boundary point of the H-V diagram (eqs. 41-47)."""
+    from model.ocp.problem import Conditions, Structure
+    from model.ocp.solve import PointOptions, solve_point
+
+    vehicle = _vehicle(args)
+    if args.omega_min is not None:
+        vehicle = vehicle.with_overrides({"Omega_bar_min": args.omega_min}, origin="--omega-min")
+    try:
+        i_n0 = None if args.nacelle_at_failure == "free" else float(args.nacelle_at_failure)
+        cond = Conditions(case=args.case, kappa_deg=args.kappa, h_c_ft=args.hc, V_c_kn=args.vc,
+                          delay_s=args.delay, rate_scale=args.rate_scale, i_n0_deg=i_n0,
+                          tf_max_s=args.tf_max)
+        structure = Structure(nodes=args.nodes, delay_nodes=args.delay_nodes if args.delay > 0 else 0,
+                              constant_nacelle=args.constant_nacelle)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    options = PointOptions(refine=not args.no_refine, exhaustive=args.exhaustive)
+    result = solve_point(vehicle, cond, structure, options)
+    if args.json:
+        print(json.dumps(result.to_dict() if args.trajectory else result.summary(), indent=2))
+    else:
+        print(point_text(result))
+    return 0
+
+
+def cmd_tables(args) -> int:
+    """Tables 2 and 3 recomputed beside the paper's values."""
+    from pipeline.tables import rows_text, table2, table3
+
+    vehicle = _vehicle(args)
+    out = {}
+    if args.which in ("2", "all"):
+        out["table2"] = table2(vehicle)
+    if args.which in ("3", "all"):
+        out["table3"] = table3(vehicle)
+    if args.json:
+        print(json.dumps({k: [dataclasses.asdict(r) for r in v] for k, v in out.items()}, indent=2))
+        return 0
+    titles = {"table2": ("Table 2: effect of the number of nodes (OEI, 14,000 lb, kappa 40 deg, h_c 40 ft)", "N"),
+              "table3": ("Table 3: effect of pilot delay (16 nodes)", "delay s")}
+    print("\n\n".join(rows_text(*titles[k], rows) for k, rows in out.items()))
+    return 0
+
+
 def cmd_fit_aero(args) -> int:
     from model import aero_fit
 
@@ -122,6 +168,33 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("point", help="one boundary point of the H-V diagram (eqs. 41-47)")
+    _common(p)
+    p.add_argument("--case", default="oei", choices=["oei", "aei"])
+    p.add_argument("--weight", type=float, help="gross weight, lb")
+    p.add_argument("--kappa", type=float, default=40.0, help="ray angle kappa, deg (0 = speed axis)")
+    p.add_argument("--hc", type=float, default=40.0, help="reference height h_c, ft")
+    p.add_argument("--vc", type=float, default=0.0, help="reference speed V_c, kn")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of the free phase")
+    p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s (controls held at trim)")
+    p.add_argument("--delay-nodes", type=int, default=4, help="nodes of the delay phase")
+    p.add_argument("--omega-min", type=float, help="minimum rotor speed Omega_bar_min")
+    p.add_argument("--rate-scale", type=float, default=1.0, help="factor on every control-rate limit")
+    p.add_argument("--nacelle-at-failure", default="90", help="nacelle angle at failure, deg, or 'free'")
+    p.add_argument("--constant-nacelle", action="store_true", help="hold one optimized nacelle angle")
+    p.add_argument("--tf-max", type=float, default=30.0, help="upper bound of the flight time, s")
+    p.add_argument("--no-refine", action="store_true", help="do not add nodes when verification fails")
+    p.add_argument("--exhaustive", action="store_true", help="run every start and keep the best verified")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--trajectory", action="store_true", help="with --json: include the node trajectory")
+    p.set_defaults(func=cmd_point)
+
+    p = sub.add_parser("tables", help="the paper's Tables 2 and 3 recomputed beside the published values")
+    _common(p)
+    p.add_argument("--which", default="all", choices=["2", "3", "all"])
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_tables)
 
     p = sub.add_parser("fit-aero", help="refit the GTRS tables and rewrite configs/aero_fits.json")
     p.set_defaults(func=cmd_fit_aero)

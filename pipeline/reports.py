@@ -29,3 +29,25 @@ def trim_table_text(points: Sequence) -> str:
             theirs = " |"
         lines.append(ours + theirs)
     return "\n".join(lines)
+
+
+def point_text(r) -> str:
+    """A short readable summary of a boundary-point result (a PointResult)."""
+    c = r.conditions
+    head = (f"{c['case'].upper()} W = {c['weight_lb']:,.0f} lb, kappa {c['kappa_deg']:g} deg, "
+            f"(V_c, h_c) = ({c['V_c_kn']:g} kn, {c['h_c_ft']:g} ft), delay {c['delay_s']:g} s, "
+            f"Omega_min {c['omega_min']:g}")
+    if not r.converged:
+        return f"{head}\nstatus {r.status} ({r.ipopt_status}) after {r.iterations} iterations, {r.solve_s:.2f} s"
+    lines = [
+        head,
+        f"boundary point: h0 = {r.h0_ft:.1f} ft, V0 = {r.V0_kn:.2f} kn  (rho = {r.rho:.4f})",
+        (f"status {r.status}: max interval error {r.max_interval_error:.3f} of tolerance (worst: {r.worst_state}),"
+        f" mesh {r.mesh['nodes']} nodes"),
+        (f"flight time {r.tf_s:.2f} s{' (at its bound)' if r.tf_at_bound else ''}; touchdown"
+        f" w = {r.trajectory.w_ft_s[-1]:.2f} ft/s, u = {r.trajectory.u_ft_s[-1]:.1f} ft/s,"
+        f" theta = {r.trajectory.theta_deg[-1]:.1f} deg, nacelle {r.trajectory.i_n_deg[-1]:.0f} deg"),
+        f"{r.iterations} iterations in {r.solve_s:.2f} s over {len(r.attempts)} attempt(s): "
+        + ", ".join(f"{a['strategy']}:{a['status']}" for a in r.attempts),
+    ]
+    return "\n".join(lines)

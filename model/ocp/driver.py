@@ -1,0 +1,128 @@
+"""IPOPT on a transcribed NLP: built once per structure and process, solved many times, outcome read from stats.
+
+CasADi's compiled solver does not raise when IPOPT fails; the return status is read after every solve and
+mapped onto a fixed vocabulary, so a numerical failure is a value, never an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from model.dynamics import ModelFunctions, model_functions
+from model.ocp.problem import Structure
+from model.ocp.transcription import HermiteSimpson
+
+# IPOPT return statuses -> the solver part of the project's status vocabulary.
+_STATUS = {
+    "Solve_Succeeded": "converged",
+    "Solved_To_Acceptable_Level": "converged",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Restoration_Failed": "infeasible",
+    "Maximum_Iterations_Exceeded": "iteration_limit",
+    "Maximum_CpuTime_Exceeded": "time_limit",
+    "Maximum_WallTime_Exceeded": "time_limit",
+}
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT settings that matter for reproducibility and for the cost of a failure."""
+
+    max_iter: int = 500
+    max_wall_time_s: float = 60.0
+    tol: float = 1e-8
+    acceptable_tol: float = 1e-5
+    linear_solver: str = "mumps"
+
+    def ipopt(self, warm: bool) -> dict:
+        opts = {
+            "ipopt.max_iter": self.max_iter,
+            "ipopt.max_wall_time": self.max_wall_time_s,
+            "ipopt.tol": self.tol,
+            "ipopt.acceptable_tol": self.acceptable_tol,
+            "ipopt.linear_solver": self.linear_solver,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        if warm:  # start from the given primal and dual point, barely pushed off the bounds
+            opts |= {
+                "ipopt.warm_start_init_point": "yes",
+                "ipopt.warm_start_bound_push": 1e-9,
+                "ipopt.warm_start_bound_frac": 1e-9,
+                "ipopt.warm_start_slack_bound_frac": 1e-9,
+                "ipopt.warm_start_slack_bound_push": 1e-9,
+                "ipopt.warm_start_mult_bound_push": 1e-9,
+                "ipopt.mu_init": 1e-6,
+            }
+        return opts
+
+
+@dataclass
+class SolverOutcome:
+    status: str  # converged | infeasible | iteration_limit | time_limit | solver_error
+    ipopt_status: str
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    iterations: int
+    solve_s: float
+    max_violation: float
+    extra: dict = field(default_factory=dict)
+
+
+class Driver:
+    """The transcription of one Structure and its IPOPT solvers (a cold one, and a warm one on demand)."""
+
+    def __init__(self, structure: Structure, fns: ModelFunctions, options: SolverOptions):
+        self.transcription = HermiteSimpson(structure, fns)
+        self.options = options
+        self._solvers: dict[bool, ca.Function] = {}
+        self._g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]],
+                              [self.transcription.nlp["g"]])
+
+    def solver(self, warm: bool) -> ca.Function:
+        if warm not in self._solvers:
+            self._solvers[warm] = ca.nlpsol(f"hv_{'warm' if warm else 'cold'}", "ipopt", self.transcription.nlp,
+                                            self.options.ipopt(warm))
+        return self._solvers[warm]
+
+    def solve(self, w0, q, lbx, ubx, lam_x0=None, lam_g0=None) -> SolverOutcome:
+        warm = lam_g0 is not None
+        solver = self.solver(warm)
+        args = {"x0": w0, "p": q, "lbx": lbx, "ubx": ubx, "lbg": self.transcription.lbg,
+                "ubg": self.transcription.ubg}
+        if warm:
+            args |= {"lam_x0": lam_x0, "lam_g0": lam_g0}
+        start = time.perf_counter()
+        try:
+            sol = solver(**args)
+        except RuntimeError as exc:  # evaluation errors (NaN in a function) surface here in some builds
+            return SolverOutcome("solver_error", str(exc).splitlines()[0], np.asarray(w0, float),
+                                 np.zeros_like(lbx), np.zeros_like(self.transcription.lbg), 0,
+                                 time.perf_counter() - start, np.inf)
+        elapsed = time.perf_counter() - start
+        stats = solver.stats()
+        ipopt_status = str(stats.get("return_status", "unknown"))
+        w = np.asarray(sol["x"]).ravel()
+        g = np.asarray(self._g(w, q)).ravel()
+        violation = float(max(np.max(self.transcription.lbg - g, initial=0), np.max(g - self.transcription.ubg,
+                                                                                       initial=0),
+                              np.max(lbx - w, initial=0), np.max(w - ubx, initial=0)))
+        status = _STATUS.get(ipopt_status, "solver_error")
+        if status == "converged" and not np.isfinite(violation):
+            status = "solver_error"
+        return SolverOutcome(status, ipopt_status, w, np.asarray(sol["lam_x"]).ravel(),
+                             np.asarray(sol["lam_g"]).ravel(), int(stats.get("iter_count", 0)), elapsed, violation)
+
+
+@lru_cache(maxsize=32)
+def driver_for(structure: Structure, options: SolverOptions = SolverOptions()) -> Driver:
+    """The process-wide Driver of a structure: the NLP and its solvers are built once, then reused."""
+    return Driver(structure, model_functions(), options)

@@ -1,0 +1,187 @@
+"""The boundary-point problem as the paper states it (eqs. 36-47), independent of how it is discretized.
+
+Minimize rho, the distance from the reference point (V_c, h_c) along the ray at angle kappa (normalized units,
+eq. 32), such that from steady level flight at (V_0, h_0) on that ray, after an engine failure, some control
+history lands with acceptable sink rate, speed, pitch and nacelle angle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from model.normalization import control_scale, seconds_per_tau, state_scale
+from model.params import SymParams, Vehicle
+from model.trim import level_flight_residual
+from model.units import DEG, KN_TO_FT_S
+
+CASES = ("oei", "aei")
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What changes the NLP's shape: a solver is built once per Structure and reused for every solve.
+
+    nodes: nodes of the free phase (the paper's nn); delay_nodes: nodes of the pilot-delay phase (0: none);
+    grading: node clustering toward the failure, tau_k = (k/(n-1))**grading (1 = equally spaced, eq. 50);
+    constant_nacelle: the nacelle held at one optimized angle for the whole flight.
+    """
+
+    nodes: int = 11
+    delay_nodes: int = 0
+    grading: float = 1.0
+    constant_nacelle: bool = False
+
+    def __post_init__(self):
+        if self.nodes < 3:
+            raise ValueError("nodes: at least 3")
+        if self.delay_nodes == 1 or self.delay_nodes < 0:
+            raise ValueError("delay_nodes: 0 (no delay phase) or at least 2")
+        if not 0.5 <= self.grading <= 3.0:
+            raise ValueError("grading: between 0.5 and 3")
+
+    def fractions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Node positions within the delay phase and the free phase, each from 0 to 1."""
+        free = np.linspace(0.0, 1.0, self.nodes) ** self.grading
+        delay = np.linspace(0.0, 1.0, self.delay_nodes) ** self.grading if self.delay_nodes else np.zeros(0)
+        return delay, free
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """The numbers of one boundary-point solve (everything that is not structure).
+
+    i_n0_deg: nacelle angle at failure (None: free within its limits); t_f bounds in seconds of the free phase.
+    """
+
+    case: str = "oei"
+    kappa_deg: float = 40.0
+    h_c_ft: float = 40.0
+    V_c_kn: float = 0.0
+    delay_s: float = 0.0
+    rate_scale: float = 1.0
+    i_n0_deg: float | None = 90.0
+    tf_min_s: float = 1.0
+    tf_max_s: float = 30.0
+
+    def __post_init__(self):
+        if self.case not in CASES:
+            raise ValueError(f"case: expected one of {CASES} (got {self.case!r})")
+        if not 0.0 <= self.kappa_deg <= 90.0:
+            raise ValueError("kappa_deg: between 0 and 90")
+        if self.delay_s < 0 or self.rate_scale <= 0 or not 0 < self.tf_min_s < self.tf_max_s:
+            raise ValueError("delay_s >= 0, rate_scale > 0 and 0 < tf_min_s < tf_max_s required")
+
+
+# The NLP parameter vector: the vehicle vector followed by these per-solve numbers.
+POINT_PARAMS = ("kappa_rad", "V_c_bar", "h_c_bar", "P_case_ft_lb_s", "delay_s", "rate_scale")
+
+
+def point_parameters(fns, vehicle: Vehicle, cond: Conditions) -> np.ndarray:
+    """The NLP's parameter input: the model vector p, then POINT_PARAMS."""
+    p = fns.parameters(vehicle)
+    P = SymParams(p)
+    v_scale = 100.0 / (P.Omega0_rad_s * P.R_ft)
+    P_case = P.P_OEI_ft_lb_s if cond.case == "oei" else 0.0
+    extra = [cond.kappa_deg * DEG, cond.V_c_kn * KN_TO_FT_S * v_scale, cond.h_c_ft / P.R_ft, P_case,
+             cond.delay_s, cond.rate_scale]
+    return np.concatenate([p, extra])
+
+
+def objective(rho):
+    """Eq. 41 on the ray: (V_0 - V_c) cos kappa + (h_0 - h_c) sin kappa = rho."""
+    return rho
+
+
+def ray_constraint(x0_bar, rho, kappa, V_c_bar, h_c_bar):
+    """Eq. 42 in parametric form: the start lies at distance rho >= 0 along the ray.
+
+    V_0 is the flight speed; in level flight it is the horizontal speed xdot = u cos(theta) + w sin(theta),
+    which stays smooth at V_0 = 0 (kappa = 90 deg) where sqrt(u^2 + w^2) would not.
+    """
+    w, u, theta, h = x0_bar[0], x0_bar[1], x0_bar[2], x0_bar[5]
+    V0 = u * ca.cos(theta) + w * ca.sin(theta)
+    return ca.vertcat(V0 - V_c_bar - rho * ca.cos(kappa), h - h_c_bar - rho * ca.sin(kappa))
+
+
+def initial_trim(fns, x0_bar, c0_bar, v0, P: SymParams, p):
+    """Steady level flight at the moment of failure (eqs. 27-30) and the power it needed (P_AEO)."""
+    x0 = x0_bar / state_scale(P)
+    c0 = c0_bar / control_scale(P)
+    xdot, _ = fns.f(x0, c0, v0, 0.0, p)
+    P_r0 = fns.outputs(x0, c0, v0, p)[1]
+    return level_flight_residual(xdot, x0, P), P_r0
+
+
+def power_available(t_s, P_r0, P_case, P: SymParams):
+    """Eq. 17: from the power in use (P_AEO = trim power required) to P_OEI (or 0) with time constant t_p."""
+    return (P_r0 - P_case) * ca.exp(-t_s / P.t_p_s) + P_case
+
+
+def rate_limits(P: SymParams, rate_scale):
+    """Eq. 38 per unit normalized time: C_T_bar', s_bar', i_n' (the nacelle limit is given in deg/s)."""
+    return rate_scale * ca.vertcat(P.C_T_bar_rate_max, P.s_bar_rate_max,
+                                   P.i_n_rate_max_deg_s * DEG * seconds_per_tau(P))
+
+
+@dataclass
+class Bounds:
+    """Numeric bounds of eqs. 36-37 (path), the t = 0 conditions and eqs. 43-47 (terminal), normalized."""
+
+    x_path: tuple[np.ndarray, np.ndarray]
+    c_path: tuple[np.ndarray, np.ndarray]
+    x_initial: tuple[np.ndarray, np.ndarray]
+    c_initial: tuple[np.ndarray, np.ndarray]
+    x_final: tuple[np.ndarray, np.ndarray]
+    c_final: tuple[np.ndarray, np.ndarray]
+    tf_tau: tuple[float, float]
+    extra: dict = field(default_factory=dict)
+
+
+def bounds(vehicle: Vehicle, cond: Conditions) -> Bounds:
+    v = vehicle.values
+    P = SymParams(vehicle.vector())
+    sx = np.asarray(state_scale(P)).ravel()
+    sc = np.asarray(control_scale(P)).ravel()
+    inf = np.inf
+    # State order (w, u, theta, q, Omega, h, x); physical bounds, scaled below.
+    x_lo = np.array([-inf, -inf, v["theta_min_deg"] * DEG, -inf, v["Omega_bar_min"] * P.Omega0_rad_s, 0.0, -inf])
+    x_hi = np.array([inf, inf, v["theta_max_deg"] * DEG, inf, v["Omega_bar_max"] * P.Omega0_rad_s, inf, inf])
+    c_lo = np.array([P.C_T_min, -1.0, v["i_n_min_deg"] * DEG])
+    c_hi = np.array([P.C_T_max, 1.0, v["i_n_max_deg"] * DEG])
+    # At failure: q = 0, Omega = Omega_0, x = 0 (eqs. 27-30 setting); nacelle fixed or free.
+    x0_lo, x0_hi = x_lo.copy(), x_hi.copy()
+    x0_lo[[3, 4, 6]] = x0_hi[[3, 4, 6]] = [0.0, P.Omega0_rad_s, 0.0]
+    c0_lo, c0_hi = c_lo.copy(), c_hi.copy()
+    if cond.i_n0_deg is not None:
+        c0_lo[2] = c0_hi[2] = cond.i_n0_deg * DEG
+    # Touchdown: h = 0, theta window, u <= u_max, w <= w_max (sink rate), nacelle >= 60 deg (eqs. 43-47).
+    xf_lo, xf_hi = x_lo.copy(), x_hi.copy()
+    xf_lo[5] = xf_hi[5] = 0.0
+    xf_lo[2], xf_hi[2] = v["theta_f_min_deg"] * DEG, v["theta_f_max_deg"] * DEG
+    xf_hi[1], xf_hi[0] = v["u_f_max_ft_s"], v["w_f_max_ft_s"]
+    cf_lo, cf_hi = c_lo.copy(), c_hi.copy()
+    cf_lo[2] = max(cf_lo[2], v["i_n_f_min_deg"] * DEG)
+    tau = 1.0 / float(seconds_per_tau(P))
+
+    def scaled(lo, hi, s):
+        return lo * s, hi * s
+
+    return Bounds(
+        x_path=scaled(x_lo, x_hi, sx), c_path=scaled(c_lo, c_hi, sc),
+        x_initial=scaled(x0_lo, x0_hi, sx), c_initial=scaled(c0_lo, c0_hi, sc),
+        x_final=scaled(xf_lo, xf_hi, sx), c_final=scaled(cf_lo, cf_hi, sc),
+        tf_tau=(cond.tf_min_s * tau, cond.tf_max_s * tau),
+    )
+
+
+def start_on_ray(vehicle: Vehicle, cond: Conditions, rho: float) -> tuple[float, float]:
+    """(V_0 kn, h_0 ft) at normalized distance rho along the ray."""
+    P = SymParams(vehicle.vector())
+    v_scale = 100.0 / (P.Omega0_rad_s * P.R_ft)
+    kappa = cond.kappa_deg * DEG
+    V0_ft_s = cond.V_c_kn * KN_TO_FT_S + rho * math.cos(kappa) / v_scale
+    return V0_ft_s / KN_TO_FT_S, cond.h_c_ft + rho * math.sin(kappa) * P.R_ft

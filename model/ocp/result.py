@@ -1,0 +1,98 @@
+"""The record every boundary-point solve returns, whatever happened: numbers, trajectory, verification, status."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+# verified: converged and passed the interval check; unverified: converged, failed it; the rest: IPOPT
+# outcomes. The pipeline adds not_run and crashed for points it never solved or whose task died.
+STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error",
+            "not_run", "crashed")
+
+
+@dataclass
+class Trajectory:
+    """Nodes of the solution in physical units (t from the failure, s)."""
+
+    t_s: np.ndarray
+    w_ft_s: np.ndarray
+    u_ft_s: np.ndarray
+    theta_deg: np.ndarray
+    q_deg_s: np.ndarray
+    Omega_bar: np.ndarray
+    h_ft: np.ndarray
+    x_ft: np.ndarray
+    C_T: np.ndarray
+    stick: np.ndarray
+    i_n_deg: np.ndarray
+    inflow_bar: np.ndarray
+    power_required_hp: np.ndarray
+    power_available_hp: np.ndarray
+    thrust_total_lb: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {k: np.asarray(v).tolist() for k, v in asdict(self).items()}
+
+
+@dataclass
+class WarmStart:
+    """What a neighbouring solve needs to start from this one (same structure only)."""
+
+    structure: object
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
+@dataclass
+class PointResult:
+    status: str
+    h0_ft: float = float("nan")
+    V0_kn: float = float("nan")
+    rho: float = float("nan")
+    tf_s: float = float("nan")
+    tf_at_bound: bool = False
+    iterations: int = 0
+    solve_s: float = 0.0  # wall time of the solves and verifications, excluding one-off solver builds
+    build_s: float = 0.0  # time spent building NLP solvers (once per structure and process)
+    max_interval_error: float = float("nan")
+    integrator_error: float = float("nan")
+    worst_state: str = ""
+    replay_departure_s: float | None = None
+    replay_final: dict = field(default_factory=dict)
+    max_violation: float = float("nan")
+    ipopt_status: str = ""
+    nodes_requested: int = 0
+    mesh: dict = field(default_factory=dict)
+    attempts: list = field(default_factory=list)
+    conditions: dict = field(default_factory=dict)
+    trajectory: Trajectory | None = None
+    warm: WarmStart | None = None
+
+    @property
+    def converged(self) -> bool:
+        return self.status in ("verified", "unverified")
+
+    def summary(self) -> dict:
+        """Everything but the trajectory and the warm-start data, JSON-ready."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("trajectory", "warm")}
+        return _jsonable(out)
+
+    def to_dict(self) -> dict:
+        out = self.summary()
+        out["trajectory"] = self.trajectory.to_dict() if self.trajectory is not None else None
+        return out
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj

@@ -1,0 +1,197 @@
+"""One boundary point, robustly: warm start -> cold constant guess -> coarse mesh first, then verification and
+mesh refinement until the interval check passes. Always returns a PointResult; never raises on a bad solve."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model.dynamics import model_functions
+from model.normalization import control_scale, seconds_per_tau, state_scale
+from model.ocp.driver import SolverOptions, SolverOutcome, driver_for
+from model.ocp.guess import constant_guess, interpolate
+from model.ocp.problem import POINT_PARAMS, Conditions, Structure, bounds, point_parameters
+from model.ocp.result import PointResult, Trajectory, WarmStart
+from model.ocp.verify import DEFAULT_TOLERANCE, verify
+from model.params import SymParams, Vehicle
+from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
+
+
+@dataclass(frozen=True)
+class PointOptions:
+    """How hard to try. max_nodes caps refinement; exhaustive runs every rung and keeps the best verified."""
+
+    solver: SolverOptions = SolverOptions()
+    tolerance: tuple = tuple(DEFAULT_TOLERANCE)
+    refine: bool = True
+    max_nodes: int = 41
+    coarse_nodes: int = 11
+    exhaustive: bool = False
+    rho_guess: float = 4.0
+    tf_guesses_s: tuple = (6.0,)  # cold starts tried in turn (several: a multi-start against local minima)
+
+
+@dataclass
+class _Candidate:
+    structure: Structure
+    outcome: SolverOutcome
+    q: np.ndarray
+    verification: object = None
+    attempts: list = field(default_factory=list)
+
+
+def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions = PointOptions(),
+                warm: WarmStart | None = None, seeds: tuple[WarmStart, ...] = ()) -> PointResult:
+    """Solve eqs. 41-47 for one ray; the result's status says what happened (see result.STATUSES).
+
+    warm: a neighbour's solution on the same structure (primal and dual warm start). seeds: solutions on
+    other meshes (same delay phase), interpolated onto this one as primal starts, tried after the warm start.
+    """
+    start = time.perf_counter()
+    fns = model_functions()
+    q = point_parameters(fns, vehicle, cond)
+    b = bounds(vehicle, cond)
+    attempts: list[dict] = []
+    tried: list[_Candidate] = []
+    best: _Candidate | None = None
+
+    build_s = 0.0
+
+    def attempt(struct: Structure, label: str, w0, lam_x=None, lam_g=None) -> _Candidate:
+        nonlocal best, build_s
+        t0 = time.perf_counter()
+        drv = driver_for(struct, options.solver)
+        drv.solver(warm=lam_g is not None)  # built once per process; timed apart from the solve
+        build_s += time.perf_counter() - t0
+        lbx, ubx = drv.transcription.variable_bounds(b)
+        out = drv.solve(np.clip(w0, lbx, ubx), q, lbx, ubx, lam_x, lam_g)
+        cand = _Candidate(struct, out, q)
+        record = {"strategy": label, "nodes": struct.nodes, "status": out.status, "iterations": out.iterations,
+                  "solve_s": round(out.solve_s, 4)}
+        if out.status == "converged":
+            cand.verification = _verify(fns, drv.transcription, out.w, q, vehicle, options)
+            record["max_interval_error"] = cand.verification.max_interval_error
+            if cand.verification.passed and (best is None or out.w[-1] < best.outcome.w[-1]):
+                best = cand
+        attempts.append(record)
+        tried.append(cand)
+        return cand
+
+    def done() -> bool:
+        return best is not None and not options.exhaustive
+
+    # Rung 1: warm start from a neighbour (same structure: primal and dual).
+    if warm is not None and warm.structure == structure:
+        cand = attempt(structure, "warm", warm.w, warm.lam_x, warm.lam_g)
+        _refine(cand, attempt, options, done)
+    for seed in seeds:
+        if done():
+            break
+        if (seed.structure.delay_nodes > 0) != (structure.delay_nodes > 0):
+            continue
+        src = driver_for(seed.structure, options.solver).transcription
+        dst = driver_for(structure, options.solver).transcription
+        cand = attempt(structure, "seed", interpolate(src, seed.w, dst))
+        _refine(cand, attempt, options, done)
+    # Rung 2: the paper's constant guess, for each guessed flight time.
+    for tf_guess in options.tf_guesses_s:
+        if done():
+            break
+        tr = driver_for(structure, options.solver).transcription
+        cand = attempt(structure, "cold", constant_guess(tr, fns, vehicle, cond, options.rho_guess, tf_guess))
+        _refine(cand, attempt, options, done)
+    # Rung 3: a coarse mesh first, interpolated up.
+    if not done() and structure.nodes > options.coarse_nodes:
+        coarse = dataclasses.replace(structure, nodes=options.coarse_nodes)
+        tr_c = driver_for(coarse, options.solver).transcription
+        c = attempt(coarse, "coarse", constant_guess(tr_c, fns, vehicle, cond, options.rho_guess,
+                                                     options.tf_guesses_s[0]))
+        if c.outcome.status == "converged":
+            tr = driver_for(structure, options.solver).transcription
+            cand = attempt(structure, "coarse_to_fine", interpolate(tr_c, c.outcome.w, tr))
+            _refine(cand, attempt, options, done)
+
+    chosen = best or _best_converged(tried) or tried[-1]
+    return _result(fns, vehicle, cond, structure, chosen, attempts, q, b, time.perf_counter() - start - build_s,
+                   build_s)
+
+
+def _refine(cand: _Candidate, attempt, options: PointOptions, done) -> None:
+    """Converged but not verified: more nodes (2N-1, warm from the interpolated solution) up to max_nodes."""
+    while (options.refine and cand.outcome.status == "converged" and not cand.verification.passed
+           and not done()):
+        nodes = 2 * cand.structure.nodes - 1
+        if nodes > options.max_nodes:
+            return
+        finer = dataclasses.replace(cand.structure, nodes=nodes)
+        src = driver_for(cand.structure, options.solver).transcription
+        dst = driver_for(finer, options.solver).transcription
+        cand = attempt(finer, "refine", interpolate(src, cand.outcome.w, dst))
+
+
+def _best_converged(cands: list) -> _Candidate | None:
+    ok = [c for c in cands if c is not None and c.outcome.status == "converged"]
+    return min(ok, key=lambda c: c.outcome.w[-1]) if ok else None
+
+
+def _verify(fns, tr, w, q, vehicle, options):
+    X, C, _V, t, P_r0 = _physical(fns, tr, w, q)
+    P_case = q[fns.n_p + POINT_PARAMS.index("P_case_ft_lb_s")]
+    return verify(fns, X, C, t, P_r0, P_case, q[:fns.n_p], np.asarray(options.tolerance))
+
+
+def _physical(fns, tr, w, q):
+    """Nodes in physical units, their times, and the trim power at the failure."""
+    P = SymParams(q[:fns.n_p])
+    u = tr.unpack(w)
+    X = u.X / np.asarray(state_scale(P)).ravel()[:, None]
+    C = u.C / np.asarray(control_scale(P)).ravel()[:, None]
+    t = tr.node_times(w, q)
+    P_r0 = float(fns.outputs(X[:, 0], C[:, 0], u.V[0], q[:fns.n_p])[1])
+    return X, C, u.V, t, P_r0
+
+
+def _result(fns, vehicle, cond, structure, cand, attempts, q, b, elapsed, build_s) -> PointResult:
+    common = {"iterations": sum(a["iterations"] for a in attempts), "solve_s": elapsed, "build_s": build_s,
+              "attempts": attempts,
+              "nodes_requested": structure.nodes, "conditions": _conditions(vehicle, cond)}
+    out = cand.outcome
+    if out.status != "converged":
+        return PointResult(status=out.status, ipopt_status=out.ipopt_status, **common)
+    drv = driver_for(cand.structure)
+    tr = drv.transcription
+    X, C, V, t, P_r0 = _physical(fns, tr, out.w, q)
+    p = q[:fns.n_p]
+    P = SymParams(p)
+    P_case = q[fns.n_p + POINT_PARAMS.index("P_case_ft_lb_s")]
+    outputs = np.asarray(fns.outputs.map(tr.M)(X, C, V[None, :], p))
+    P_a = (P_r0 - P_case) * np.exp(-t / P.t_p_s) + P_case
+    ver = cand.verification
+    u = tr.unpack(out.w)
+    tf_free_s = u.tau_f * float(seconds_per_tau(P))
+    lo, hi = b.tf_tau
+    traj = Trajectory(
+        t_s=t, w_ft_s=X[0], u_ft_s=X[1], theta_deg=np.degrees(X[2]), q_deg_s=np.degrees(X[3]),
+        Omega_bar=X[4] / P.Omega0_rad_s, h_ft=X[5], x_ft=X[6], C_T=C[0], stick=C[1], i_n_deg=np.degrees(C[2]),
+        inflow_bar=V, power_required_hp=outputs[1] / HP_TO_FT_LB_S, power_available_hp=P_a / HP_TO_FT_LB_S,
+        thrust_total_lb=outputs[0],
+    )
+    V0 = X[1, 0] * np.cos(X[2, 0]) + X[0, 0] * np.sin(X[2, 0])
+    return PointResult(
+        status="verified" if ver.passed else "unverified",
+        h0_ft=float(X[5, 0]), V0_kn=float(V0 * FT_S_TO_KN), rho=float(u.rho), tf_s=float(t[-1]),
+        tf_at_bound=bool(u.tau_f > hi * (1 - 1e-4) or u.tau_f < lo * (1 + 1e-4)),
+        max_interval_error=ver.max_interval_error, integrator_error=ver.integrator_error,
+        worst_state=ver.worst_state, replay_departure_s=ver.replay_departure_s, replay_final=ver.replay_final,
+        max_violation=out.max_violation, ipopt_status=out.ipopt_status,
+        mesh={"nodes": cand.structure.nodes, "delay_nodes": cand.structure.delay_nodes,
+              "grading": cand.structure.grading, "tf_free_s": tf_free_s},
+        trajectory=traj, warm=WarmStart(cand.structure, out.w, out.lam_x, out.lam_g), **common,
+    )
+
+
+def _conditions(vehicle: Vehicle, cond: Conditions) -> dict:
+    return dataclasses.asdict(cond) | {"weight_lb": vehicle["weight_lb"], "omega_min": vehicle["Omega_bar_min"]}

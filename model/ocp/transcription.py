@@ -1,0 +1,150 @@
+"""Hermite-Simpson collocation of the boundary-point problem (eqs. 48-59) into one sparse SX NLP.
+
+Decision vector w = [X (7 x M), C (3 x M), vbar at nodes (M), vbar at midpoints (M-1), tau_f, rho], normalized
+(eqs. 32-34), node-major. M nodes = optional pilot-delay phase (controls held at trim) + free phase, sharing
+the node between them. The inflow is an algebraic variable with eq. 21 as its residual at nodes and midpoints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from model.dynamics import ModelFunctions
+from model.normalization import NU, NX, seconds_per_tau
+from model.ocp.problem import (
+    POINT_PARAMS,
+    Bounds,
+    Structure,
+    initial_trim,
+    objective,
+    power_available,
+    rate_limits,
+    ray_constraint,
+)
+from model.params import SymParams
+
+VBAR_BOUNDS = (0.02, 10.0)  # keeps the inflow on the physical (positive) branch of eq. 21
+
+
+@dataclass
+class Unpacked:
+    """A decision vector split into the problem's quantities (normalized units)."""
+
+    X: np.ndarray  # (7, M)
+    C: np.ndarray  # (3, M)
+    V: np.ndarray  # (M,)
+    Vm: np.ndarray  # (M-1,)
+    tau_f: float
+    rho: float
+
+
+class HermiteSimpson:
+    """The NLP for one Structure: symbolic expressions plus the bookkeeping to bound and unpack it."""
+
+    def __init__(self, structure: Structure, fns: ModelFunctions):
+        self.structure = structure
+        na, nb = structure.delay_nodes, structure.nodes
+        self.n_delay_intervals = max(na - 1, 0)
+        M = self.M = na + nb - (1 if na else 0)
+        frac_a, frac_b = structure.fractions()
+        self.fractions = (frac_a, frac_b)
+
+        X, C = ca.SX.sym("X", NX, M), ca.SX.sym("C", NU, M)
+        V, Vm = ca.SX.sym("V", 1, M), ca.SX.sym("Vm", 1, M - 1)
+        tau_f, rho = ca.SX.sym("tau_f"), ca.SX.sym("rho")
+        n_p = fns.n_p
+        q = ca.SX.sym("q", n_p + len(POINT_PARAMS))
+        p = q[:n_p]
+        P = SymParams(p)
+        kappa, V_c, h_c, P_case, delay_s, rate_scale = (q[n_p + i] for i in range(len(POINT_PARAMS)))
+        spt = seconds_per_tau(P)
+
+        # Node times (s, from the failure) and interval lengths (normalized time).
+        t_b = delay_s + ca.DM(frac_b).T * tau_f * spt
+        dtau_b = ca.DM(np.diff(frac_b)).T * tau_f
+        if na:
+            t_a = ca.DM(frac_a).T * delay_s
+            t = ca.horzcat(t_a, t_b[:, 1:])
+            dtau = ca.horzcat(ca.DM(np.diff(frac_a)).T * delay_s / spt, dtau_b)
+        else:
+            t, dtau = t_b, dtau_b
+
+        trim_res, P_r0 = initial_trim(fns, X[:, 0], C[:, 0], V[0], P, p)
+        P_a = power_available(t, P_r0, P_case, P)
+
+        # Dynamics at the nodes, then Hermite interpolation to the midpoints and Simpson defects (eqs. 56-59).
+        F, res_nodes = fns.f_bar.map(M)(X, C, V, P_a, p)
+        Xk, Xk1, Fk, Fk1 = X[:, :-1], X[:, 1:], F[:, :-1], F[:, 1:]
+        dt_rep = ca.repmat(dtau, NX, 1)
+        X_mid = 0.5 * (Xk + Xk1) - (Fk1 - Fk) * dt_rep / 8.0
+        C_mid = 0.5 * (C[:, :-1] + C[:, 1:])
+        P_a_mid = power_available(0.5 * (t[:, :-1] + t[:, 1:]), P_r0, P_case, P)
+        F_mid, res_mid = fns.f_bar.map(M - 1)(X_mid, C_mid, Vm, P_a_mid, p)
+        defects = Xk1 - Xk - dt_rep / 6.0 * (Fk + 4.0 * F_mid + Fk1)
+
+        groups: list[tuple[str, ca.SX, float, float]] = [
+            ("defects", ca.vec(defects), 0.0, 0.0),
+            ("inflow_nodes", ca.vec(res_nodes), 0.0, 0.0),
+            ("inflow_midpoints", ca.vec(res_mid), 0.0, 0.0),
+            ("initial_trim", trim_res, 0.0, 0.0),
+            ("ray", ray_constraint(X[:, 0], rho, kappa, V_c, h_c), 0.0, 0.0),
+        ]
+        if na > 1:  # pilot delay: the controls stay at their trim values
+            groups.append(("delay_hold", ca.vec(C[:, 1:na] - ca.repmat(C[:, 0], 1, na - 1)), 0.0, 0.0))
+        if structure.constant_nacelle:
+            groups.append(("constant_nacelle", (C[2, 1:] - C[2, 0]).T, 0.0, 0.0))
+        # Control rates (eq. 38) on the free phase, by forward differences: |dc| <= rate * dtau.
+        k0 = self.n_delay_intervals
+        dC = C[:, k0 + 1:] - C[:, k0:-1]
+        r = ca.repmat(rate_limits(P, rate_scale), 1, nb - 1) * ca.repmat(dtau_b, NU, 1)
+        groups.append(("rate_low", ca.vec(dC + r), 0.0, np.inf))
+        groups.append(("rate_high", ca.vec(dC - r), -np.inf, 0.0))
+
+        self.group_slices: dict[str, slice] = {}
+        lbg, ubg, start = [], [], 0
+        for name, expr, lo, hi in groups:
+            n = expr.numel()
+            self.group_slices[name] = slice(start, start + n)
+            lbg.append(np.full(n, lo))
+            ubg.append(np.full(n, hi))
+            start += n
+        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self.w = ca.vertcat(ca.vec(X), ca.vec(C), ca.vec(V), ca.vec(Vm), tau_f, rho)
+        self.nlp = {"x": self.w, "p": q, "f": objective(rho), "g": ca.vertcat(*[g[1] for g in groups])}
+        self.n_w = self.w.numel()
+        self.times_s = ca.Function("times", [self.w, q], [t.T])
+
+    # Layout -----------------------------------------------------------------------------------------------
+    def unpack(self, w: np.ndarray) -> Unpacked:
+        w = np.asarray(w, float).ravel()
+        M, i = self.M, 0
+        X = w[i:i + NX * M].reshape(M, NX).T
+        i += NX * M
+        C = w[i:i + NU * M].reshape(M, NU).T
+        i += NU * M
+        V = w[i:i + M]
+        Vm = w[i + M:i + 2 * M - 1]
+        return Unpacked(X, C, V, Vm, float(w[-2]), float(w[-1]))
+
+    def pack(self, u: Unpacked) -> np.ndarray:
+        return np.concatenate([u.X.T.ravel(), u.C.T.ravel(), u.V, u.Vm, [u.tau_f, u.rho]])
+
+    def variable_bounds(self, b: Bounds) -> tuple[np.ndarray, np.ndarray]:
+        """lbx, ubx: path bounds everywhere, initial bounds at node 0, terminal bounds at the last node."""
+        M = self.M
+        X_lo, X_hi = np.tile(b.x_path[0], (M, 1)).T, np.tile(b.x_path[1], (M, 1)).T
+        C_lo, C_hi = np.tile(b.c_path[0], (M, 1)).T, np.tile(b.c_path[1], (M, 1)).T
+        X_lo[:, 0], X_hi[:, 0] = b.x_initial
+        C_lo[:, 0], C_hi[:, 0] = b.c_initial
+        X_lo[:, -1], X_hi[:, -1] = np.maximum(X_lo[:, -1], b.x_final[0]), np.minimum(X_hi[:, -1], b.x_final[1])
+        C_lo[:, -1], C_hi[:, -1] = np.maximum(C_lo[:, -1], b.c_final[0]), np.minimum(C_hi[:, -1], b.c_final[1])
+        lo = Unpacked(X_lo, C_lo, np.full(M, VBAR_BOUNDS[0]), np.full(M - 1, VBAR_BOUNDS[0]), b.tf_tau[0], 0.0)
+        hi = Unpacked(X_hi, C_hi, np.full(M, VBAR_BOUNDS[1]), np.full(M - 1, VBAR_BOUNDS[1]), b.tf_tau[1], np.inf)
+        return self.pack(lo), self.pack(hi)
+
+    def node_times(self, w: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Node times in seconds after the failure."""
+        return np.asarray(self.times_s(w, q)).ravel()

@@ -1,0 +1,103 @@
+"""Independent check of a collocation solution: integrate the dynamics under its control interpolant.
+
+The check uses f_sim (inflow by Newton on eq. 21 with the vortex-ring branch, not the NLP's algebraic
+variable), controls linear between nodes (the interpolant Hermite-Simpson's midpoint rule assumes) and the
+exact power-available history of eq. 17. Per interval, from each node state to the next node: the acceptance
+test. Whole flight, open loop from the first node: information only, since the airframe is unstable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from model.dynamics import ModelFunctions
+from model.normalization import NU, NX
+from model.params import PARAM_INDEX
+
+# Per-state tolerance of the interval check: w, u (ft/s), theta (rad), q (rad/s), Omega (rad/s), h, x (ft).
+DEFAULT_TOLERANCE = np.array([0.5, 0.5, np.radians(0.5), np.radians(2.0), 0.005 * 61.68, 0.5, 2.0])
+
+
+@dataclass
+class Verification:
+    """Interval errors are normalized by the tolerance: max_interval_error <= 1 passes."""
+
+    max_interval_error: float
+    interval_errors: np.ndarray  # (7, M-1) physical units
+    worst_state: str
+    worst_interval: int
+    integrator_error: float  # normalized estimate of the RK4 error itself (step halving)
+    replay: np.ndarray  # (7, M) open-loop states at the node times
+    replay_departure_s: float | None  # first node time where the replay leaves the tolerance band
+    replay_final: dict
+    passed: bool
+
+
+@lru_cache(maxsize=8)
+def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
+    """x(t_k) -> x(t_k+1) by classical RK4 with `substeps` steps, controls linear in time."""
+    x, s = ca.SX.sym("x", NX), ca.SX.sym("s")
+    c0, c1 = ca.SX.sym("c0", NU), ca.SX.sym("c1", NU)
+    t0, dt, P_r0, P_case = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("P_r0"), ca.SX.sym("P_case")
+    p = ca.SX.sym("p", fns.n_p)
+    t_p = p[PARAM_INDEX["t_p_s"]]
+
+    def rhs(xx, ss):  # d x / d s on the unit interval s in [0, 1]
+        P_a = (P_r0 - P_case) * ca.exp(-(t0 + ss * dt) / t_p) + P_case
+        return fns.f_sim(xx, c0 + ss * (c1 - c0), P_a, p) * dt
+
+    h = 1.0 / substeps
+    k1 = rhs(x, s)
+    k2 = rhs(x + h / 2 * k1, s + h / 2)
+    k3 = rhs(x + h / 2 * k2, s + h / 2)
+    k4 = rhs(x + h * k3, s + h)
+    aux = ca.vertcat(c0, c1, t0, dt, P_r0, P_case)
+    step = ca.Function("rk4_step", [ca.vertcat(x, s), aux, p],
+                       [ca.vertcat(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), s + h)])
+    many = step.mapaccum("rk4_steps", substeps)
+    xs0, aux_in, p_in = ca.MX.sym("xs0", NX + 1), ca.MX.sym("aux", aux.numel()), ca.MX.sym("p", fns.n_p)
+    out = many(xs0, ca.repmat(aux_in, 1, substeps), ca.repmat(p_in, 1, substeps))
+    return ca.Function("interval_flow", [xs0, aux_in, p_in], [out[:NX, -1]])
+
+
+STATE_LABELS = ("w", "u", "theta", "q", "Omega", "h", "x")
+
+
+def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r0: float, P_case: float,
+           p: np.ndarray, tolerance: np.ndarray = DEFAULT_TOLERANCE, substeps: int = 16) -> Verification:
+    """X (7, M) and C (3, M) in physical units at node times t (s after the failure)."""
+    M = X.shape[1]
+    aux = np.vstack([C[:, :-1], C[:, 1:], t[None, :-1], np.diff(t)[None, :], np.full((1, M - 1), P_r0),
+                     np.full((1, M - 1), P_case)])
+    start = np.vstack([X[:, :-1], np.zeros((1, M - 1))])
+    fine = np.asarray(interval_flow(fns, substeps).map(M - 1)(start, aux, p))
+    coarse = np.asarray(interval_flow(fns, substeps // 2).map(M - 1)(start, aux, p))
+    errors = np.abs(fine - X[:, 1:])
+    scaled = errors / tolerance[:, None]
+    worst = np.unravel_index(np.argmax(scaled), scaled.shape) if scaled.size else (0, 0)
+    integrator_error = float(np.max(np.abs(fine - coarse) / tolerance[:, None]))
+
+    flow = interval_flow(fns, substeps)
+    replay = np.empty_like(X)
+    replay[:, 0] = X[:, 0]
+    for k in range(M - 1):
+        replay[:, k + 1] = np.asarray(flow(np.append(replay[:, k], 0.0), aux[:, k], p)).ravel()
+    off = np.max(np.abs(replay - X) / tolerance[:, None], axis=0)
+    departed = np.nonzero(off > 1.0)[0]
+    max_error = float(np.max(scaled)) if scaled.size else 0.0
+    return Verification(
+        max_interval_error=max_error,
+        interval_errors=errors,
+        worst_state=STATE_LABELS[worst[0]],
+        worst_interval=int(worst[1]),
+        integrator_error=integrator_error,
+        replay=replay,
+        replay_departure_s=float(t[departed[0]]) if departed.size else None,
+        replay_final={"h_ft": float(replay[5, -1]), "w_ft_s": float(replay[0, -1]),
+                      "u_ft_s": float(replay[1, -1]), "theta_deg": float(np.degrees(replay[2, -1]))},
+        passed=bool(np.isfinite(max_error) and max_error <= 1.0),
+    )
