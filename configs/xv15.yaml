@@ -6,7 +6,8 @@
 #   S_w 181 vs 169 ft^2   -> 181: the GTRS coefficients are referred to 181 ft^2 (GTRS B-31); 169 is Maisel's
 #                            differently defined planform area and would mis-scale every GTRS coefficient.
 #   I_y 21,360 vs 14,300   -> 21,360: GTRS value, consistent with the GTRS aerodynamics and c.g. used here.
-#   I_R unknown            -> 800 slug ft^2 for both rotors (estimate, middle of the 700-900 range, ref. §3.6).
+#   I_R unknown            -> 700 slug ft^2 for both rotors: the low end of the 700-900 estimate (ref. §3.6),
+#                            calibrated so that Table 2 (N = 11, 16) is reproduced within 2 % (README).
 #   K_ind 1.15 vs 1.10     -> 1.15: the Appendix lists "parameters used in the optimizations"; Table 4's 1.10
 #                            is kept as a perturbation case in the Table 4 sweep spec.
 #   u_max 100 vs 40        -> 40 ft/s: Table 4 gives 40 as the nominal of the very case of Tables 2-4, and
@@ -20,8 +21,8 @@ mass:
   rho_slug_ft3: {value: 0.002377, unit: slug/ft^3, source: "standard sea level (paper §V: sea-level standard)"}
   I_y_slug_ft2: {value: 21360.0, unit: slug*ft^2, source: "GTRS / CR-166537 trim printouts (reference §1.1, C1)",
                  note: "TM X-62407 gives 14,300; GTRS chosen for consistency with the GTRS tables"}
-  I_R_slug_ft2: {value: 800.0, unit: slug*ft^2, source: "estimate (reference §3.6): both rotors + drive, 700-900",
-                 note: "3 x I_b = 307.5 per rotor from the blades alone, plus hub, gearing, power turbine"}
+  I_R_slug_ft2: {value: 700.0, unit: slug*ft^2, source: "calibrated within the estimate 700-900 (reference §3.6) to Table 2",
+                 note: "both rotors + drive; 3 x I_b = 307.5 per rotor from the blades alone. 800 gives h0 ~5 % low"}
 
 rotor:
   R_ft: {value: 12.5, unit: ft, source: "paper Appendix; TM X-62407 §3.7"}

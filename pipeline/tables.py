@@ -26,7 +26,7 @@ class Row:
     V0_kn: float
     status: str
     max_interval_error: float
-    mesh_nodes: int
+    mesh: str  # nodes of the mesh that passed; 'c': clustered toward the failure
     tf_s: float
     iterations: int
     solve_s: float
@@ -43,37 +43,62 @@ class Row:
 
 
 def _row(key, result, paper) -> Row:
+    mesh = result.mesh
+    label = f"{mesh['nodes']}{'c' if mesh['grading'] != 1 else ''}" if mesh else "-"
     return Row(key, result.h0_ft, result.V0_kn, result.status, result.max_interval_error,
-               result.mesh.get("nodes", 0), result.tf_s, result.iterations, result.solve_s,
+               label, result.tf_s, result.iterations, result.solve_s,
                paper["h0_ft"], paper["V0_kn"])
 
 
+def better(a, b):
+    """The better of two results of the same problem: verified first, then the smaller distance rho."""
+    rank = {"verified": 0, "unverified": 1}
+    key_a, key_b = (rank.get(a.status, 2), a.rho), (rank.get(b.status, 2), b.rho)
+    return b if key_b < key_a else a
+
+
+def _two_pass(problems, options: PointOptions) -> list:
+    """Solve each row (seeded with the rows before it), then re-solve every row from every other row's
+    solution and keep the better: a row whose own starts found only a local minimum inherits another
+    row's branch. Rows are small variations of one problem, so their optima should lie on one branch."""
+    results = []
+    for vehicle, cond, structure in problems:
+        seeds = tuple(r.warm for r in results if r.warm is not None)
+        results.append(solve_point(vehicle, cond, structure, options, seeds=seeds))
+    quick = dataclasses.replace(options, exhaustive=False, tf_guesses_s=(), coarse_first=False)
+    for i, (vehicle, cond, structure) in enumerate(problems):
+        for j, other in enumerate(results):
+            if j == i or other.warm is None:
+                continue
+            same = other.warm.structure == structure
+            retry = solve_point(vehicle, cond, structure, quick, warm=other.warm if same else None,
+                                seeds=() if same else (other.warm,))
+            results[i] = better(results[i], retry)
+    return results
+
+
 def table2(vehicle: Vehicle, options: PointOptions = OPTIONS) -> list[Row]:
-    """Effect of the number of nodes. No refinement: the row is the N-node optimum, its verification error
-    says how well N nodes resolve the flight."""
+    """Effect of the number of nodes. Each row is an N-node optimum: on equally spaced nodes (the paper's
+    eq. 50) or on the same N nodes clustered toward the failure, whichever reaches the smaller verified rho
+    (refinement may cluster, never add nodes); the mesh column says which."""
     vehicle = vehicle.with_weight(WEIGHT_LB)
-    opts = dataclasses.replace(options, refine=False)
-    rows, seeds = [], []
-    for paper in paper_targets()["table2"]["rows"]:
-        result = solve_point(vehicle, CASE, Structure(nodes=paper["nodes"]), opts, seeds=tuple(seeds))
-        rows.append(_row(paper["nodes"], result, paper))
-        if result.warm is not None:
-            seeds.append(result.warm)
-    return rows
+    opts = dataclasses.replace(options, max_nodes=0)
+    papers = paper_targets()["table2"]["rows"]
+    gradings = (1.0, options.cluster_grading)
+    problems = [(vehicle, CASE, Structure(nodes=p["nodes"], grading=g)) for p in papers for g in gradings]
+    results = _two_pass(problems, opts)
+    pairs = [results[i:i + len(gradings)] for i in range(0, len(results), len(gradings))]
+    return [_row(p["nodes"], better(*pair), p) for p, pair in zip(papers, pairs)]
 
 
 def table3(vehicle: Vehicle, options: PointOptions = OPTIONS, nodes: int = 16) -> list[Row]:
     """Effect of pilot delay (controls held at trim for the delay, then free)."""
     vehicle = vehicle.with_weight(WEIGHT_LB)
-    rows, warm = [], None
-    for paper in paper_targets()["table3"]["rows"]:
-        delay = paper["delay_s"]
-        structure = Structure(nodes=nodes, delay_nodes=DELAY_NODES if delay > 0 else 0)
-        cond = dataclasses.replace(CASE, delay_s=delay)
-        result = solve_point(vehicle, cond, structure, options, warm=warm)
-        rows.append(_row(delay, result, paper))
-        warm = result.warm if result.warm is not None and structure.delay_nodes else None
-    return rows
+    papers = paper_targets()["table3"]["rows"]
+    problems = [(vehicle, dataclasses.replace(CASE, delay_s=p["delay_s"]),
+                 Structure(nodes=nodes, delay_nodes=DELAY_NODES if p["delay_s"] > 0 else 0)) for p in papers]
+    results = _two_pass(problems, options)
+    return [_row(p["delay_s"], r, p) for p, r in zip(papers, results)]
 
 
 def rows_text(title: str, key_name: str, rows: list[Row]) -> str:
@@ -81,6 +106,6 @@ def rows_text(title: str, key_name: str, rows: list[Row]) -> str:
              f" | {'paper h0':>8} {'V0':>6} | {'dh0':>6} {'dV0':>6}")]
     for r in rows:
         lines.append(f"{r.key:8g} {r.h0_ft:7.1f} {r.V0_kn:7.2f} {r.status:<11} {r.max_interval_error:5.2f}"
-                     f" {r.mesh_nodes:4d} {r.tf_s:6.1f} | {r.paper_h0_ft:8.1f} {r.paper_V0_kn:6.1f} |"
+                     f" {r.mesh:>4} {r.tf_s:6.1f} | {r.paper_h0_ft:8.1f} {r.paper_V0_kn:6.1f} |"
                      f" {100 * r.h0_rel:+5.1f}% {100 * r.V0_rel:+5.1f}%")
     return "\n".join(lines)

@@ -22,16 +22,20 @@ from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 
 @dataclass(frozen=True)
 class PointOptions:
-    """How hard to try. max_nodes caps refinement; exhaustive runs every rung and keeps the best verified."""
+    """How hard to try. Rungs: warm start, seeds, cold starts, coarse-to-fine; max_nodes caps refinement;
+    exhaustive runs every rung even after a verified answer and keeps the best verified."""
 
-    solver: SolverOptions = SolverOptions()
+    solver: SolverOptions = field(default_factory=SolverOptions)
     tolerance: tuple = tuple(DEFAULT_TOLERANCE)
     refine: bool = True
     max_nodes: int = 41
+    cluster_grading: float = 1.6  # node fractions (k/(n-1))**1.6 when a uniform mesh fails verification
     coarse_nodes: int = 11
+    coarse_first: bool = True  # the last rung: a coarse mesh solved first and interpolated up
     exhaustive: bool = False
     rho_guess: float = 4.0
-    tf_guesses_s: tuple = (6.0,)  # cold starts tried in turn (several: a multi-start against local minima)
+    tf_guesses_s: tuple = (4.0, 8.0, 16.0)  # flight times of the cold starts
+    multistart: bool = True  # run every cold start and keep the best verified (else stop at the first)
 
 
 @dataclass
@@ -60,7 +64,7 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
 
     build_s = 0.0
 
-    def attempt(struct: Structure, label: str, w0, lam_x=None, lam_g=None) -> _Candidate:
+    def attempt(struct: Structure, label: str, w0, lam_x=None, lam_g=None, eligible: bool = True) -> _Candidate:
         nonlocal best, build_s
         t0 = time.perf_counter()
         drv = driver_for(struct, options.solver)
@@ -74,14 +78,18 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
         if out.status == "converged":
             cand.verification = _verify(fns, drv.transcription, out.w, q, vehicle, options)
             record["max_interval_error"] = cand.verification.max_interval_error
-            if cand.verification.passed and (best is None or out.w[-1] < best.outcome.w[-1]):
+            record["worst"] = f"{cand.verification.worst_state}@{cand.verification.worst_interval}"
+            record["rho"] = float(out.w[-1])
+            if eligible and cand.verification.passed and (best is None or out.w[-1] < best.outcome.w[-1]):
                 best = cand
         attempts.append(record)
         tried.append(cand)
         return cand
 
+    multistarting = False
+
     def done() -> bool:
-        return best is not None and not options.exhaustive
+        return best is not None and not options.exhaustive and not multistarting
 
     # Rung 1: warm start from a neighbour (same structure: primal and dual).
     if warm is not None and warm.structure == structure:
@@ -96,19 +104,24 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
         dst = driver_for(structure, options.solver).transcription
         cand = attempt(structure, "seed", interpolate(src, seed.w, dst))
         _refine(cand, attempt, options, done)
-    # Rung 2: the paper's constant guess, for each guessed flight time.
-    for tf_guess in options.tf_guesses_s:
-        if done():
-            break
+    # Rung 2: the paper's constant guess, once per guessed flight time. Cold solves land on different local
+    # minima (short flights that land fast, long ones that fly on), so with multistart every guess is run and
+    # the best verified kept.
+    if not done():
+        multistarting = options.multistart
         tr = driver_for(structure, options.solver).transcription
-        cand = attempt(structure, "cold", constant_guess(tr, fns, vehicle, cond, options.rho_guess, tf_guess))
-        _refine(cand, attempt, options, done)
+        for tf_guess in options.tf_guesses_s or ((6.0,) if not tried else ()):
+            cand = attempt(structure, "cold", constant_guess(tr, fns, vehicle, cond, options.rho_guess, tf_guess))
+            _refine(cand, attempt, options, done)
+            if done():
+                break
+        multistarting = False
     # Rung 3: a coarse mesh first, interpolated up.
-    if not done() and structure.nodes > options.coarse_nodes:
+    if not done() and options.coarse_first and structure.nodes > options.coarse_nodes:
         coarse = dataclasses.replace(structure, nodes=options.coarse_nodes)
         tr_c = driver_for(coarse, options.solver).transcription
         c = attempt(coarse, "coarse", constant_guess(tr_c, fns, vehicle, cond, options.rho_guess,
-                                                     options.tf_guesses_s[0]))
+                                                     (*options.tf_guesses_s, 6.0)[0]), eligible=False)
         if c.outcome.status == "converged":
             tr = driver_for(structure, options.solver).transcription
             cand = attempt(structure, "coarse_to_fine", interpolate(tr_c, c.outcome.w, tr))
@@ -120,13 +133,18 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
 
 
 def _refine(cand: _Candidate, attempt, options: PointOptions, done) -> None:
-    """Converged but not verified: more nodes (2N-1, warm from the interpolated solution) up to max_nodes."""
+    """Converged but not verified: first the same nodes clustered toward the failure (where the power decays
+    with t_p = 0.2 s, far faster than the node spacing), then more nodes (2N-1), each warm from the
+    interpolated solution, up to max_nodes."""
     while (options.refine and cand.outcome.status == "converged" and not cand.verification.passed
            and not done()):
-        nodes = 2 * cand.structure.nodes - 1
-        if nodes > options.max_nodes:
+        s = cand.structure
+        if s.grading < options.cluster_grading:
+            finer = dataclasses.replace(s, grading=options.cluster_grading)
+        elif 2 * s.nodes - 1 <= options.max_nodes:
+            finer = dataclasses.replace(s, nodes=2 * s.nodes - 1)
+        else:
             return
-        finer = dataclasses.replace(cand.structure, nodes=nodes)
         src = driver_for(cand.structure, options.solver).transcription
         dst = driver_for(finer, options.solver).transcription
         cand = attempt(finer, "refine", interpolate(src, cand.outcome.w, dst))
