@@ -129,8 +129,10 @@ def cmd_fits_figure(args) -> int:
 
 
 def cmd_run(args) -> int:
-    """The main job: trim table (JSON and text) and the aerodynamic-fit figure under --out."""
+    """The main job: trim table, aerodynamic-fit figure and one verified boundary point, under --out."""
     from model.aero_figure import plot_fits
+    from model.ocp.problem import Conditions, Structure
+    from model.ocp.solve import solve_point
     from model.trim import trim_sweep
 
     out = Path(args.out)
@@ -141,7 +143,14 @@ def cmd_run(args) -> int:
     text = trim_table_text(points)
     (out / "trim.txt").write_text(text + "\n")
     print(text)
-    print(f"wrote {out / 'trim.json'}, {out / 'trim.txt'}, {plot_fits(out / 'aero_fits.png')}")
+    figure = plot_fits(out / "aero_fits.png")
+    # The paper's sensitivity case (Tables 2-4): OEI, 14,000 lb, kappa 40 deg, h_c 40 ft, 11 nodes.
+    point = solve_point(vehicle.with_weight(14000), Conditions(case="oei", kappa_deg=40, h_c_ft=40),
+                        Structure(nodes=11))
+    (out / "point.json").write_text(json.dumps(point.to_dict(), indent=2))
+    print()
+    print(point_text(point))
+    print(f"\nwrote {out / 'trim.json'}, {out / 'trim.txt'}, {figure}, {out / 'point.json'}")
     return 0
 
 
@@ -203,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/aero_fits.png")
     p.set_defaults(func=cmd_fits_figure)
 
-    p = sub.add_parser("run", help="the main job: trim table and fit figure into --out")
+    p = sub.add_parser("run", help="the main job: trim table, fit figure and a boundary point into --out")
     _common(p)
     p.add_argument("--weight", type=float)
     p.add_argument("--out", default="out")

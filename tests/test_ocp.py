@@ -139,3 +139,19 @@ def test_pilot_delay_holds_trim_controls(heavy):
     for control in (tr.C_T, tr.stick, tr.i_n_deg):
         assert np.allclose(control[held], control[0], atol=1e-9)
     assert tr.t_s[2] == pytest.approx(0.5)
+
+
+def test_paper_options_constant_nacelle_free_at_failure_and_rate_scale(heavy, solved):
+    # Constant optimized nacelle angle, free at failure: one angle for the whole flight, within [60, 95] deg.
+    const = solve_point(heavy, dataclasses.replace(COND, i_n0_deg=None), Structure(nodes=11, constant_nacelle=True),
+                        FAST)
+    assert const.converged
+    i_n = const.trajectory.i_n_deg
+    assert np.allclose(i_n, i_n[0], atol=1e-7) and 60 - 1e-6 <= i_n[0] <= 95 + 1e-6
+    # The paper: holding the nacelle enlarges the diagram relative to optimal nacelle control.
+    if const.status == "verified":
+        assert const.rho >= solved.rho - 1e-6
+    # Control rates ten times faster (the paper's study) can only help: a smaller or equal distance rho.
+    fast = solve_point(heavy, dataclasses.replace(COND, rate_scale=10.0), N11, FAST, warm=solved.warm)
+    assert fast.converged and fast.rho <= solved.rho + 1e-6
+    assert np.max(np.abs(np.diff(fast.trajectory.i_n_deg)) / np.diff(fast.trajectory.t_s)) <= 75.0 * (1 + 1e-6)
