@@ -154,6 +154,24 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """A sweep spec through the Dask graph into a resumable Zarr store."""
+    from model.params import parse_overrides
+    from pipeline.engine import connect
+    from pipeline.sweep import plan_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers: at least 1")
+    overrides = parse_overrides(args.set or [])
+    grid = plan_sweep(args.spec, args.store, overrides)  # spec and store checked before any cluster starts
+    with connect(args.scheduler, args.workers, args.dashboard_address) as client:
+        print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+        summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
+                            grid=grid, retry_failed=args.retry_failed)
+    print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.text())
+    return 1 if summary.counts.get("crashed") else 0
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     from model.paths import VEHICLE_CONFIG
 
@@ -204,6 +222,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--which", default="all", choices=["2", "3", "all"])
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_tables)
+
+    p = sub.add_parser("sweep", help="run a sweep spec (configs/sweeps/*.yaml) into a resumable Zarr store")
+    p.add_argument("spec", help="sweep specification (YAML)")
+    p.add_argument("--store", required=True, help="Zarr store of the results (created, or resumed)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded LocalCluster)")
+    p.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
+    p.add_argument("--force", action="store_true", help="recompute every point, even those stored and current")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="also re-solve stored points that converged unverified or failed (not only crashed ones)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    p.add_argument("--dashboard-address", default=":8787", help="dashboard of the embedded cluster (':0': any port)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("fit-aero", help="refit the GTRS tables and rewrite configs/aero_fits.json")
     p.set_defaults(func=cmd_fit_aero)

@@ -37,6 +37,13 @@ class PointOptions:
     tf_guesses_s: tuple = (4.0, 8.0, 16.0)  # flight times of the cold starts
     multistart: bool = True  # run every cold start and keep the best verified (else stop at the first)
 
+    def largest_mesh(self, structure: Structure) -> Structure:
+        """The finest mesh refinement can reach from `structure` (for sizing stored solutions)."""
+        nodes = structure.nodes
+        while self.refine and 2 * nodes - 1 <= self.max_nodes:
+            nodes = 2 * nodes - 1
+        return dataclasses.replace(structure, nodes=nodes)
+
 
 @dataclass
 class _Candidate:

@@ -8,11 +8,12 @@ the node between them. The inflow is an algebraic variable with eq. 21 as its re
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
-from model.dynamics import ModelFunctions
+from model.dynamics import ModelFunctions, model_functions
 from model.normalization import NU, NX, seconds_per_tau
 from model.ocp.problem import (
     POINT_PARAMS,
@@ -148,3 +149,11 @@ class HermiteSimpson:
     def node_times(self, w: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Node times in seconds after the failure."""
         return np.asarray(self.times_s(w, q)).ravel()
+
+
+@lru_cache(maxsize=64)
+def nlp_dimensions(structure: Structure) -> tuple[int, int, int]:
+    """(nodes in all phases, NLP variables, NLP constraints) of a structure, for sizing stored solutions."""
+    tr = HermiteSimpson(structure, model_functions())
+    return tr.M, tr.n_w, len(tr.lbg)
+

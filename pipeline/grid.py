@@ -1,0 +1,219 @@
+"""A validated sweep spec expanded into its grid: axes, variants, one job per point, chains along kappa."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from model.ocp.driver import SolverOptions
+from model.ocp.problem import Conditions, Structure
+from model.ocp.solve import PointOptions
+from model.params import ConfigError, Vehicle, load_vehicle
+from model.version import code_fingerprint
+from pipeline.spec import SpecError, SweepSpec, grid_size
+
+# Point dimensions in storage order; the variant dimension (perturbation or sample) is inserted before kappa.
+BASE_DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes")
+HASH_VERSION = 1  # bump when the meaning of a stored point changes without a code change in model/
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One parameter set of the sweep: nominal, one-at-a-time perturbation, or Monte Carlo sample."""
+
+    label: str
+    overrides: dict[str, float]
+    parameter: str = ""  # the perturbed parameter ('' for nominal and samples)
+    value: float = float("nan")
+
+
+@dataclass(frozen=True)
+class PointJob:
+    """Everything a worker needs to solve one point; small and picklable (the solver is never shipped)."""
+
+    index: tuple[int, ...]
+    vehicle: Vehicle
+    conditions: Conditions
+    structure: Structure
+    options: PointOptions
+    point_hash: int
+
+
+@dataclass(frozen=True)
+class TrimJob:
+    index: tuple[int, ...]  # (weight, variant)
+    vehicle: Vehicle
+    speeds_kn: tuple[float, ...]
+
+
+@dataclass
+class Chain:
+    """Points sharing every coordinate but kappa, in solve order: the start, then outward up, then down."""
+
+    start: tuple[int, ...]
+    up: list[tuple[int, ...]]
+    down: list[tuple[int, ...]]
+    root: tuple[int, ...] | None = None  # the variant-0 chain start it is seeded from (None for variant 0)
+
+
+@dataclass
+class Grid:
+    spec: SweepSpec
+    spec_path: Path
+    vehicle: Vehicle  # the sweep's base vehicle (file + spec overrides)
+    coords: dict[str, list]
+    variant_dim: str | None
+    variants: list[Variant]
+    jobs: dict[tuple[int, ...], PointJob]
+    chains: list[Chain]
+    trims: list[TrimJob]
+    h_c_ft: np.ndarray  # (case, weight)
+    largest: dict[int, Structure] = field(default_factory=dict)  # per nodes value: finest reachable mesh
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        return BASE_DIMS + ((self.variant_dim,) if self.variant_dim else ()) + ("kappa_deg",)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(self.coords[d]) for d in self.dims)
+
+
+def point_options(spec: SweepSpec) -> PointOptions:
+    s = spec.solver
+    return PointOptions(solver=SolverOptions(max_iter=s.max_iter, max_wall_time_s=s.max_wall_time_s),
+                        refine=s.refine, max_nodes=s.max_nodes, multistart=s.multistart, exhaustive=s.exhaustive,
+                        coarse_first=s.coarse_first, tf_guesses_s=tuple(s.tf_guesses_s))
+
+
+def variants(spec: SweepSpec, origin: str) -> tuple[str | None, list[Variant]]:
+    """The variant dimension's name and its members."""
+    if spec.perturbations:
+        out = [Variant("nominal", {})]
+        for name, values in spec.perturbations.items():
+            out += [Variant(f"{name}={v:g}", {name: v}, name, v) for v in values]
+        labels = [v.label for v in out]
+        if len(set(labels)) != len(labels):
+            raise SpecError(f"{origin}: perturbations: repeated value")
+        return "perturbation", out
+    if spec.monte_carlo:
+        mc = spec.monte_carlo
+        rng = np.random.default_rng(mc.seed)
+        draws = {name: _draw(mc.parameters[name], mc.samples, rng) for name in sorted(mc.parameters)}
+        return "sample", [Variant(f"sample {i}", {n: float(d[i]) for n, d in draws.items()})
+                          for i in range(mc.samples)]
+    return None, [Variant("nominal", {})]
+
+
+def _draw(d, n: int, rng: np.random.Generator) -> np.ndarray:
+    if d.distribution == "uniform":
+        return rng.uniform(d.low, d.high, n)
+    if d.distribution == "triangular":
+        return rng.triangular(d.low, d.mode, d.high, n)
+    lo = -np.inf if d.low is None else (d.low - d.mean) / d.std
+    hi = np.inf if d.high is None else (d.high - d.mean) / d.std
+    return stats.truncnorm.rvs(lo, hi, loc=d.mean, scale=d.std, size=n, random_state=rng)
+
+
+def point_hash(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions) -> int:
+    """64-bit content hash of everything that determines a point: parameters, coordinates, options, code."""
+    payload = json.dumps({
+        "v": HASH_VERSION,
+        "parameters": {k: float(vehicle.values[k]) for k in sorted(vehicle.values)},
+        "conditions": dataclasses.asdict(cond),
+        "structure": dataclasses.asdict(structure),
+        "options": repr(options),
+        "code": code_fingerprint(),
+    }, sort_keys=True)
+    return int.from_bytes(hashlib.sha256(payload.encode()).digest()[:8], "little") or 1  # 0 means 'none'
+
+
+def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str, float] | None = None) -> Grid:
+    """Expand and check the whole grid before anything runs (every vehicle variant is validated here)."""
+    spec_path = Path(spec_path)
+    origin = str(spec_path)
+    n = grid_size(spec)
+    if n > spec.max_points:
+        raise SpecError(f"{origin}: max_points: the grid has {n} points, more than max_points = {spec.max_points}")
+    vpath = spec.vehicle_path(spec_path)
+    try:
+        base = load_vehicle(vpath)
+        base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
+        base = base.with_overrides(extra_overrides or {}, origin="--set")
+    except ConfigError as exc:
+        raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
+
+    a = spec.axes
+    variant_dim, members = variants(spec, origin)
+    coords: dict[str, list] = {"case": list(a.case), "weight_lb": list(a.weight_lb), "omega_min": list(a.omega_min),
+                               "delay_s": list(a.delay_s), "nodes": list(a.nodes), "kappa_deg": a.kappas()}
+    if variant_dim:
+        coords[variant_dim] = [v.label for v in members] if variant_dim == "perturbation" else list(
+            range(len(members)))
+
+    h_c = np.empty((len(a.case), len(a.weight_lb)))
+    for (ic, case), (iw, weight) in itertools.product(enumerate(a.case), enumerate(a.weight_lb)):
+        try:
+            h_c[ic, iw] = spec.reference.h_c(case, weight)
+        except KeyError as exc:
+            raise SpecError(f"{origin}: reference.{exc.args[0]}: missing (one height per case and weight)") from None
+
+    vehicles: dict[tuple[int, int, int], Vehicle] = {}
+    for (iw, weight), (io, omega), (iv, var) in itertools.product(enumerate(a.weight_lb), enumerate(a.omega_min),
+                                                                   enumerate(members)):
+        where = (f"monte_carlo.parameters (sample {iv})" if variant_dim == "sample"
+                 else f"perturbations.{var.parameter}" if var.parameter else "axes")
+        try:
+            v = base.with_overrides({"weight_lb": weight, "Omega_bar_min": omega}, origin=f"{origin}: axes")
+            vehicles[iw, io, iv] = v.with_overrides(var.overrides, origin=f"{origin}: {where}")
+        except ConfigError as exc:
+            raise SpecError(str(exc)) from None
+
+    options = point_options(spec)
+    p = spec.problem
+    i_n0 = None if p.nacelle_at_failure_deg == "free" else float(p.nacelle_at_failure_deg)
+    kappas = coords["kappa_deg"]
+    jobs: dict[tuple[int, ...], PointJob] = {}
+    chains: list[Chain] = []
+    roots: dict[tuple[int, ...], tuple[int, ...]] = {}
+    largest: dict[int, Structure] = {}
+    start_k = int(np.argmin([abs(k - spec.continuation.start_kappa_deg) for k in kappas]))
+    for ic, iw, io, idl, inn, iv in itertools.product(*(range(len(coords[d])) for d in BASE_DIMS),
+                                                       range(len(members))):
+        case, weight, delay, nodes = a.case[ic], a.weight_lb[iw], a.delay_s[idl], a.nodes[inn]
+        vehicle = vehicles[iw, io, iv]
+        try:
+            structure = Structure(nodes=nodes, delay_nodes=p.delay_nodes if delay > 0 else 0,
+                                  constant_nacelle=p.constant_nacelle)
+        except ValueError as exc:
+            raise SpecError(f"{origin}: axes.nodes: {exc}") from None
+        largest[nodes] = options.largest_mesh(dataclasses.replace(structure, delay_nodes=p.delay_nodes))
+        head = (ic, iw, io, idl, inn) + ((iv,) if variant_dim else ())
+        for ik, kappa in enumerate(kappas):
+            try:
+                cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=float(h_c[ic, iw]),
+                                  V_c_kn=spec.reference.V_c_kn, delay_s=delay, rate_scale=p.rate_scale,
+                                  i_n0_deg=i_n0, tf_max_s=p.tf_max_s)
+            except ValueError as exc:
+                raise SpecError(f"{origin}: problem: {exc}") from None
+            jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, structure, options,
+                                          point_hash(vehicle, cond, structure, options))
+        chain = Chain(start=head + (start_k,), up=[head + (k,) for k in range(start_k + 1, len(kappas))],
+                      down=[head + (k,) for k in range(start_k - 1, -1, -1)])
+        key = (ic, iw, io, idl, inn)
+        if iv == 0:
+            roots[key] = chain.start
+        else:
+            chain.root = roots[key]
+        chains.append(chain)
+
+    trims = [TrimJob((iw, iv), vehicles[iw, 0, iv], tuple(spec.trim.speeds_kn))
+             for iw in range(len(a.weight_lb)) for iv in range(len(members))]
+    return Grid(spec, spec_path, base, coords, variant_dim, members, jobs, chains, trims, h_c, largest)

@@ -1,0 +1,313 @@
+"""Sweep specifications (configs/sweeps/*.yaml): the schema, loading, and validation down to one-line errors."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from model.params import VEHICLE_CONFIG, ConfigError
+
+CASES = ("oei", "aei")
+DEFAULT_MAX_POINTS = 20_000
+
+
+class SpecError(ConfigError):
+    """A sweep specification that cannot run; the message names the file and the key."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Range(_Strict):
+    """`count` values from `start` to `stop` inclusive (an alternative to a list)."""
+
+    start: Finite
+    stop: Finite
+    count: int = Field(ge=1)
+
+    def values(self) -> list[float]:
+        if self.count == 1:
+            return [float(self.start)]
+        step = (self.stop - self.start) / (self.count - 1)
+        return [float(self.start + i * step) for i in range(self.count)]
+
+
+def _float_list(v):
+    """Lists of numbers may be written with integers (`weight_lb: [14000]`): accept them as floats."""
+    if isinstance(v, list):
+        return [float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v]
+    return v
+
+
+class Axes(_Strict):
+    case: list[Literal["oei", "aei"]] = Field(min_length=1)
+    weight_lb: list[Finite] = Field(min_length=1)
+    kappa_deg: list[Finite] | Range
+    omega_min: list[Finite] = Field(min_length=1)
+    delay_s: list[Finite] = Field(default=[0.0], min_length=1)
+    nodes: list[int] = Field(default=[11], min_length=1)
+
+    _floats = field_validator("weight_lb", "omega_min", "delay_s", "kappa_deg", mode="before")(_float_list)
+
+    @field_validator("case", "weight_lb", "omega_min", "delay_s", "nodes")
+    @classmethod
+    def _distinct(cls, v):
+        if len(set(v)) != len(v):
+            raise ValueError("values must be distinct")
+        return v
+
+    @field_validator("kappa_deg")
+    @classmethod
+    def _kappa(cls, v):
+        values = v.values() if isinstance(v, Range) else v
+        if not values:
+            raise ValueError("empty axis")
+        if len(set(values)) != len(values):
+            raise ValueError("values must be distinct")
+        if any(not 0.0 <= k <= 90.0 for k in values):
+            raise ValueError("kappa must lie in [0, 90] deg")
+        return v
+
+    @field_validator("weight_lb")
+    @classmethod
+    def _weights(cls, v):
+        if any(w <= 0 for w in v):
+            raise ValueError("weights must be positive")
+        return v
+
+    @field_validator("omega_min")
+    @classmethod
+    def _omega(cls, v):
+        if any(not 0.0 < w < 1.0 for w in v):
+            raise ValueError("omega_min is a fraction of the nominal rotor speed, in (0, 1)")
+        return v
+
+    @field_validator("delay_s")
+    @classmethod
+    def _delay(cls, v):
+        if any(d < 0 for d in v):
+            raise ValueError("delays must be >= 0")
+        return v
+
+    @field_validator("nodes")
+    @classmethod
+    def _nodes(cls, v):
+        if any(n < 3 for n in v):
+            raise ValueError("at least 3 nodes")
+        return v
+
+    def kappas(self) -> list[float]:
+        return self.kappa_deg.values() if isinstance(self.kappa_deg, Range) else list(self.kappa_deg)
+
+
+HeightByWeight = dict[float, Finite]
+
+
+class Reference(_Strict):
+    """The reference point (V_c, h_c) of eq. 41. h_c: one height, one per case, or one per case and weight."""
+
+    V_c_kn: Finite = 0.0
+    h_c_ft: Finite | dict[Literal["oei", "aei"], Finite | HeightByWeight] = 40.0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _ints(cls, data):
+        if isinstance(data, dict):
+            data = dict(data)
+            for key in ("V_c_kn", "h_c_ft"):
+                if isinstance(data.get(key), int) and not isinstance(data.get(key), bool):
+                    data[key] = float(data[key])
+            h = data.get("h_c_ft")
+            if isinstance(h, dict):
+                data["h_c_ft"] = {c: (float(x) if isinstance(x, int) else
+                                      {float(w): float(y) if isinstance(y, int) else y for w, y in x.items()}
+                                      if isinstance(x, dict) else x) for c, x in h.items()}
+        return data
+
+    def h_c(self, case: str, weight_lb: float) -> float:
+        """h_c for one case and weight; raises KeyError naming what is missing."""
+        h = self.h_c_ft
+        if isinstance(h, float):
+            return h
+        if case not in h:
+            raise KeyError(f"h_c_ft.{case}")
+        per_case = h[case]
+        if isinstance(per_case, float):
+            return per_case
+        if weight_lb not in per_case:
+            raise KeyError(f"h_c_ft.{case}.{weight_lb:g}")
+        return per_case[weight_lb]
+
+
+class Distribution(_Strict):
+    """One uncertain parameter of a Monte Carlo sweep. normal: mean, std (truncated to [low, high] if given);
+    uniform: low, high; triangular: low, mode, high."""
+
+    distribution: Literal["normal", "uniform", "triangular"]
+    mean: Finite | None = None
+    std: Finite | None = None
+    mode: Finite | None = None
+    low: Finite | None = None
+    high: Finite | None = None
+
+    _floats = field_validator("mean", "std", "mode", "low", "high", mode="before")(
+        lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+
+    @model_validator(mode="after")
+    def _complete(self):
+        need = {"normal": ("mean", "std"), "uniform": ("low", "high"), "triangular": ("low", "mode", "high")}
+        for name in need[self.distribution]:
+            if getattr(self, name) is None:
+                raise ValueError(f"{self.distribution} needs '{name}'")
+        if self.distribution == "normal" and self.std <= 0:
+            raise ValueError("std must be > 0")
+        if self.low is not None and self.high is not None and not self.low < self.high:
+            raise ValueError("low must be < high")
+        if self.distribution == "triangular" and not self.low <= self.mode <= self.high:
+            raise ValueError("mode must lie in [low, high]")
+        if (self.distribution == "normal" and self.low is not None and self.high is not None
+                and not self.low <= self.mean <= self.high):
+            raise ValueError("mean must lie in [low, high]")
+        return self
+
+
+class MonteCarlo(_Strict):
+    samples: int = Field(ge=1)
+    seed: int = 0
+    parameters: dict[str, Distribution] = Field(min_length=1)
+
+
+class Problem(_Strict):
+    """Options of the boundary-point problem shared by every point of the sweep."""
+
+    delay_nodes: int = Field(default=4, ge=2)
+    nacelle_at_failure_deg: Finite | Literal["free"] = 90.0
+    constant_nacelle: bool = False
+    rate_scale: Finite = Field(default=1.0, gt=0)
+    tf_max_s: Finite = Field(default=30.0, gt=1.0)
+
+    _floats = field_validator("nacelle_at_failure_deg", "rate_scale", "tf_max_s", mode="before")(
+        lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+
+
+class Solver(_Strict):
+    """How hard each point is tried (model.ocp.solve.PointOptions and the IPOPT caps)."""
+
+    refine: bool = True
+    max_nodes: int = Field(default=41, ge=3, le=81)
+    multistart: bool = True
+    exhaustive: bool = False
+    coarse_first: bool = True
+    tf_guesses_s: list[Finite] = Field(default=[4.0, 8.0, 16.0], min_length=1)
+    max_iter: int = Field(default=500, ge=1)
+    max_wall_time_s: Finite = Field(default=60.0, gt=0)
+
+    _floats = field_validator("tf_guesses_s", "max_wall_time_s", mode="before")(
+        lambda v: _float_list(v) if isinstance(v, list) else (float(v) if isinstance(v, int) else v))
+
+
+class Continuation(_Strict):
+    """Where each chain along kappa starts (the nearest kappa of the axis); it then runs outward both ways."""
+
+    start_kappa_deg: Finite = Field(default=40.0, ge=0.0, le=90.0)
+
+    _floats = field_validator("start_kappa_deg", mode="before")(
+        lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+
+
+class Trim(_Strict):
+    speeds_kn: list[Finite] = Field(default=[0.0, 20.0, 40.0, 60.0], min_length=1)
+
+    _floats = field_validator("speeds_kn", mode="before")(_float_list)
+
+
+class SweepSpec(_Strict):
+    name: str = Field(min_length=1)
+    description: str = ""
+    vehicle: str | None = None  # path of the vehicle file, relative to the spec file; default configs/xv15.yaml
+    overrides: dict[str, Finite] = Field(default_factory=dict)
+    axes: Axes
+    reference: Reference = Reference()
+    perturbations: dict[str, list[Finite]] | None = None
+    monte_carlo: MonteCarlo | None = None
+    problem: Problem = Problem()
+    solver: Solver = Solver()
+    continuation: Continuation = Continuation()
+    trim: Trim = Trim()
+    max_points: int = Field(default=DEFAULT_MAX_POINTS, ge=1)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _ints(cls, data):
+        if isinstance(data, dict):
+            data = dict(data)
+            for key in ("overrides", "perturbations"):
+                if isinstance(data.get(key), dict):
+                    data[key] = {k: _float_list(v) if isinstance(v, list) else
+                                 (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+                                 for k, v in data[key].items()}
+        return data
+
+    @model_validator(mode="after")
+    def _variants(self):
+        if self.perturbations is not None and self.monte_carlo is not None:
+            raise ValueError("perturbations and monte_carlo: choose one per sweep")
+        for name, values in (self.perturbations or {}).items():
+            if not values:
+                raise ValueError(f"perturbations.{name}: empty axis")
+        return self
+
+    def vehicle_path(self, spec_path: Path) -> Path:
+        return VEHICLE_CONFIG if self.vehicle is None else (spec_path.parent / self.vehicle).resolve()
+
+
+def load_spec(path: Path | str) -> SweepSpec:
+    """Read and validate a sweep file; every problem raises SpecError with the file and the offending key."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise SpecError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise SpecError(f"{path}: is a directory, expected a sweep file") from None
+    except yaml.YAMLError as exc:
+        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(raw, dict):
+        raise SpecError(f"{path}: expected a mapping of sweep settings")
+    try:
+        spec = SweepSpec.model_validate(raw)
+    except ValidationError as exc:
+        # In a union (a list or a range) pydantic reports every branch; the branch that matched the input's
+        # type fails on a value, which is the message worth showing.
+        err = min(exc.errors(), key=lambda e: (e["type"].endswith("_type"), -len(e["loc"])))
+        where = ".".join(str(x) for x in err["loc"] if not _is_type_tag(x)) or "spec"
+        message = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            message = "unknown key"
+        raise SpecError(f"{path}: {where}: {message}") from None
+    return spec
+
+
+def _is_type_tag(loc) -> bool:
+    # pydantic puts the union member tried ('list[...]', 'Range', 'float') into the error location.
+    return isinstance(loc, str) and ("[" in loc or loc in _TYPE_TAGS)
+
+
+_TYPE_TAGS = {"Range", "Distribution", "float", "int", "str", "bool", "list", "dict", "constrained-float"}
+
+
+def grid_size(spec: SweepSpec) -> int:
+    """Points of the grid (cases x weights x omega_min x delays x nodes x variants x kappas)."""
+    a = spec.axes
+    variants = (1 + sum(len(v) for v in spec.perturbations.values()) if spec.perturbations
+                else spec.monte_carlo.samples if spec.monte_carlo else 1)
+    return math.prod((len(a.case), len(a.weight_lb), len(a.omega_min), len(a.delay_s), len(a.nodes), variants,
+                      len(a.kappas())))

@@ -1,0 +1,294 @@
+"""The sweep's Zarr (v3) store: the xarray layout, creation, compatibility, point-by-point writes, read-back.
+
+One store per sweep. The client process is its only writer, so no chunk ever has two writers; each chain
+(every coordinate but kappa) is one chunk per variable. Plain `xarray.open_zarr(path)` reads it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+import zarr
+
+from model.ocp.problem import Structure
+from model.ocp.result import STATUSES, WarmStart
+from model.ocp.transcription import nlp_dimensions
+from pipeline.grid import Grid
+from pipeline.spec import SpecError
+
+# Status codes: 0 (the fill) is not_run; the rest follow the solver's vocabulary.
+FLAGS = ("not_run",) + tuple(s for s in STATUSES if s != "not_run")
+CODE = {name: i for i, name in enumerate(FLAGS)}
+TRIM_FLAGS = ("not_run", "trimmed", "out_of_limits", "not_converged", "crashed")
+TRIM_CODE = {name: i for i, name in enumerate(TRIM_FLAGS)}
+
+# name: (units, long_name, dtype)
+SCALARS = {
+    "h0_ft": ("ft", "height at engine failure on the H-V boundary", "f8"),
+    "V0_kn": ("kn", "speed at engine failure on the H-V boundary", "f8"),
+    "rho": ("1", "distance along the ray from the reference point, normalized (eq. 41)", "f8"),
+    "tf_s": ("s", "flight time from failure to touchdown", "f8"),
+    "tf_at_bound": ("1", "1 where the free final time sits on a bound (t_f then carries no meaning)", "i1"),
+    "iterations": ("1", "IPOPT iterations, all attempts", "i4"),
+    "solve_s": ("s", "wall time of the solves and verifications, excluding solver builds", "f8"),
+    "build_s": ("s", "wall time spent building solvers in this task (once per structure and worker)", "f8"),
+    "max_interval_error": ("1", "worst per-interval integration error over tolerance (pass: <= 1)", "f8"),
+    "integrator_error": ("1", "integrator self-check error over tolerance", "f8"),
+    "max_violation": ("1", "largest constraint violation of the NLP solution", "f8"),
+    "replay_departure_s": ("s", "time at which the open-loop replay leaves the tolerance band (NaN: never)", "f8"),
+    "mesh_nodes": ("1", "free-phase nodes of the mesh that passed", "i4"),
+    "mesh_delay_nodes": ("1", "pilot-delay nodes of the mesh that passed", "i4"),
+    "mesh_grading": ("1", "node clustering exponent of the mesh that passed (1: equally spaced)", "f8"),
+    "point_hash": ("1", "content hash of everything that determines the point (0: none)", "u8"),
+    "finished_unix_s": ("s", "when the point was written (seconds since 1970-01-01 UTC)", "f8"),
+}
+STRINGS = {
+    "ipopt_status": "IPOPT's return status of the chosen attempt",
+    "message": "why a point crashed, if it did",
+    "worker": "the worker process that solved the point",
+}
+TRAJECTORY = {
+    "t_s": ("s", "time after the failure"),
+    "w_ft_s": ("ft/s", "body-axis normal velocity"),
+    "u_ft_s": ("ft/s", "body-axis longitudinal velocity"),
+    "theta_deg": ("degree", "pitch attitude"),
+    "q_deg_s": ("degree/s", "pitch rate"),
+    "Omega_bar": ("1", "rotor speed over nominal"),
+    "h_ft": ("ft", "height"),
+    "x_ft": ("ft", "horizontal distance"),
+    "C_T": ("1", "thrust coefficient"),
+    "stick": ("1", "longitudinal stick, normalized"),
+    "i_n_deg": ("degree", "nacelle angle"),
+    "inflow_bar": ("1", "normalized induced inflow"),
+    "power_required_hp": ("hp", "power required"),
+    "power_available_hp": ("hp", "power available (eq. 17)"),
+    "thrust_total_lb": ("lbf", "total rotor thrust"),
+}
+WARM = {"warm_w": "nlp_w", "warm_lam_x": "nlp_w", "warm_lam_g": "nlp_g"}
+TRIM_VARS = {
+    "theta_deg": ("degree", "trim pitch attitude"),
+    "thrust_total_lb": ("lbf", "trim total thrust"),
+    "stick": ("1", "trim stick"),
+    "delta_e_deg": ("degree", "trim elevator"),
+    "power_required_hp": ("hp", "trim power required"),
+}
+UNITS = {"weight_lb": "lbf", "omega_min": "1", "delay_s": "s", "nodes": "1", "kappa_deg": "degree",
+         "trim_speed_kn": "kn"}
+LONG = {"case": "engine failure case (oei: one engine inoperative, aei: all engines inoperative)",
+        "weight_lb": "gross weight", "omega_min": "minimum rotor speed over nominal", "delay_s": "pilot delay",
+        "nodes": "requested free-phase nodes", "kappa_deg": "ray angle from the reference point (eq. 41)",
+        "perturbation": "one-at-a-time parameter perturbation", "sample": "Monte Carlo sample",
+        "node": "collocation node", "trim_speed_kn": "trim ground speed"}
+
+
+def versions() -> dict[str, str]:
+    out = {}
+    for dist in ("tiltrotor-hv", "casadi", "numpy", "scipy", "dask", "distributed", "xarray", "zarr"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "unknown"
+    return out
+
+
+def _sizes(grid: Grid) -> tuple[int, int, int]:
+    dims = [nlp_dimensions(s) for s in grid.largest.values()]
+    return tuple(max(d[i] for d in dims) for i in range(3))
+
+
+def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
+    """The empty dataset (everything not run) and its Zarr encoding."""
+    dims, shape = grid.dims, grid.shape
+    n_node, n_w, n_g = _sizes(grid)
+    coords: dict = {d: (d, np.array(grid.coords[d], dtype=object if d in ("case", "perturbation") else None),
+                        _attrs(d)) for d in dims}
+    if grid.variant_dim == "perturbation":
+        coords["perturbation_parameter"] = ("perturbation", np.array([v.parameter or "none" for v in grid.variants],
+                                                                      dtype=object), {"long_name": "perturbed parameter"})
+        coords["perturbation_value"] = ("perturbation", np.array([v.value for v in grid.variants]),
+                                        {"long_name": "value of the perturbed parameter"})
+    coords["node"] = ("node", np.arange(n_node), {"long_name": LONG["node"]})
+    speeds = list(grid.spec.trim.speeds_kn)
+    coords["trim_speed_kn"] = ("trim_speed_kn", np.array(speeds), _attrs("trim_speed_kn"))
+    data: dict = {}
+    enc: dict = {}
+    chunk = tuple(1 for _ in dims[:-1]) + (shape[-1],)
+    for name, (units, long_name, dtype) in SCALARS.items():
+        fill = np.nan if dtype == "f8" else 0
+        data[name] = (dims, np.full(shape, fill, dtype=dtype), {"units": units, "long_name": long_name})
+        enc[name] = {"chunks": chunk}
+    data["status"] = (dims, np.zeros(shape, np.int8), {
+        "long_name": "outcome of the point", "flag_values": np.arange(len(FLAGS), dtype=np.int8),
+        "flag_meanings": " ".join(FLAGS), "comment": "0 (the fill value) means not run"})
+    enc["status"] = {"chunks": chunk, "fill_value": 0}
+    for name, long_name in STRINGS.items():
+        data[name] = (dims, np.full(shape, "", dtype=object), {"long_name": long_name})
+        enc[name] = {"chunks": chunk}
+    for name, (units, long_name) in TRAJECTORY.items():
+        data[name] = (dims + ("node",), np.full(shape + (n_node,), np.nan), {"units": units, "long_name": long_name})
+        enc[name] = {"chunks": chunk + (n_node,)}
+    for name, dim in WARM.items():
+        n = n_w if dim == "nlp_w" else n_g
+        data[name] = (dims + (dim,), np.full(shape + (n,), np.nan),
+                      {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
+        enc[name] = {"chunks": chunk + (n,)}
+    data["h_c_ft"] = (("case", "weight_lb"), grid.h_c_ft, {"units": "ft", "long_name": "reference height h_c"})
+    tdims = ("weight_lb",) + ((grid.variant_dim,) if grid.variant_dim else ()) + ("trim_speed_kn",)
+    tshape = tuple(len(coords[d][1]) for d in tdims)
+    for name, (units, long_name) in TRIM_VARS.items():
+        data[f"trim_{name}"] = (tdims, np.full(tshape, np.nan), {"units": units, "long_name": long_name})
+    data["trim_status"] = (tdims, np.zeros(tshape, np.int8), {
+        "long_name": "outcome of the trim", "flag_values": np.arange(len(TRIM_FLAGS), dtype=np.int8),
+        "flag_meanings": " ".join(TRIM_FLAGS)})
+    enc["trim_status"] = {"fill_value": 0}
+    if grid.variant_dim == "sample":
+        for name in sorted(grid.variants[0].overrides):
+            data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
+                                      {"long_name": f"Monte Carlo value of {name}"})
+    return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+def _attrs(dim: str) -> dict:
+    out = {"long_name": LONG.get(dim, dim)}
+    if dim in UNITS:
+        out["units"] = UNITS[dim]
+    return out
+
+
+def store_attrs(grid: Grid, fingerprint: str, sweep_hash: str) -> dict:
+    return {
+        "title": f"H-V boundary points: {grid.spec.name}",
+        "Conventions": "CF-1.10",
+        "description": grid.spec.description,
+        "spec_file": str(grid.spec_path),
+        "spec": json.dumps(grid.spec.model_dump(mode="json"), sort_keys=True),
+        "vehicle_file": grid.vehicle.path,
+        "vehicle": json.dumps(dict(grid.vehicle.values), sort_keys=True),
+        "vehicle_sources": json.dumps(dict(grid.vehicle.sources), sort_keys=True),
+        "code_fingerprint": fingerprint,
+        "sweep_hash": sweep_hash,
+        "versions": json.dumps(versions(), sort_keys=True),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "runs": "[]",
+    }
+
+
+def prepare(path: Path, grid: Grid, attrs: dict) -> bool:
+    """Create the store, or check an existing one holds this grid. True if it was created."""
+    if path.exists():
+        check_compatible(path, grid)
+        return False
+    ds, enc = skeleton(grid, attrs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
+        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=True)
+    return True
+
+
+def check_compatible(path: Path, grid: Grid) -> None:
+    try:
+        old = xr.open_zarr(path)
+    except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
+        raise SpecError(f"{path}: exists but is not a sweep store ({type(exc).__name__}); use another --store") from None
+    fresh, _ = skeleton(grid, {})
+    for dim in (*grid.dims, "node", "nlp_w", "nlp_g", "trim_speed_kn"):
+        a = old.sizes.get(dim)
+        if a != fresh.sizes.get(dim) or (dim in grid.coords and list(old[dim].values) != list(grid.coords[dim])):
+            raise SpecError(f"{path}: holds a different grid ({dim} differs from the spec); use another --store")
+    if set(old.sizes) != set(fresh.sizes):
+        raise SpecError(f"{path}: holds a different grid (dimensions differ); use another --store")
+
+
+@dataclass
+class StoredState:
+    point_hash: np.ndarray
+    status: np.ndarray  # codes
+
+
+def read_state(path: Path) -> StoredState:
+    g = zarr.open_group(path, mode="r")
+    return StoredState(np.asarray(g["point_hash"][...]), np.asarray(g["status"][...]))
+
+
+def read_warm(path: Path, index: tuple[int, ...], constant_nacelle: bool) -> WarmStart | None:
+    """The stored solution of a point as a warm start for its neighbour (None if it has none)."""
+    g = zarr.open_group(path, mode="r")
+    nodes = int(g["mesh_nodes"][index])
+    if nodes < 3:
+        return None
+    structure = Structure(nodes=nodes, delay_nodes=int(g["mesh_delay_nodes"][index]),
+                          grading=float(g["mesh_grading"][index]), constant_nacelle=constant_nacelle)
+    _, n_w, n_g = nlp_dimensions(structure)
+    w = np.asarray(g["warm_w"][index][:n_w])
+    if not np.all(np.isfinite(w)):
+        return None
+    return WarmStart(structure, w, np.asarray(g["warm_lam_x"][index][:n_w]), np.asarray(g["warm_lam_g"][index][:n_g]))
+
+
+class StoreWriter:
+    """Writes results into the store as they arrive (the client is the only writer)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.group = zarr.open_group(path, mode="r+")
+        self._arrays = {name: self.group[name] for name in self.group.array_keys()}
+        self.n_node = self._arrays["t_s"].shape[-1]
+        # Trims have a variant dimension only when the sweep has one.
+        self._trim_has_variant = len(self._arrays["trim_status"].shape) == 3
+
+    def write_point(self, out) -> None:
+        a, idx, r = self._arrays, out.index, out.result
+        for name in SCALARS:
+            if name in ("point_hash", "finished_unix_s"):
+                continue
+            value = getattr(r, name, None) if not name.startswith("mesh_") else r.mesh.get(name[5:])
+            a[name][idx] = _scalar(value, SCALARS[name][2])
+        a["point_hash"][idx] = np.uint64(out.point_hash)
+        a["finished_unix_s"][idx] = time.time()
+        a["status"][idx] = CODE[r.status]
+        a["ipopt_status"][idx] = r.ipopt_status or ""
+        a["message"][idx] = out.message or ""
+        a["worker"][idx] = out.worker
+        traj = r.trajectory
+        for name in TRAJECTORY:
+            row = np.full(self.n_node, np.nan)
+            if traj is not None:
+                values = np.asarray(getattr(traj, name), float)
+                row[:values.size] = values
+            a[name][idx] = row
+        for name in WARM:
+            row = np.full(a[name].shape[-1], np.nan)
+            if r.warm is not None:
+                values = {"warm_w": r.warm.w, "warm_lam_x": r.warm.lam_x, "warm_lam_g": r.warm.lam_g}[name]
+                row[:values.size] = values
+            a[name][idx] = row
+
+    def write_trim(self, out) -> None:
+        a = self._arrays
+        idx = out.index if self._trim_has_variant else out.index[:1]
+        for name in TRIM_VARS:
+            a[f"trim_{name}"][idx] = [getattr(p, name) for p in out.points] if out.points else np.nan
+        a["trim_status"][idx] = ([TRIM_CODE.get(p.status, TRIM_CODE["not_converged"]) for p in out.points]
+                                 if out.points else TRIM_CODE["crashed"])
+
+    def finish(self, run: dict, attrs: dict) -> None:
+        """Record the run, refresh the provenance attributes, consolidate the metadata."""
+        runs = json.loads(self.group.attrs.get("runs", "[]"))
+        runs.append(run)
+        self.group.attrs.update({k: v for k, v in attrs.items() if k != "created"} | {"runs": json.dumps(runs)})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
+            zarr.consolidate_metadata(self.path)
+
+
+def _scalar(value, dtype: str):
+    if dtype == "f8":
+        return np.nan if value is None else float(value)
+    return 0 if value is None else int(value)

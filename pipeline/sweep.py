@@ -1,0 +1,234 @@
+"""The sweep: continuation chains along kappa as dask.distributed futures, results written as they complete.
+
+Each chain (every coordinate but kappa) starts at the kappa nearest `continuation.start_kappa_deg` and runs
+outward both ways, each point warm-started from its neighbour; a chain of a perturbed or sampled parameter
+set starts from the nominal chain's first point. Points already in the store with the same content hash
+and a verified status are reused (and still seed their neighbours); everything else is solved.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+import uuid
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from distributed import Client, as_completed
+
+from model.ocp.result import PointResult
+from model.version import code_fingerprint
+from pipeline.engine import worker_threads
+from pipeline.grid import Grid, build_grid
+from pipeline.spec import load_spec
+from pipeline.store import (
+    CODE,
+    FLAGS,
+    StoreWriter,
+    check_compatible,
+    prepare,
+    read_state,
+    read_warm,
+    store_attrs,
+)
+from pipeline.tasks import PointOutput, solve_task, trim_task
+
+
+@dataclass
+class SweepSummary:
+    """What a run did. counts: statuses over the whole store after the run; computed: of this run's solves."""
+
+    store: str
+    points: int
+    reused: int
+    computed: int
+    counts: dict[str, int]
+    computed_counts: dict[str, int]
+    trims: int
+    wall_s: float
+    solve_s: float
+    build_s: float
+    workers: int
+    parallel_efficiency: float  # summed solve time / (wall time x worker threads)
+    dashboard: str = ""
+    created_store: bool = False
+    failures: list[dict] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def text(self) -> str:
+        counts = ", ".join(f"{k} {v}" for k, v in self.counts.items() if v)
+        return (f"{self.store}: {self.points} points; computed {self.computed}, reused {self.reused}; "
+                f"trims {self.trims}\n  status: {counts}\n"
+                f"  wall {self.wall_s:.1f} s, summed solve {self.solve_s:.1f} s (+ solver builds {self.build_s:.1f} s)"
+                f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %")
+
+
+class Progress:
+    """Points done, failures and rate on one line (redrawn on a terminal, a line per ~5 % otherwise)."""
+
+    def __init__(self, total: int, stream=None, enabled: bool = True):
+        self.total, self.done, self.failed = total, 0, 0
+        self.stream = stream or sys.stderr
+        self.enabled = enabled and total > 0
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.t0 = time.perf_counter()
+        self._every = max(1, total // 20)
+
+    def update(self, status: str) -> None:
+        self.done += 1
+        self.failed += status != "verified"
+        if not self.enabled or (not self.tty and self.done % self._every and self.done != self.total):
+            return
+        elapsed = time.perf_counter() - self.t0
+        rate = 60.0 * self.done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / (rate / 60.0) if rate > 0 else float("nan")
+        width = 30
+        bar = "#" * int(width * self.done / self.total)
+        line = (f"[{bar:<{width}}] {self.done}/{self.total} points, {self.failed} not verified, "
+                f"{rate:.1f} points/min, eta {eta:.0f} s")
+        self.stream.write(("\r" + line) if self.tty else line + "\n")
+        if self.tty and self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def sweep_hash(grid: Grid) -> str:
+    payload = json.dumps({"spec": grid.spec.model_dump(mode="json"), "vehicle": dict(grid.vehicle.values),
+                          "code": code_fingerprint()}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[str, float] | None = None) -> Grid:
+    """Validate the spec and, if the store exists, that it holds the same grid; touches nothing."""
+    spec_path, store_path = Path(spec_path), Path(store_path)
+    grid = build_grid(load_spec(spec_path), spec_path, overrides)
+    if store_path.exists():
+        check_compatible(store_path, grid)
+    return grid
+
+
+# Outcomes that say nothing about the point itself: always solved again.
+RETRY = frozenset(CODE[s] for s in ("not_run", "crashed", "time_limit"))
+
+
+def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, force: bool = False,
+              overrides: dict[str, float] | None = None, progress: bool = True, stream=None,
+              grid: Grid | None = None, retry_failed: bool = False) -> SweepSummary:
+    """Validate the spec, create or reopen the store, solve what is missing, failed or stale."""
+    start = time.perf_counter()
+    store_path = Path(store_path)
+    grid = grid or plan_sweep(spec_path, store_path, overrides)  # every spec error surfaces here
+    attrs = store_attrs(grid, code_fingerprint(), sweep_hash(grid))
+    created = prepare(store_path, grid, attrs)
+    state = read_state(store_path)
+    writer = StoreWriter(store_path)
+    run_id = uuid.uuid4().hex[:8]
+
+    reusable = {idx for idx, job in grid.jobs.items()
+                if not force and state.point_hash[idx] == np.uint64(job.point_hash)
+                and state.status[idx] not in RETRY
+                and not (retry_failed and state.status[idx] != CODE["verified"])}
+    todo = len(grid.jobs) - len(reusable)
+    bar = Progress(todo, stream, progress)
+
+    futures: dict = {}  # future -> point index (or ('trim', index))
+    handles: dict = {}  # point index -> future of its solve, or ('stored', index) for reused points
+    constant_nacelle = grid.spec.problem.constant_nacelle
+
+    def upstream_of(prev):
+        if prev is None:
+            return None
+        h = handles[prev]
+        if isinstance(h, tuple):  # a reused neighbour seeds from its stored solution
+            return read_warm(store_path, h[1], constant_nacelle)
+        return h
+
+    def submit(idx, prev):
+        if idx in reusable:
+            handles[idx] = ("stored", idx)
+            return
+        job = grid.jobs[idx]
+        fut = client.submit(solve_task, job, upstream_of(prev), key=f"hv-point-{run_id}-{'-'.join(map(str, idx))}",
+                            pure=False)
+        handles[idx] = fut
+        futures[fut] = idx
+
+    previous: dict = {}
+    for chain in sorted(grid.chains, key=lambda c: c.root is not None):  # nominal chains first: others seed from them
+        submit(chain.start, chain.root)
+        previous[chain.start] = chain.root
+        for branch in (chain.up, chain.down):
+            prev = chain.start
+            for idx in branch:
+                submit(idx, prev)
+                previous[idx] = prev
+                prev = idx
+    for trim in grid.trims:
+        fut = client.submit(trim_task, trim, key=f"hv-trim-{run_id}-{'-'.join(map(str, trim.index))}", pure=False)
+        futures[fut] = ("trim", trim.index)
+
+    computed: Counter = Counter()
+    solve_s = build_s = 0.0
+    failures: list[dict] = []
+    trims_done = 0
+    crashed_futures: set = set()
+    queue = as_completed(list(futures))
+    for fut in queue:
+        idx = futures.pop(fut)
+        if isinstance(idx, tuple) and idx and idx[0] == "trim":
+            if fut.status == "finished":
+                writer.write_trim(fut.result())
+                trims_done += 1
+            continue
+        if fut.status == "finished":
+            out = fut.result()
+        else:  # the task's process died (tasks themselves never raise): a crash, or collateral of an upstream one
+            prev = previous.get(idx)
+            upstream = handles.get(prev) if prev is not None else None
+            if upstream is not None and not isinstance(upstream, tuple) and upstream in crashed_futures:
+                retry = client.submit(solve_task, grid.jobs[idx], None, pure=False,
+                                      key=f"hv-point-{run_id}-retry-{'-'.join(map(str, idx))}")
+                handles[idx] = retry
+                futures[retry] = idx
+                queue.add(retry)
+                continue
+            crashed_futures.add(fut)
+            message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
+            out = PointOutput(idx, grid.jobs[idx].point_hash, PointResult(status="crashed"), None, "", message)
+        writer.write_point(out)
+        r = out.result
+        computed[r.status] += 1
+        solve_s += r.solve_s
+        build_s += r.build_s
+        if r.status != "verified":
+            failures.append({"index": list(idx), "status": r.status, "message": out.message,
+                             **{d: _coord(grid, d, i) for d, i in zip(grid.dims, idx)}})
+        bar.update(r.status)
+        fut.release()
+
+    wall = time.perf_counter() - start
+    threads = worker_threads(client)
+    final = read_state(store_path).status
+    counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
+    summary = SweepSummary(
+        store=str(store_path), points=len(grid.jobs), reused=len(reusable), computed=sum(computed.values()),
+        counts=counts, computed_counts=dict(computed), trims=trims_done, wall_s=wall, solve_s=solve_s,
+        build_s=build_s, workers=threads,
+        parallel_efficiency=solve_s / (wall * threads) if wall > 0 and solve_s > 0 else 0.0,
+        dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created, failures=failures)
+    run = {"id": run_id, "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "force": force,
+           **{k: getattr(summary, k) for k in ("points", "reused", "computed", "wall_s", "solve_s", "workers")},
+           "counts": counts}
+    writer.finish(run, attrs)
+    return summary
+
+
+def _coord(grid: Grid, dim: str, i: int):
+    value = grid.coords[dim][i]
+    return value.item() if isinstance(value, np.generic) else value
