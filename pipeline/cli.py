@@ -129,29 +129,33 @@ def cmd_fits_figure(args) -> int:
 
 
 def cmd_run(args) -> int:
-    """The main job: trim table, aerodynamic-fit figure and one verified boundary point, under --out."""
+    """The main job: trim table, aerodynamic-fit figure, and the quick sweep into a Zarr store, under --out."""
     from model.aero_figure import plot_fits
-    from model.ocp.problem import Conditions, Structure
-    from model.ocp.solve import solve_point
+    from model.paths import CONFIG_DIR
     from model.trim import trim_sweep
+    from pipeline.engine import connect
+    from pipeline.sweep import plan_sweep, run_sweep
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    spec = Path(args.spec) if args.spec else CONFIG_DIR / "sweeps" / "quick.yaml"
+    store = out / f"{spec.stem}.zarr"
     vehicle = _vehicle(args)
-    points = trim_sweep(vehicle, [0, 10, 20, 40, 60, 80, 100], 90.0)
+    grid = plan_sweep(spec, store)  # a bad spec or an incompatible store stops the job before anything is written
+    out.mkdir(parents=True, exist_ok=True)
+    points = trim_sweep(vehicle.with_weight(args.weight or 13000.0), [0.0, 10.0, 20.0, 40.0])
     (out / "trim.json").write_text(json.dumps([p.to_dict() for p in points], indent=2))
     text = trim_table_text(points)
     (out / "trim.txt").write_text(text + "\n")
     print(text)
     figure = plot_fits(out / "aero_fits.png")
-    # The paper's sensitivity case (Tables 2-4): OEI, 14,000 lb, kappa 40 deg, h_c 40 ft, 11 nodes.
-    point = solve_point(vehicle.with_weight(14000), Conditions(case="oei", kappa_deg=40, h_c_ft=40),
-                        Structure(nodes=11))
-    (out / "point.json").write_text(json.dumps(point.to_dict(), indent=2))
+    with connect(None, args.workers, ":0") as client:
+        print(f"\nsweep {spec.name} on {client.dashboard_link}", file=sys.stderr)
+        summary = run_sweep(spec, store, client, grid=grid)
+    (out / "sweep_summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
     print()
-    print(point_text(point))
-    print(f"\nwrote {out / 'trim.json'}, {out / 'trim.txt'}, {figure}, {out / 'point.json'}")
-    return 0
+    print(summary.text())
+    print(f"\nwrote {out / 'trim.json'}, {out / 'trim.txt'}, {figure}, {store}, {out / 'sweep_summary.json'}")
+    return 1 if summary.counts.get("crashed") else 0
 
 
 def cmd_sweep(args) -> int:
@@ -244,10 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/aero_fits.png")
     p.set_defaults(func=cmd_fits_figure)
 
-    p = sub.add_parser("run", help="the main job: trim table, fit figure and a boundary point into --out")
+    p = sub.add_parser("run", help="the main job: trim table, fit figure and the quick sweep into --out")
     _common(p)
-    p.add_argument("--weight", type=float)
+    p.add_argument("--weight", type=float, help="weight of the trim table, lb (default 13,000, as Table 1)")
     p.add_argument("--out", default="out")
+    p.add_argument("--spec", help="sweep to run (default configs/sweeps/quick.yaml)")
+    p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     p.set_defaults(func=cmd_run)
     return parser
 

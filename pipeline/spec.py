@@ -72,8 +72,8 @@ class Axes(_Strict):
             raise ValueError("empty axis")
         if len(set(values)) != len(values):
             raise ValueError("values must be distinct")
-        if any(not 0.0 <= k <= 90.0 for k in values):
-            raise ValueError("kappa must lie in [0, 90] deg")
+        if any(not -90.0 <= k <= 90.0 for k in values):
+            raise ValueError("kappa must lie in [-90, 90] deg")
         return v
 
     @field_validator("weight_lb")
@@ -202,7 +202,7 @@ class Solver(_Strict):
     """How hard each point is tried (model.ocp.solve.PointOptions and the IPOPT caps)."""
 
     refine: bool = True
-    max_nodes: int = Field(default=41, ge=3, le=81)
+    max_nodes: int = Field(default=41, ge=0, le=81)  # below the nodes axis: may cluster, never add nodes
     multistart: bool = True
     exhaustive: bool = False
     coarse_first: bool = True
@@ -217,7 +217,7 @@ class Solver(_Strict):
 class Continuation(_Strict):
     """Where each chain along kappa starts (the nearest kappa of the axis); it then runs outward both ways."""
 
-    start_kappa_deg: Finite = Field(default=40.0, ge=0.0, le=90.0)
+    start_kappa_deg: Finite = Field(default=40.0, ge=-90.0, le=90.0)
 
     _floats = field_validator("start_kappa_deg", mode="before")(
         lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)

@@ -1,13 +1,14 @@
-# A small sweep for a first run and for CI-sized checks: one OEI diagram at 14,000 lb, 11 nodes,
-# five rays from the paper's sensitivity reference point (V_c = 0, h_c = 40 ft). A few minutes on 2 cores.
+# A small sweep for a first run (the README's main job) and a quick look: one OEI diagram at 14,000 lb,
+# 11 nodes, nine rays from (V_c, h_c) = (0 kn, 60 ft) covering the low-hover branch (kappa < 0), the knee
+# (0) and the high-hover branch (kappa > 0). About a minute or two on 2 cores.
 name: quick
-description: "OEI, 14,000 lb, Omega_min 0.78, 11 nodes, kappa 20-80 deg (5 rays)"
+description: "OEI, 14,000 lb, Omega_min 0.78, 11 nodes, kappa -80..80 deg (9 rays), h_c 60 ft"
 axes:
   case: [oei]
   weight_lb: [14000]
   omega_min: [0.78]
-  kappa_deg: {start: 20, stop: 80, count: 5}
+  kappa_deg: {start: -80, stop: 80, count: 9}
   nodes: [11]
 reference:
   V_c_kn: 0
-  h_c_ft: 40
+  h_c_ft: 60

@@ -70,8 +70,10 @@ class Conditions:
     def __post_init__(self):
         if self.case not in CASES:
             raise ValueError(f"case: expected one of {CASES} (got {self.case!r})")
-        if not 0.0 <= self.kappa_deg <= 90.0:
-            raise ValueError("kappa_deg: between 0 and 90")
+        # Rays cover the whole right half-plane from (V_c, h_c): up to the high-hover branch (kappa near 90),
+        # out to the knee (near 0), down to the low-hover branch (near -90).
+        if not -90.0 <= self.kappa_deg <= 90.0:
+            raise ValueError("kappa_deg: between -90 and 90")
         if self.delay_s < 0 or self.rate_scale <= 0 or not 0 < self.tf_min_s < self.tf_max_s:
             raise ValueError("delay_s >= 0, rate_scale > 0 and 0 < tf_min_s < tf_max_s required")
 

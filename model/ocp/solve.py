@@ -139,6 +139,17 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
                    build_s)
 
 
+def prepare_solvers(structures, options: PointOptions = PointOptions()) -> float:
+    """Build the cold and warm solvers of these structures and their first refinement (node clustering) in
+    this process now, rather than on first use; returns the seconds it took."""
+    start = time.perf_counter()
+    for structure in structures:
+        for s in {structure, dataclasses.replace(structure, grading=options.cluster_grading)}:
+            for warm in (False, True):
+                driver_for(s, options.solver).solver(warm=warm)
+    return time.perf_counter() - start
+
+
 def _refine(cand: _Candidate, attempt, options: PointOptions, done) -> None:
     """Converged but not verified: first the same nodes clustered toward the failure (where the power decays
     with t_p = 0.2 s, far faster than the node spacing), then more nodes (2N-1), each warm from the
