@@ -51,11 +51,13 @@ SCALARS = {
     "point_hash": ("1", "content hash of everything that determines the point (0: none)", "u8"),
     "finished_unix_s": ("s", "when the point was written (seconds since 1970-01-01 UTC)", "f8"),
 }
-STRINGS = {
-    "ipopt_status": "IPOPT's return status of the chosen attempt",
-    "message": "why a point crashed, if it did",
-    "worker": "the worker process that solved the point",
-}
+# IPOPT's return statuses, stored as codes: string variables would break Dataset.where for users.
+IPOPT_FLAGS = ("none", "Solve_Succeeded", "Solved_To_Acceptable_Level", "Infeasible_Problem_Detected",
+               "Restoration_Failed", "Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded",
+               "Maximum_WallTime_Exceeded", "Search_Direction_Becomes_Too_Small", "Error_In_Step_Computation",
+               "Invalid_Number_Detected", "Not_Enough_Degrees_Of_Freedom", "Diverging_Iterates",
+               "User_Requested_Stop", "Feasible_Point_Found", "Invalid_Option", "Internal_Error", "other")
+IPOPT_CODE = {name: i for i, name in enumerate(IPOPT_FLAGS)}
 TRAJECTORY = {
     "t_s": ("s", "time after the failure"),
     "w_ft_s": ("ft/s", "body-axis normal velocity"),
@@ -130,9 +132,10 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "long_name": "outcome of the point", "flag_values": np.arange(len(FLAGS), dtype=np.int8),
         "flag_meanings": " ".join(FLAGS), "comment": "0 (the fill value) means not run"})
     enc["status"] = {"chunks": chunk, "fill_value": 0}
-    for name, long_name in STRINGS.items():
-        data[name] = (dims, np.full(shape, "", dtype=object), {"long_name": long_name})
-        enc[name] = {"chunks": chunk}
+    data["ipopt_status"] = (dims, np.zeros(shape, np.int8), {
+        "long_name": "IPOPT return status of the chosen attempt",
+        "flag_values": np.arange(len(IPOPT_FLAGS), dtype=np.int8), "flag_meanings": " ".join(IPOPT_FLAGS)})
+    enc["ipopt_status"] = {"chunks": chunk, "fill_value": 0}
     for name, (units, long_name) in TRAJECTORY.items():
         data[name] = (dims + ("node",), np.full(shape + (n_node,), np.nan), {"units": units, "long_name": long_name})
         enc[name] = {"chunks": chunk + (n_node,)}
@@ -252,8 +255,9 @@ class StoreWriter:
             value = r.mesh.get(name[5:]) if name.startswith("mesh_") else getattr(r, name, None)
             values[name] = _scalar(value, dtype)
         values |= {"point_hash": np.uint64(out.point_hash), "finished_unix_s": time.time(),
-                   "status": np.int8(CODE[r.status]), "ipopt_status": r.ipopt_status or "",
-                   "message": out.message or "", "worker": out.worker}
+                   "status": np.int8(CODE[r.status]),
+                   "ipopt_status": np.int8(IPOPT_CODE.get(r.ipopt_status, IPOPT_CODE["other"])
+                                           if r.ipopt_status else 0)}
         traj = r.trajectory
         for name in TRAJECTORY:
             row = np.full(self.n_node, np.nan)

@@ -24,7 +24,7 @@ from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline.engine import worker_threads
 from pipeline.grid import Grid, build_grid
-from pipeline.spec import load_spec
+from pipeline.spec import SpecError, load_spec
 from pipeline.store import (
     CODE,
     FLAGS,
@@ -124,7 +124,13 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
     start = time.perf_counter()
     store_path = Path(store_path)
     grid = grid or plan_sweep(spec_path, store_path, overrides)  # every spec error surfaces here
-    attrs = store_attrs(grid, code_fingerprint(), sweep_hash(grid))
+    fingerprint = code_fingerprint()
+    # Points are hashed with the client's model code; workers running other code would store mislabelled results.
+    stray = {w for w, fp in client.run(code_fingerprint).items() if fp != fingerprint}
+    if stray:
+        raise SpecError(f"--scheduler: {len(stray)} worker(s) run different model code than this client "
+                        f"(e.g. {min(stray)}); install the same tiltrotor-hv version on every worker")
+    attrs = store_attrs(grid, fingerprint, sweep_hash(grid))
     created = prepare(store_path, grid, attrs)
     state = read_state(store_path)
     writer = StoreWriter(store_path)
@@ -207,7 +213,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
         solve_s += r.solve_s
         build_s += r.build_s
         if r.status != "verified":
-            failures.append({"index": list(idx), "status": r.status, "message": out.message,
+            failures.append({"status": r.status, "message": out.message, "worker": out.worker,
                              **{d: _coord(grid, d, i) for d, i in zip(grid.dims, idx)}})
         bar.update(r.status)
         fut.release()
@@ -224,7 +230,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
         dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created, failures=failures)
     run = {"id": run_id, "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "force": force,
            **{k: getattr(summary, k) for k in ("points", "reused", "computed", "wall_s", "solve_s", "workers")},
-           "counts": counts}
+           "counts": counts, "failures": failures[:200]}
     writer.finish(run, attrs)
     return summary
 
