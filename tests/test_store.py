@@ -1,0 +1,81 @@
+"""The store's layout for perturbation and Monte Carlo grids, point writes and read-back (no solves)."""
+
+import json
+
+import numpy as np
+import xarray as xr
+import yaml
+
+from model.ocp.problem import Structure
+from model.ocp.result import PointResult, WarmStart
+from model.ocp.transcription import nlp_dimensions
+from pipeline.grid import build_grid
+from pipeline.spec import load_spec
+from pipeline.store import CODE, StoreWriter, prepare, read_state, read_warm, store_attrs
+from pipeline.tasks import PointOutput
+
+AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}
+
+
+def grid_for(tmp_path, **extra):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({"name": "layout", "axes": AXES, **extra}))
+    return build_grid(load_spec(path), path)
+
+
+def test_perturbation_store_layout_and_point_round_trip(tmp_path):
+    grid = grid_for(tmp_path, perturbations={"K_ind": [1.2, 1.05], "c_d": [0.03]},
+                    reference={"h_c_ft": {"oei": 40, "aei": {13000: 90, 14000: 100}}})
+    store = tmp_path / "p.zarr"
+    assert prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
+    assert not prepare(store, grid, {})  # second time: checked, not recreated
+    ds = xr.open_zarr(store).load()
+    assert ds.status.dims == ("case", "weight_lb", "omega_min", "delay_s", "nodes", "perturbation", "kappa_deg")
+    assert list(ds.perturbation.values) == ["nominal", "K_ind=1.2", "K_ind=1.05", "c_d=0.03"]
+    assert list(ds.perturbation_parameter.values) == ["none", "K_ind", "K_ind", "c_d"]
+    assert ds.h_c_ft.sel(case="aei", weight_lb=14000).item() == 100.0
+    assert ds.h_c_ft.sel(case="oei", weight_lb=13000).item() == 40.0
+    assert int(ds.status.max()) == CODE["not_run"] == 0 and np.all(np.isnan(ds.h0_ft.values))
+    assert ds.trim_status.dims == ("weight_lb", "perturbation", "trim_speed_kn")
+
+    structure = Structure(nodes=11)
+    _, n_w, n_g = nlp_dimensions(structure)
+    warm = WarmStart(structure, np.arange(n_w, dtype=float), np.ones(n_w), np.full(n_g, 2.0))
+    result = PointResult(status="unverified", h0_ft=71.5, V0_kn=13.9, rho=0.5, iterations=17,
+                         ipopt_status="Solve_Succeeded",
+                         mesh={"nodes": 11, "delay_nodes": 0, "grading": 1.6}, warm=warm)
+    idx = (1, 0, 0, 0, 0, 2, 1)
+    StoreWriter(store).write_point(PointOutput(idx, 42, result, warm, "host:1"))
+    ds = xr.open_zarr(store).load()
+    point = ds.isel(case=1, weight_lb=0, omega_min=0, delay_s=0, nodes=0, perturbation=2, kappa_deg=1)
+    assert point.status.item() == CODE["unverified"] and point.h0_ft.item() == 71.5 and point.iterations.item() == 17
+    assert point.point_hash.item() == 42 and point.mesh_grading.item() == 1.6
+    assert int(np.sum(ds.status.values != 0)) == 1
+    state = read_state(store)
+    assert state.status[idx] == CODE["unverified"] and state.point_hash[idx] == 42
+    back = read_warm(store, idx, constant_nacelle=False)
+    assert back.structure == Structure(nodes=11, grading=1.6)
+    assert np.array_equal(back.w, warm.w) and np.array_equal(back.lam_g, warm.lam_g)
+    assert read_warm(store, (0,) * 7, constant_nacelle=False) is None
+
+
+def test_monte_carlo_store_records_the_samples(tmp_path):
+    grid = grid_for(tmp_path, monte_carlo={"samples": 5, "seed": 1, "parameters": {
+        "eta_p": {"distribution": "uniform", "low": 0.9, "high": 1.0}}})
+    store = tmp_path / "mc.zarr"
+    prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
+    ds = xr.open_zarr(store)
+    assert ds.sizes["sample"] == 5 and list(ds["sample"].values) == list(range(5))
+    assert np.allclose(ds.sample_eta_p.values, [v.overrides["eta_p"] for v in grid.variants])
+    assert json.loads(ds.attrs["spec"])["monte_carlo"]["seed"] == 1
+    assert ds.attrs["code_fingerprint"] == "f" * 64
+
+
+def test_writing_into_an_existing_store_never_recreates_it(tmp_path):
+    grid = grid_for(tmp_path)
+    store = tmp_path / "s.zarr"
+    prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
+    StoreWriter(store).write_point(PointOutput((0, 0, 0, 0, 0, 0), 7, PointResult(status="infeasible"), None, "w"))
+    prepare(store, grid, store_attrs(grid, "g" * 64, "h" * 64))
+    assert read_state(store).status[0, 0, 0, 0, 0, 0] == CODE["infeasible"]
+    assert xr.open_zarr(store).attrs["code_fingerprint"] == "f" * 64  # attributes change only when a run finishes
