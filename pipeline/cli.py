@@ -162,16 +162,27 @@ def cmd_sweep(args) -> int:
     """A sweep spec through the Dask graph into a resumable Zarr store."""
     from model.params import parse_overrides
     from pipeline.engine import connect
-    from pipeline.sweep import plan_sweep, run_sweep
+    from pipeline.sweep import plan_sweep, preview, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers: at least 1")
     overrides = parse_overrides(args.set or [])
     grid = plan_sweep(args.spec, args.store, overrides)  # spec and store checked before any cluster starts
-    with connect(args.scheduler, args.workers, args.dashboard_address) as client:
-        print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
-        summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
-                            grid=grid, retry_failed=args.retry_failed)
+    if args.dry_run:
+        plan = preview(grid, args.store, args.force, args.retry_failed)
+        print(json.dumps(plan, indent=2) if args.json else
+              f"{plan['store']}: {plan['points']} points ({' x '.join(f'{d} {n}' for d, n in plan['dims'].items())}),"
+              f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
+        return 0
+    try:
+        with connect(args.scheduler, args.workers, args.dashboard_address) as client:
+            print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+            summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
+                                grid=grid, retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        print(f"hv: interrupted; the points already written stay in {args.store}: run again to resume",
+              file=sys.stderr)
+        return 130
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.text())
     return 1 if summary.counts.get("crashed") else 0
 
@@ -238,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--dashboard-address", default=":8787", help="dashboard of the embedded cluster (':0': any port)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--dry-run", action="store_true", help="validate and say what would be solved and reused")
     p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
     p.set_defaults(func=cmd_sweep)
 

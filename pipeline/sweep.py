@@ -117,6 +117,25 @@ def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[st
 RETRY = frozenset(CODE[s] for s in ("not_run", "crashed", "time_limit"))
 
 
+def reusable_points(grid: Grid, state, force: bool = False, retry_failed: bool = False) -> set:
+    """Indices of stored points that are current (same content hash) and need no new solve."""
+    if force or state is None:
+        return set()
+    return {idx for idx, job in grid.jobs.items()
+            if state.point_hash[idx] == np.uint64(job.point_hash) and state.status[idx] not in RETRY
+            and not (retry_failed and state.status[idx] != CODE["verified"])}
+
+
+def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_failed: bool = False) -> dict:
+    """What a run would do, without running: grid shape, points to solve and to reuse."""
+    store_path = Path(store_path)
+    state = read_state(store_path) if store_path.exists() else None
+    reused = len(reusable_points(grid, state, force, retry_failed))
+    return {"store": str(store_path), "exists": state is not None, "dims": dict(zip(grid.dims, grid.shape)),
+            "points": len(grid.jobs), "chains": len(grid.chains), "to_solve": len(grid.jobs) - reused,
+            "to_reuse": reused, "trims": len(grid.trims)}
+
+
 def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, force: bool = False,
               overrides: dict[str, float] | None = None, progress: bool = True, stream=None,
               grid: Grid | None = None, retry_failed: bool = False) -> SweepSummary:
@@ -136,10 +155,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
     writer = StoreWriter(store_path)
     run_id = uuid.uuid4().hex[:8]
 
-    reusable = {idx for idx, job in grid.jobs.items()
-                if not force and state.point_hash[idx] == np.uint64(job.point_hash)
-                and state.status[idx] not in RETRY
-                and not (retry_failed and state.status[idx] != CODE["verified"])}
+    reusable = reusable_points(grid, state, force, retry_failed)
     todo = len(grid.jobs) - len(reusable)
     bar = Progress(todo, stream, progress)
 

@@ -148,3 +148,15 @@ def test_a_crashing_task_is_a_status_not_a_lost_chain(sweep):
     job = grid.jobs[(0, 0, 0, 0, 0, 1)]
     out = solve_task(dataclasses.replace(job, conditions=None))
     assert out.result.status == "crashed" and "AttributeError" in out.message
+
+
+def test_dry_run_says_what_would_be_solved_without_touching_anything(sweep):
+    mtime = (sweep["store"] / "zarr.json").stat().st_mtime_ns
+    args = [sys.executable, "-m", "pipeline.cli", "sweep", str(sweep["spec_path"]), "--store", str(sweep["store"]),
+            "--dry-run", "--json"]
+    plan = json.loads(subprocess.run(args, capture_output=True, text=True, timeout=120, check=True).stdout)
+    assert plan["points"] == 6 and plan["to_solve"] == 0 and plan["to_reuse"] == 6 and plan["chains"] == 2
+    forced = json.loads(subprocess.run(args + ["--force"], capture_output=True, text=True, timeout=120,
+                                       check=True).stdout)
+    assert forced["to_solve"] == 6
+    assert (sweep["store"] / "zarr.json").stat().st_mtime_ns == mtime
