@@ -33,7 +33,7 @@ def constant_guess(tr: HermiteSimpson, fns, vehicle: Vehicle, cond: Conditions, 
     X[6] = u * t_total * s * sx[6]
     C = np.tile((np.array([C_T, s_bar, i_n0 * DEG]) * sc)[:, None], (1, M))
     tau_f = tf_s / float(seconds_per_tau(P))
-    return tr.pack(Unpacked(X, C, np.full(M, vbar), np.full(M - 1, vbar), tau_f, rho))
+    return tr.pack(Unpacked(X, C, np.full(M, vbar), np.full(M - 1, vbar), midpoints(X), tau_f, rho))
 
 
 def interpolate(src: HermiteSimpson, w_src: np.ndarray, dst: HermiteSimpson) -> np.ndarray:
@@ -51,4 +51,9 @@ def interpolate(src: HermiteSimpson, w_src: np.ndarray, dst: HermiteSimpson) -> 
 
     X, C, V = resample(a.X), resample(a.C), resample(a.V)[0]
     Vm = 0.5 * (V[:-1] + V[1:])
-    return dst.pack(Unpacked(X, C, V, Vm, a.tau_f, a.rho))
+    return dst.pack(Unpacked(X, C, V, Vm, midpoints(X), a.tau_f, a.rho))
+
+
+def midpoints(X: np.ndarray) -> np.ndarray:
+    """Midpoint states of a guess: the interval averages (the Hermite constraint corrects them)."""
+    return 0.5 * (X[:, :-1] + X[:, 1:])

@@ -1,7 +1,9 @@
 """Hermite-Simpson collocation of the boundary-point problem (eqs. 48-59) into one sparse SX NLP.
 
-Decision vector w = [X (7 x M), C (3 x M), vbar at nodes (M), vbar at midpoints (M-1), tau_f, rho], normalized
-(eqs. 32-34), node-major. M nodes = optional pilot-delay phase (controls held at trim) + free phase, sharing
+Decision vector w = [X (7 x M), C (3 x M), vbar at nodes (M), vbar at midpoints (M-1), X at midpoints
+(7 x M-1), tau_f, rho], normalized (eqs. 32-34), node-major. Separated form: the midpoint states are variables
+and the Hermite interpolation (eq. 58) a constraint, so every dynamics evaluation depends on its own variables
+only and the exact Hessian stays block-sparse (about a third of the compressed form's cost). M nodes = optional pilot-delay phase (controls held at trim) + free phase, sharing
 the node between them. The inflow is an algebraic variable with eq. 21 as its residual at nodes and midpoints.
 """
 
@@ -37,6 +39,7 @@ class Unpacked:
     C: np.ndarray  # (3, M)
     V: np.ndarray  # (M,)
     Vm: np.ndarray  # (M-1,)
+    Xm: np.ndarray  # (7, M-1)
     tau_f: float
     rho: float
 
@@ -54,6 +57,7 @@ class HermiteSimpson:
 
         X, C = ca.SX.sym("X", NX, M), ca.SX.sym("C", NU, M)
         V, Vm = ca.SX.sym("V", 1, M), ca.SX.sym("Vm", 1, M - 1)
+        Xm = ca.SX.sym("Xm", NX, M - 1)
         tau_f, rho = ca.SX.sym("tau_f"), ca.SX.sym("rho")
         n_p = fns.n_p
         q = ca.SX.sym("q", n_p + len(POINT_PARAMS))
@@ -75,18 +79,23 @@ class HermiteSimpson:
         trim_res, P_r0 = initial_trim(fns, X[:, 0], C[:, 0], V[0], P, p)
         P_a = power_available(t, P_r0, P_case, P)
 
-        # Dynamics at the nodes, then Hermite interpolation to the midpoints and Simpson defects (eqs. 56-59).
-        F, res_nodes = fns.f_bar.map(M)(X, C, V, P_a, p)
-        Xk, Xk1, Fk, Fk1 = X[:, :-1], X[:, 1:], F[:, :-1], F[:, 1:]
-        dt_rep = ca.repmat(dtau, NX, 1)
-        X_mid = 0.5 * (Xk + Xk1) - (Fk1 - Fk) * dt_rep / 8.0
+        # Dynamics at the nodes and midpoints (eqs. 56-59), written against placeholders Fp for the outputs of
+        # f_bar so the derivative code (derivatives.py) can evaluate f_bar and its derivatives per node.
+        Xk, Xk1 = X[:, :-1], X[:, 1:]
         C_mid = 0.5 * (C[:, :-1] + C[:, 1:])
         P_a_mid = power_available(0.5 * (t[:, :-1] + t[:, 1:]), P_r0, P_case, P)
-        F_mid, res_mid = fns.f_bar.map(M - 1)(X_mid, C_mid, Vm, P_a_mid, p)
+        U = ca.vertcat(ca.horzcat(X, Xm), ca.horzcat(C, C_mid), ca.horzcat(V, Vm), ca.horzcat(P_a, P_a_mid))
+        Fp = ca.SX.sym("Fp", NX + 1, 2 * M - 1)
+        F, res_nodes = Fp[:NX, :M], Fp[NX, :M]
+        F_mid, res_mid = Fp[:NX, M:], Fp[NX, M:]
+        Fk, Fk1 = F[:, :-1], F[:, 1:]
+        dt_rep = ca.repmat(dtau, NX, 1)
+        hermite = Xm - (0.5 * (Xk + Xk1) - (Fk1 - Fk) * dt_rep / 8.0)
         defects = Xk1 - Xk - dt_rep / 6.0 * (Fk + 4.0 * F_mid + Fk1)
 
         groups: list[tuple[str, ca.SX, float, float]] = [
             ("defects", ca.vec(defects), 0.0, 0.0),
+            ("hermite_midpoints", ca.vec(hermite), 0.0, 0.0),
             ("inflow_nodes", ca.vec(res_nodes), 0.0, 0.0),
             ("inflow_midpoints", ca.vec(res_mid), 0.0, 0.0),
             ("initial_trim", trim_res, 0.0, 0.0),
@@ -112,8 +121,15 @@ class HermiteSimpson:
             ubg.append(np.full(n, hi))
             start += n
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self.w = ca.vertcat(ca.vec(X), ca.vec(C), ca.vec(V), ca.vec(Vm), tau_f, rho)
-        self.nlp = {"x": self.w, "p": q, "f": objective(rho), "g": ca.vertcat(*[g[1] for g in groups])}
+        self.w = ca.vertcat(ca.vec(X), ca.vec(C), ca.vec(V), ca.vec(Vm), ca.vec(Xm), tau_f, rho)
+        g_split = ca.vertcat(*[g[1] for g in groups])
+        # Per evaluation: (x_bar, c_bar, vbar, P_a) in the rows of U, the outputs (xdot_bar, res) in Fp.
+        self.node_inputs = ca.Function("node_inputs", [self.w, q], [U])
+        self.g_split = ca.Function("g_split", [self.w, q, Fp], [g_split])
+        xdot_bar, res = fns.f_bar.map(2 * M - 1)(U[:NX, :], U[NX:NX + NU, :], U[NX + NU, :], U[-1, :], p)
+        self.n_p = n_p
+        self.nlp = {"x": self.w, "p": q, "f": objective(rho),
+                    "g": self.g_split(self.w, q, ca.vertcat(xdot_bar, res))}
         self.n_w = self.w.numel()
         self.times_s = ca.Function("times", [self.w, q], [t.T])
 
@@ -127,10 +143,12 @@ class HermiteSimpson:
         i += NU * M
         V = w[i:i + M]
         Vm = w[i + M:i + 2 * M - 1]
-        return Unpacked(X, C, V, Vm, float(w[-2]), float(w[-1]))
+        i += 2 * M - 1
+        Xm = w[i:i + NX * (M - 1)].reshape(M - 1, NX).T
+        return Unpacked(X, C, V, Vm, Xm, float(w[-2]), float(w[-1]))
 
     def pack(self, u: Unpacked) -> np.ndarray:
-        return np.concatenate([u.X.T.ravel(), u.C.T.ravel(), u.V, u.Vm, [u.tau_f, u.rho]])
+        return np.concatenate([u.X.T.ravel(), u.C.T.ravel(), u.V, u.Vm, u.Xm.T.ravel(), [u.tau_f, u.rho]])
 
     def variable_bounds(self, b: Bounds) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx: path bounds everywhere, initial bounds at node 0, terminal bounds at the last node."""
@@ -141,8 +159,12 @@ class HermiteSimpson:
         C_lo[:, 0], C_hi[:, 0] = b.c_initial
         X_lo[:, -1], X_hi[:, -1] = np.maximum(X_lo[:, -1], b.x_final[0]), np.minimum(X_hi[:, -1], b.x_final[1])
         C_lo[:, -1], C_hi[:, -1] = np.maximum(C_lo[:, -1], b.c_final[0]), np.minimum(C_hi[:, -1], b.c_final[1])
-        lo = Unpacked(X_lo, C_lo, np.full(M, VBAR_BOUNDS[0]), np.full(M - 1, VBAR_BOUNDS[0]), b.tf_tau[0], 0.0)
-        hi = Unpacked(X_hi, C_hi, np.full(M, VBAR_BOUNDS[1]), np.full(M - 1, VBAR_BOUNDS[1]), b.tf_tau[1], np.inf)
+        # Midpoint states stay unbounded, as they were when eliminated (compressed form): same problem.
+        Xm_lo, Xm_hi = np.full((NX, M - 1), -np.inf), np.full((NX, M - 1), np.inf)
+        lo = Unpacked(X_lo, C_lo, np.full(M, VBAR_BOUNDS[0]), np.full(M - 1, VBAR_BOUNDS[0]), Xm_lo, b.tf_tau[0],
+                      0.0)
+        hi = Unpacked(X_hi, C_hi, np.full(M, VBAR_BOUNDS[1]), np.full(M - 1, VBAR_BOUNDS[1]), Xm_hi, b.tf_tau[1],
+                      np.inf)
         return self.pack(lo), self.pack(hi)
 
     def node_times(self, w: np.ndarray, q: np.ndarray) -> np.ndarray:
