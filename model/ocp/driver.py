@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from model.dynamics import ModelFunctions, model_functions
+from model.ocp.derivatives import nlp_derivatives
 from model.ocp.problem import Structure
 from model.ocp.transcription import HermiteSimpson
 
@@ -38,6 +39,9 @@ class SolverOptions:
     tol: float = 1e-8
     acceptable_tol: float = 1e-5
     linear_solver: str = "mumps"
+    # Derivatives of the NLP: "compiled" (per-evaluation C code, derivatives.py; falls back to "interpreted"
+    # without a compiler), "interpreted" (same assembly, SX virtual machine) or "casadi" (nlpsol's own AD).
+    derivatives: str = "compiled"
 
     def ipopt(self, warm: bool) -> dict:
         opts = {
@@ -84,13 +88,15 @@ class Driver:
         self.transcription = HermiteSimpson(structure, fns)
         self.options = options
         self._solvers: dict[bool, ca.Function] = {}
+        self._derivatives = ({} if options.derivatives == "casadi" else
+                             nlp_derivatives(self.transcription, fns, options.derivatives == "compiled"))
         self._g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]],
                               [self.transcription.nlp["g"]])
 
     def solver(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
             self._solvers[warm] = ca.nlpsol(f"hv_{'warm' if warm else 'cold'}", "ipopt", self.transcription.nlp,
-                                            self.options.ipopt(warm))
+                                            self.options.ipopt(warm) | self._derivatives)
         return self._solvers[warm]
 
     def solve(self, w0, q, lbx, ubx, lam_x0=None, lam_g0=None) -> SolverOutcome:

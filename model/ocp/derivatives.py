@@ -1,0 +1,118 @@
+"""Exact constraint Jacobian and Lagrangian Hessian of the NLP from compiled per-evaluation derivatives of f_bar.
+
+The SX virtual machine spends most of an IPOPT iteration in the Hessian of the 2M-1 dynamics evaluations.
+Here one C function computes f_bar, its Jacobian and its weighted Hessian for a single evaluation (compiled
+once per machine, independent of the mesh) and is mapped over the evaluations; the rest of the NLP is cheap
+and stays SX. The assembly is exact: with the outputs F of f_bar replaced by their second-order model about
+the current point, U0 = U(w), F~(U) = F0 + J0 (U - U0) and the curvature 1/2 dU' Hm dU added to the Lagrangian,
+the value, Jacobian and Hessian of the surrogate at w equal those of the NLP.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+
+from model.dynamics import ModelFunctions
+from model.normalization import NU, NX
+
+NZ = NX + NU + 2  # inputs of one evaluation: x_bar, c_bar, vbar, P_a
+NF = NX + 1  # outputs: xdot_bar, inflow residual
+
+
+def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function]:
+    """(node_fj(z, p) -> F, J;  node_fjh(z, p, m) -> F, J, triu Hessian of m'F) for one evaluation of f_bar."""
+    z, p, m = ca.SX.sym("z", NZ), ca.SX.sym("p", fns.f_bar.size1_in(4)), ca.SX.sym("m", NF)
+    F = ca.vertcat(*fns.f_bar(z[:NX], z[NX:NX + NU], z[NX + NU], z[-1], p))
+    J = ca.jacobian(F, z)
+    H = ca.triu(ca.hessian(ca.dot(m, F), z)[0])
+    return (ca.Function("hv_node_fj", [z, p], [F, J]), ca.Function("hv_node_fjh", [z, p, m], [F, J, H]))
+
+
+def cache_dir() -> Path:
+    """Compiled libraries live here (HV_CACHE_DIR, else ~/.cache/tiltrotor-hv), keyed by their source's hash."""
+    return Path(os.environ.get("HV_CACHE_DIR", Path.home() / ".cache" / "tiltrotor-hv"))
+
+
+def compile_functions(functions: tuple[ca.Function, ...], flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
+    """The functions as C in one shared library, built at most once per machine: the library's name is the
+    hash of its source and flags, so any change to the model makes a new one and a process reuses an old one."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator("hv_nodes.c", {"with_header": False})
+        for f in functions:
+            cg.add(f)
+        cg.generate(tmp + os.sep)
+        source = Path(tmp, "hv_nodes.c").read_bytes()
+        key = hashlib.sha256(source + " ".join(flags).encode()).hexdigest()[:16]
+        lib = cache_dir() / f"hv_nodes_{key}.so"
+        if not lib.exists():
+            lib.parent.mkdir(parents=True, exist_ok=True)
+            c_file = Path(tmp, "hv_nodes.c")
+            partial = lib.with_suffix(f".{os.getpid()}.tmp")  # workers compiling at once never see half a file
+            subprocess.run(["gcc", "-shared", "-fPIC", *flags, str(c_file), "-o", str(partial)], check=True,
+                           capture_output=True)
+            os.replace(partial, lib)
+    return tuple(ca.external(f.name(), str(lib)) for f in functions)
+
+
+@lru_cache(maxsize=4)
+def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ca.Function]:
+    """The per-evaluation functions, compiled where gcc works (else the SX virtual machine, same values)."""
+    fj, fjh = node_functions(fns)
+    if compiled:
+        try:
+            return compile_functions((fj, fjh))  # type: ignore[return-value]
+        except (OSError, subprocess.CalledProcessError, RuntimeError):
+            pass  # no compiler, or it failed: the interpreted functions give the same numbers, slower
+    return fj, fjh
+
+
+def nlp_derivatives(tr, fns: ModelFunctions, compiled: bool = True) -> dict[str, ca.Function]:
+    """nlpsol options jac_g and hess_lag for a HermiteSimpson transcription (its node_inputs and g_split)."""
+    fj, fjh = node_derivatives(fns, compiled)
+    w = ca.SX.sym("w", tr.n_w)
+    q = ca.SX.sym("q", tr.nlp["p"].numel())
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", tr.lbg.size)
+    U = tr.node_inputs(w, q)
+    K = U.size2()
+    F0 = ca.SX.sym("F0", NF, K)
+    J0 = ca.SX.sym("J0", ca.repmat(fj.sparsity_out(1), 1, K))
+    Hm = ca.SX.sym("Hm", ca.repmat(fjh.sparsity_out(2), 1, K))
+    U0 = ca.SX.sym("U0", NZ, K)
+    dU = U - U0
+    F_model = ca.horzcat(*[F0[:, k] + ca.mtimes(J0[:, k * NZ:(k + 1) * NZ], dU[:, k]) for k in range(K)])
+    g_model = tr.g_split(w, q, F_model)
+    curvature = 0.0
+    for k in range(K):
+        Hk = Hm[:, k * NZ:(k + 1) * NZ]
+        curvature += 0.5 * ca.bilin(Hk + Hk.T - ca.diag(ca.diag(Hk)), dU[:, k], dU[:, k])
+    objective = ca.Function("objective", [tr.w, tr.nlp["p"]], [tr.nlp["f"]])
+    lagrangian = lam_f * objective(w, q) + ca.dot(lam_g, g_model) + curvature
+    at_w = [U0, U]
+    hess = ca.triu(ca.hessian(lagrangian, w)[0])
+    hess = ca.substitute(hess, *at_w)
+    jac = ca.substitute(ca.jacobian(g_model, w), *at_w)
+    # Weights of the outputs of each evaluation in the Lagrangian (g is linear in them).
+    m = ca.reshape(ca.jacobian(ca.dot(lam_g, tr.g_split(w, q, F0)), ca.vec(F0)), NF, K)
+    inner_h = ca.Function("hv_hess_parts", [w, q, lam_f, lam_g, F0, J0, Hm], [hess])
+    inner_j = ca.Function("hv_jac_parts", [w, q, F0, J0], [tr.g_split(w, q, F0), jac])
+    inputs = ca.Function("hv_inputs", [w, q, lam_g], [U, m])
+    inputs_j = ca.Function("hv_inputs_j", [w, q], [U])
+
+    n_p = fj.size1_in(1)
+    W, Q = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", q.numel())
+    LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.lbg.size)
+    Um, mm = inputs(W, Q, LG)
+    Fh, Jh, Hh = fjh.map(K)(Um, Q[:n_p], mm)
+    hess_lag = ca.Function("hv_hess_lag", [W, Q, LF, LG], [inner_h(W, Q, LF, LG, Fh, Jh, Hh)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    Fj, Jj = fj.map(K)(inputs_j(W, Q), Q[:n_p])
+    g, J = inner_j(W, Q, Fj, Jj)
+    jac_g = ca.Function("hv_jac_g", [W, Q], [g, J], ["x", "p"], ["g", "jac_g_x"])
+    return {"jac_g": jac_g, "hess_lag": hess_lag}
