@@ -10,15 +10,11 @@ the value, Jacobian and Hessian of the surrogate at w equal those of the NLP.
 
 from __future__ import annotations
 
-import hashlib
-import os
-import subprocess
-import tempfile
 from functools import lru_cache
-from pathlib import Path
 
 import casadi as ca
 
+from model.compiled import compiled_or_interpreted
 from model.dynamics import ModelFunctions
 from model.normalization import NU, NX
 
@@ -35,42 +31,11 @@ def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function]:
     return (ca.Function("hv_node_fj", [z, p], [F, J]), ca.Function("hv_node_fjh", [z, p, m], [F, J, H]))
 
 
-def cache_dir() -> Path:
-    """Compiled libraries live here (HV_CACHE_DIR, else ~/.cache/tiltrotor-hv), keyed by their source's hash."""
-    return Path(os.environ.get("HV_CACHE_DIR", Path.home() / ".cache" / "tiltrotor-hv"))
-
-
-def compile_functions(functions: tuple[ca.Function, ...], flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
-    """The functions as C in one shared library, built at most once per machine: the library's name is the
-    hash of its source and flags, so any change to the model makes a new one and a process reuses an old one."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator("hv_nodes.c", {"with_header": False})
-        for f in functions:
-            cg.add(f)
-        cg.generate(tmp + os.sep)
-        source = Path(tmp, "hv_nodes.c").read_bytes()
-        key = hashlib.sha256(source + " ".join(flags).encode()).hexdigest()[:16]
-        lib = cache_dir() / f"hv_nodes_{key}.so"
-        if not lib.exists():
-            lib.parent.mkdir(parents=True, exist_ok=True)
-            c_file = Path(tmp, "hv_nodes.c")
-            partial = lib.with_suffix(f".{os.getpid()}.tmp")  # workers compiling at once never see half a file
-            subprocess.run(["gcc", "-shared", "-fPIC", *flags, str(c_file), "-o", str(partial)], check=True,
-                           capture_output=True)
-            os.replace(partial, lib)
-    return tuple(ca.external(f.name(), str(lib)) for f in functions)
-
-
 @lru_cache(maxsize=4)
 def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ca.Function]:
     """The per-evaluation functions, compiled where gcc works (else the SX virtual machine, same values)."""
     fj, fjh = node_functions(fns)
-    if compiled:
-        try:
-            return compile_functions((fj, fjh))  # type: ignore[return-value]
-        except (OSError, subprocess.CalledProcessError, RuntimeError):
-            pass  # no compiler, or it failed: the interpreted functions give the same numbers, slower
-    return fj, fjh
+    return compiled_or_interpreted((fj, fjh)) if compiled else (fj, fjh)  # type: ignore[return-value]
 
 
 def nlp_derivatives(tr, fns: ModelFunctions, compiled: bool = True) -> dict[str, ca.Function]:

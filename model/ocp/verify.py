@@ -14,6 +14,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from model.compiled import compiled_or_interpreted
 from model.dynamics import ModelFunctions
 from model.normalization import NU, NX
 from model.params import PARAM_INDEX
@@ -56,8 +57,9 @@ def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
     k3 = rhs(x + h / 2 * k2, s + h / 2)
     k4 = rhs(x + h * k3, s + h)
     aux = ca.vertcat(c0, c1, t0, dt, P_r0, P_case)
-    step = ca.Function("rk4_step", [ca.vertcat(x, s), aux, p],
+    step = ca.Function(f"hv_rk4_step_{substeps}", [ca.vertcat(x, s), aux, p],
                        [ca.vertcat(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), s + h)])
+    (step,) = compiled_or_interpreted((step,))  # the check runs after every solve: worth compiling
     many = step.mapaccum("rk4_steps", substeps)
     xs0, aux_in, p_in = ca.MX.sym("xs0", NX + 1), ca.MX.sym("aux", aux.numel()), ca.MX.sym("p", fns.n_p)
     out = many(xs0, ca.repmat(aux_in, 1, substeps), ca.repmat(p_in, 1, substeps))
