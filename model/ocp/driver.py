@@ -42,6 +42,9 @@ class SolverOptions:
     # Derivatives of the NLP: "compiled" (per-evaluation C code, derivatives.py; falls back to "interpreted"
     # without a compiler), "interpreted" (same assembly, SX virtual machine) or "casadi" (nlpsol's own AD).
     derivatives: str = "compiled"
+    # Adaptive barrier update: about 35% fewer cold iterations than monotone at N = 11-41, and from the
+    # constant guesses it reaches the lower local minimum (the one FD SLSQP finds) more often.
+    mu_strategy: str = "adaptive"
 
     def ipopt(self, warm: bool) -> dict:
         opts = {
@@ -50,6 +53,7 @@ class SolverOptions:
             "ipopt.tol": self.tol,
             "ipopt.acceptable_tol": self.acceptable_tol,
             "ipopt.linear_solver": self.linear_solver,
+            "ipopt.mu_strategy": self.mu_strategy,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "print_time": False,
