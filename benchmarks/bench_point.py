@@ -59,33 +59,52 @@ def ipopt_figures(vehicle, nodes: int, kappas=(36.0, 38.0, 40.0, 42.0, 44.0)) ->
             "h0_ft": cold[2].h0_ft}
 
 
+def compressed(tr):
+    """The transcription with the midpoint states eliminated (the compressed Hermite-Simpson form, fewer
+    variables, which is what a finite-difference method wants): keep-mask of w and g(w_kept, q)."""
+    M = tr.M
+    n_before = tr.n_w - 2 - 7 * (M - 1)  # layout: X, C, V, Vm, Xm, tau_f, rho
+    keep = np.ones(tr.n_w, bool)
+    keep[n_before:n_before + 7 * (M - 1)] = False
+    xm = tr.w[n_before:n_before + 7 * (M - 1)]
+    hs = tr.group_slices["hermite_midpoints"]
+    g = tr.nlp["g"]
+    # hermite = Xm - H(nodes): H is -hermite at Xm = 0; substituting it for Xm eliminates the midpoints.
+    H = -ca.substitute(g[hs.start:hs.stop], xm, ca.DM.zeros(xm.numel()))
+    rows = np.r_[0:hs.start, hs.stop:g.numel()]
+    g_c = ca.substitute(g[rows.tolist()], xm, H)
+    return keep, rows, ca.Function("g_c", [tr.w[np.flatnonzero(keep).tolist()], tr.nlp["p"]], [g_c])
+
+
 def slsqp_baseline(vehicle, nodes: int, max_iter: int = 300) -> dict:
-    """The same transcription, objective and constraints; derivatives by forward differences, as NPSOL was
-    run in the paper. Function values still come from CasADi, so only the optimizer and derivatives differ."""
+    """The same problem, objective and constraints in the compressed form; derivatives by forward differences,
+    as NPSOL was run in the paper. Function values still come from CasADi, so only the optimizer and
+    derivatives differ."""
     fns = model_functions()
     drv = driver_for(Structure(nodes=nodes))
     tr = drv.transcription
     q = point_parameters(fns, vehicle, COND)
-    lbx, ubx = tr.variable_bounds(bounds(vehicle, COND))
-    w0 = np.clip(constant_guess(tr, fns, vehicle, COND), lbx, ubx)
-    g = ca.Function("g", [tr.w], [ca.substitute(tr.nlp["g"], tr.nlp["p"], q)])
-    eq = tr.lbg == tr.ubg
-    lo = np.isfinite(tr.lbg) & ~eq
-    hi = np.isfinite(tr.ubg) & ~eq
+    keep, rows, g_fn = compressed(tr)
+    lbx, ubx = (x[keep] for x in tr.variable_bounds(bounds(vehicle, COND)))
+    lbg, ubg = tr.lbg[rows], tr.ubg[rows]
+    w0 = np.clip(constant_guess(tr, fns, vehicle, COND)[keep], lbx, ubx)
+    g = ca.Function("g", [g_fn.sx_in(0)], [g_fn(g_fn.sx_in(0), q)])
+    eq = lbg == ubg
+    lo = np.isfinite(lbg) & ~eq
+    hi = np.isfinite(ubg) & ~eq
 
     def g_num(w):
         return np.asarray(g(w)).ravel()
 
-    cons = [{"type": "eq", "fun": lambda w: g_num(w)[eq] - tr.lbg[eq]},
-            {"type": "ineq", "fun": lambda w: np.concatenate([g_num(w)[lo] - tr.lbg[lo], tr.ubg[hi] - g_num(w)[hi]])}]
+    cons = [{"type": "eq", "fun": lambda w: g_num(w)[eq] - lbg[eq]},
+            {"type": "ineq", "fun": lambda w: np.concatenate([g_num(w)[lo] - lbg[lo], ubg[hi] - g_num(w)[hi]])}]
     box = [(a if np.isfinite(a) else None, b if np.isfinite(b) else None) for a, b in zip(lbx, ubx)]
     start = time.perf_counter()
     res = minimize(lambda w: w[-1], w0, method="SLSQP", bounds=box, constraints=cons,
                    options={"maxiter": max_iter, "ftol": 1e-8})
     elapsed = time.perf_counter() - start
-    viol = float(max(np.max(np.abs(g_num(res.x)[eq] - tr.lbg[eq])), 0.0))
-    u = tr.unpack(res.x)
-    h0 = u.X[5, 0] * vehicle["R_ft"]
+    viol = float(max(np.max(np.abs(g_num(res.x)[eq] - lbg[eq])), 0.0))
+    h0 = res.x[5] * vehicle["R_ft"]  # X is first in w, node-major: h at node 0
     return {"nodes": nodes, "s": elapsed, "iterations": int(res.nit), "success": bool(res.success),
             "message": str(res.message), "h0_ft": float(h0), "violation": viol}
 
