@@ -6,6 +6,7 @@ import hashlib
 import os
 import subprocess
 import tempfile
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -32,7 +33,9 @@ def compile_functions(functions: tuple[ca.Function, ...],
         if not lib.exists():
             lib.parent.mkdir(parents=True, exist_ok=True)
             c_file = Path(tmp, "hv_lib.c")
-            partial = lib.with_suffix(f".{os.getpid()}.tmp")  # workers compiling at once never see half a file
+            # Workers (processes or threads) compiling at once each write their own file, then rename it:
+            # nobody loads half a library.
+            partial = lib.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
             subprocess.run(["gcc", "-shared", "-fPIC", *flags, str(c_file), "-o", str(partial)], check=True,
                            capture_output=True)
             os.replace(partial, lib)
