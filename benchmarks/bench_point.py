@@ -1,9 +1,10 @@
-"""Boundary-point speed: median wall time and iterations per verified point at N = 11, 21, 41, cold and warm,
-and the same NLP solved the paper's way (finite-difference gradients, SciPy SLSQP standing in for NPSOL).
+"""Boundary-point speed: median wall time and iterations per verified point at N = 11, 21, 41, cold (multistart,
+and the first verified start only) and warm, and the same NLP solved the paper's way (finite-difference gradients, SciPy SLSQP standing in for NPSOL).
 
-Run: .venv/bin/python benchmarks/bench_point.py [--nodes 11,21,41] [--baseline-nodes 11]
+Run: taskset -c 1 .venv/bin/python benchmarks/bench_point.py [--nodes 11,21,41] [--baseline-nodes 11]
 One thread (BLAS/OpenMP pinned to 1), so the figures are per core. Solver builds are excluded (once per
-process and structure in a sweep) and printed separately.
+process and structure in a sweep) and printed separately; on a machine with an empty compile cache the
+first build also includes the one-off compilation (about 10 s, model/compiled.py).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from model.params import load_vehicle
 
 COND = Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0)
 OPTIONS = PointOptions(refine=False, coarse_first=False)
+SINGLE = PointOptions(refine=False, coarse_first=False, multistart=False)  # stop at the first verified start
 
 
 def ipopt_figures(vehicle, nodes: int, kappas=(36.0, 38.0, 40.0, 42.0, 44.0)) -> dict:
@@ -40,6 +42,7 @@ def ipopt_figures(vehicle, nodes: int, kappas=(36.0, 38.0, 40.0, 42.0, 44.0)) ->
     build = first.build_s
     cold = [first] + [solve_point(vehicle, dataclasses.replace(COND, kappa_deg=k), structure, OPTIONS)
                       for k in kappas[1:]]
+    single = [solve_point(vehicle, dataclasses.replace(COND, kappa_deg=k), structure, SINGLE) for k in kappas]
     warm, prev = [], cold[0]
     for k in kappas[1:]:  # a continuation chain along kappa, as in a sweep
         r = solve_point(vehicle, dataclasses.replace(COND, kappa_deg=k), structure, OPTIONS, warm=prev.warm)
@@ -54,6 +57,8 @@ def ipopt_figures(vehicle, nodes: int, kappas=(36.0, 38.0, 40.0, 42.0, 44.0)) ->
     return {"nodes": nodes, "build_s": build + warm[0].build_s, "elapsed_s": elapsed,
             "cold_s": med(cold, "solve_s"), "cold_iter": med(cold, "iterations"),
             "cold_verified": sum(r.status == "verified" for r in cold), "n_cold": len(cold),
+            "single_s": med(single, "solve_s"), "single_iter": med(single, "iterations"),
+            "single_verified": sum(r.status == "verified" for r in single), "single_h0_ft": single[2].h0_ft,
             "warm_s": med(warm, "solve_s"), "warm_iter": med(warm, "iterations"),
             "warm_verified": sum(r.status == "verified" for r in warm), "n_warm": len(warm),
             "h0_ft": cold[2].h0_ft}
@@ -122,6 +127,8 @@ def main() -> None:
         print(f"N={n:3d}  cold {r['cold_s']:7.3f} s {r['cold_iter']:5.0f} it ({r['cold_verified']}/{r['n_cold']} "
               f"verified)   warm {r['warm_s']:7.3f} s {r['warm_iter']:5.0f} it ({r['warm_verified']}/{r['n_warm']})"
               f"   build {r['build_s']:5.1f} s   h0 {r['h0_ft']:.1f} ft")
+        print(f"       cold, first verified start only {r['single_s']:7.3f} s {r['single_iter']:5.0f} it "
+              f"({r['single_verified']}/{r['n_cold']} verified)   h0 {r['single_h0_ft']:.1f} ft")
     for n in (int(x) for x in args.baseline_nodes.split(",") if x):
         b = slsqp_baseline(vehicle, n)
         ours = results.get(n) or ipopt_figures(vehicle, n)

@@ -92,12 +92,16 @@ class Driver:
         self.transcription = HermiteSimpson(structure, fns)
         self.options = options
         self._solvers: dict[bool, ca.Function] = {}
-        self._derivatives = ({} if options.derivatives == "casadi" else
-                             nlp_derivatives(self.transcription, fns, options.derivatives == "compiled"))
+        self._fns = fns
+        self._derivatives: dict | None = None  # built with the first solver: a Driver may only be asked for layout
         self._g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]],
                               [self.transcription.nlp["g"]])
 
     def solver(self, warm: bool) -> ca.Function:
+        if self._derivatives is None:
+            opt = self.options.derivatives
+            self._derivatives = ({} if opt == "casadi" else
+                                 nlp_derivatives(self.transcription, self._fns, opt == "compiled"))
         if warm not in self._solvers:
             self._solvers[warm] = ca.nlpsol(f"hv_{'warm' if warm else 'cold'}", "ipopt", self.transcription.nlp,
                                             self.options.ipopt(warm) | self._derivatives)
