@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from model.dynamics import ModelFunctions, model_functions
+from model.ocp.derivatives import nlp_derivatives
 from model.ocp.problem import Structure
 from model.ocp.transcription import HermiteSimpson
 
@@ -38,6 +39,12 @@ class SolverOptions:
     tol: float = 1e-8
     acceptable_tol: float = 1e-5
     linear_solver: str = "mumps"
+    # Derivatives of the NLP: "compiled" (per-evaluation C code, derivatives.py; falls back to "interpreted"
+    # without a compiler), "interpreted" (same assembly, SX virtual machine) or "casadi" (nlpsol's own AD).
+    derivatives: str = "compiled"
+    # Adaptive barrier update: about 35% fewer cold iterations than monotone at N = 11-41, and from the
+    # constant guesses it reaches the lower local minimum (the one FD SLSQP finds) more often.
+    mu_strategy: str = "adaptive"
 
     def ipopt(self, warm: bool) -> dict:
         opts = {
@@ -46,6 +53,7 @@ class SolverOptions:
             "ipopt.tol": self.tol,
             "ipopt.acceptable_tol": self.acceptable_tol,
             "ipopt.linear_solver": self.linear_solver,
+            "ipopt.mu_strategy": self.mu_strategy,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "print_time": False,
@@ -84,13 +92,19 @@ class Driver:
         self.transcription = HermiteSimpson(structure, fns)
         self.options = options
         self._solvers: dict[bool, ca.Function] = {}
+        self._fns = fns
+        self._derivatives: dict | None = None  # built with the first solver: a Driver may only be asked for layout
         self._g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]],
                               [self.transcription.nlp["g"]])
 
     def solver(self, warm: bool) -> ca.Function:
+        if self._derivatives is None:
+            opt = self.options.derivatives
+            self._derivatives = ({} if opt == "casadi" else
+                                 nlp_derivatives(self.transcription, self._fns, opt == "compiled"))
         if warm not in self._solvers:
             self._solvers[warm] = ca.nlpsol(f"hv_{'warm' if warm else 'cold'}", "ipopt", self.transcription.nlp,
-                                            self.options.ipopt(warm))
+                                            self.options.ipopt(warm) | self._derivatives)
         return self._solvers[warm]
 
     def solve(self, w0, q, lbx, ubx, lam_x0=None, lam_g0=None) -> SolverOutcome:
