@@ -1,7 +1,8 @@
 """Sweep throughput on the embedded LocalCluster: the same >= 40-point sweep with 1 worker, then 2 workers.
 
 Prints speed-up (target >= 1.8 on 2 cores), overhead = (wall x workers - summed solve time) / summed solve
-time (target <= 10 %), points per minute, and the client's store-write time per point. Solver builds are
+time (target <= 10 %), points per minute, and the CPU time of the client process (which also runs the
+LocalCluster's scheduler and writes the store) per point. Solver builds are
 done on every worker before the clock starts (model.ocp.solve.prepare_solvers through client.run) and
 printed separately: they are paid once per worker process and structure, not per point.
 
@@ -20,29 +21,9 @@ from model.ocp.solve import prepare_solvers
 from pipeline.engine import connect
 from pipeline.grid import build_grid
 from pipeline.spec import load_spec
-from pipeline.store import StoreWriter
 from pipeline.sweep import run_sweep
 
 HERE = Path(__file__).parent
-
-
-def _timed_writes(writer_init, run):
-    """Wrap StoreWriter.write_point to add up the client's time spent writing."""
-    spent = {"s": 0.0, "n": 0}
-    original = StoreWriter.write_point
-
-    def timed(self, out):
-        t0 = time.perf_counter()
-        original(self, out)
-        spent["s"] += time.perf_counter() - t0
-        spent["n"] += 1
-
-    StoreWriter.write_point = timed
-    try:
-        result = run()
-    finally:
-        StoreWriter.write_point = original
-    return result, spent
 
 
 def one(spec_path: Path, workers: int, tmp: Path) -> dict:
@@ -54,14 +35,16 @@ def one(spec_path: Path, workers: int, tmp: Path) -> dict:
         t0 = time.perf_counter()
         builds = client.run(prepare_solvers, structures, options)
         build_wall = time.perf_counter() - t0
-        summary, writes = _timed_writes(None, lambda: run_sweep(spec_path, store, client, progress=False))
+        cpu0 = time.process_time()
+        summary = run_sweep(spec_path, store, client, progress=False, grid=grid)
+        client_cpu = time.process_time() - cpu0
     shutil.rmtree(store, ignore_errors=True)
     return {"workers": workers, "points": summary.computed, "wall_s": summary.wall_s, "solve_s": summary.solve_s,
             "late_build_s": summary.build_s, "prebuild_wall_s": build_wall,
             "prebuild_s": sum(builds.values()) / len(builds), "counts": summary.computed_counts,
             "overhead": (summary.wall_s * workers - summary.solve_s) / summary.solve_s,
             "points_per_min": 60 * summary.computed / summary.wall_s,
-            "write_ms_per_point": 1000 * writes["s"] / max(writes["n"], 1)}
+            "client_ms_per_point": 1000 * client_cpu / max(summary.computed, 1)}
 
 
 def main() -> None:
@@ -77,7 +60,7 @@ def main() -> None:
             r = rows[-1]
             print(f"workers {n}: {r['points']} points, wall {r['wall_s']:.1f} s, summed solve {r['solve_s']:.1f} s, "
                   f"overhead {100 * r['overhead']:.1f} %, {r['points_per_min']:.1f} points/min, "
-                  f"store writes {r['write_ms_per_point']:.1f} ms/point, solver builds {r['prebuild_s']:.1f} s/worker "
+                  f"client+scheduler CPU {r['client_ms_per_point']:.1f} ms/point, solver builds {r['prebuild_s']:.1f} s/worker "
                   f"before the clock (+{r['late_build_s']:.1f} s during the run), statuses {r['counts']}", flush=True)
     if len(rows) >= 2:
         base, top = rows[0], rows[-1]

@@ -215,9 +215,11 @@ class Solver(_Strict):
 
 
 class Continuation(_Strict):
-    """Where each chain along kappa starts (the nearest kappa of the axis); it then runs outward both ways."""
+    """Where each chain along kappa starts (the nearest kappa of the axis); it then runs outward both ways,
+    `points_per_task` consecutive points to a task (a crash loses at most the tasks in flight)."""
 
     start_kappa_deg: Finite = Field(default=40.0, ge=-90.0, le=90.0)
+    points_per_task: int = Field(default=6, ge=1, le=1000)  # consecutive points of a branch solved in one task
 
     _floats = field_validator("start_kappa_deg", mode="before")(
         lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)

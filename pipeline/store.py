@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import asyncio
 import json
+import pickle
 import time
 import warnings
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
+import dask.array
 import numpy as np
 import xarray as xr
 import zarr
@@ -126,22 +128,23 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     chunk = tuple(1 for _ in dims[:-1]) + (shape[-1],)
     for name, (units, long_name, dtype) in SCALARS.items():
         fill = np.nan if dtype == "f8" else 0
-        data[name] = (dims, np.full(shape, fill, dtype=dtype), {"units": units, "long_name": long_name})
+        data[name] = (dims, _empty(shape, fill, dtype, chunk), {"units": units, "long_name": long_name})
         enc[name] = {"chunks": chunk}
-    data["status"] = (dims, np.zeros(shape, np.int8), {
+    data["status"] = (dims, _empty(shape, 0, np.int8, chunk), {
         "long_name": "outcome of the point", "flag_values": np.arange(len(FLAGS), dtype=np.int8),
         "flag_meanings": " ".join(FLAGS), "comment": "0 (the fill value) means not run"})
     enc["status"] = {"chunks": chunk, "fill_value": 0}
-    data["ipopt_status"] = (dims, np.zeros(shape, np.int8), {
+    data["ipopt_status"] = (dims, _empty(shape, 0, np.int8, chunk), {
         "long_name": "IPOPT return status of the chosen attempt",
         "flag_values": np.arange(len(IPOPT_FLAGS), dtype=np.int8), "flag_meanings": " ".join(IPOPT_FLAGS)})
     enc["ipopt_status"] = {"chunks": chunk, "fill_value": 0}
     for name, (units, long_name) in TRAJECTORY.items():
-        data[name] = (dims + ("node",), np.full(shape + (n_node,), np.nan), {"units": units, "long_name": long_name})
+        data[name] = (dims + ("node",), _empty(shape + (n_node,), np.nan, "f8", chunk + (n_node,)),
+                      {"units": units, "long_name": long_name})
         enc[name] = {"chunks": chunk + (n_node,)}
     for name, dim in WARM.items():
         n = n_w if dim == "nlp_w" else n_g
-        data[name] = (dims + (dim,), np.full(shape + (n,), np.nan),
+        data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", chunk + (n,)),
                       {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
         enc[name] = {"chunks": chunk + (n,)}
     data["h_c_ft"] = (("case", "weight_lb"), grid.h_c_ft, {"units": "ft", "long_name": "reference height h_c"})
@@ -158,6 +161,12 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+def _empty(shape, fill, dtype, chunks):
+    """A lazy array of the fill value: the store gets its metadata, and no chunk is written until a result is
+    (Zarr reads an unwritten chunk as the fill value)."""
+    return dask.array.full(shape, fill, dtype=dtype, chunks=chunks)
 
 
 def _attrs(dim: str) -> dict:
@@ -193,7 +202,7 @@ def prepare(path: Path, grid: Grid, attrs: dict) -> bool:
     ds, enc = skeleton(grid, attrs)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
-        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=True)
+        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=True, compute=False)
     return True
 
 
@@ -238,17 +247,44 @@ def read_warm(path: Path, index: tuple[int, ...], constant_nacelle: bool) -> War
 
 
 class StoreWriter:
-    """Writes results into the store as they arrive (the client is the only writer)."""
+    """Writes results into the store as they arrive; the client is the only writer.
 
-    def __init__(self, path: Path):
-        self.path = path
+    Each result is appended to a journal inside the store at once (well under a millisecond) and moved into
+    the Zarr arrays in batches, one read-modify-write per chunk and variable, every `flush_interval_s`: a
+    point touches ~40 arrays, and writing them per point cost the client ~40 ms of CPU per point, more than
+    the solve itself. A crash loses only the solves in flight: the next writer replays the journal first.
+    """
+
+    JOURNAL = "_journal.pkl"
+
+    def __init__(self, path: Path, flush_interval_s: float = 10.0, max_pending: int = 2048):
+        self.path = Path(path)
         self.group = zarr.open_group(path, mode="r+")
         self._arrays = {name: self.group[name] for name in self.group.array_keys()}
         self.n_node = self._arrays["t_s"].shape[-1]
         # Trims have a variant dimension only when the sweep has one.
         self._trim_has_variant = len(self._arrays["trim_status"].shape) == 3
+        self.flush_interval_s, self.max_pending = flush_interval_s, max_pending
+        self._pending: list[tuple[tuple[int, ...], dict]] = []
+        self._last_flush = time.monotonic()
+        self._journal_path = self.path / self.JOURNAL
+        replayed = _read_journal(self._journal_path)
+        if replayed:  # the previous run stopped before moving these into the arrays
+            self._pending = replayed
+            self._flush_arrays()
+        self._journal = open(self._journal_path, "wb")  # noqa: SIM115 - kept open for appends until close()
+        self.replayed = len(replayed)
 
     def write_point(self, out) -> None:
+        values = self.point_values(out)
+        record = pickle.dumps((out.index, values), protocol=pickle.HIGHEST_PROTOCOL)
+        self._journal.write(len(record).to_bytes(8, "little") + record)
+        self._journal.flush()
+        self._pending.append((out.index, values))
+        if len(self._pending) >= self.max_pending or time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def point_values(self, out) -> dict[str, object]:
         r = out.result
         values: dict[str, object] = {}
         for name, (_units, _long, dtype) in SCALARS.items():
@@ -271,19 +307,49 @@ class StoreWriter:
                 v = {"warm_w": r.warm.w, "warm_lam_x": r.warm.lam_x, "warm_lam_g": r.warm.lam_g}[name]
                 row[:v.size] = v
             values[name] = row
-        self._write(out.index, values)
+        return values
 
-    def _write(self, idx: tuple[int, ...], values: dict) -> None:
-        # One point touches ~40 arrays; issued together on zarr's event loop they cost about half as much
-        # client time as one after another (measured: 47 vs 84 ms per point).
+    def flush(self) -> None:
+        """Move the journalled results into the arrays, then empty the journal."""
+        self._flush_arrays()
+        self._journal.seek(0)
+        self._journal.truncate()
+        self._journal.flush()
+
+    def close(self) -> None:
+        self.flush()
+        self._journal.close()
+        self._journal_path.unlink(missing_ok=True)
+
+    def _flush_arrays(self) -> None:
+        self._last_flush = time.monotonic()
+        if not self._pending:
+            return
+        chunks: dict[tuple[int, ...], dict[int, dict]] = {}
+        for idx, values in self._pending:  # a later result for the same point wins
+            chunks.setdefault(idx[:-1], {})[idx[-1]] = values
+        names = list(self._pending[0][1])
+        self._pending = []
+
+        async def write(name, head, points):
+            arr = self._arrays[name]._async_array
+            lo, hi = min(points), max(points) + 1
+            region = head + (slice(lo, hi),)
+            block = np.array(await arr.getitem(region))
+            for k, values in points.items():
+                block[k - lo] = values[name]
+            await arr.setitem(region, block)
+
         async def all_writes():
-            await asyncio.gather(*(self._arrays[n]._async_array.setitem(idx, v) for n, v in values.items()))
+            await asyncio.gather(*(write(n, head, points) for head, points in chunks.items() for n in names))
 
         try:
             zarr_sync(all_writes())
         except AttributeError:  # a zarr without the async internals: the plain, slower path
-            for name, value in values.items():
-                self._arrays[name][idx] = value
+            for head, points in chunks.items():
+                for k, values in points.items():
+                    for name, value in values.items():
+                        self._arrays[name][head + (k,)] = value
 
     def write_trim(self, out) -> None:
         a = self._arrays
@@ -295,12 +361,27 @@ class StoreWriter:
 
     def finish(self, run: dict, attrs: dict) -> None:
         """Record the run, refresh the provenance attributes, consolidate the metadata."""
+        self.close()
         runs = json.loads(self.group.attrs.get("runs", "[]"))
         runs.append(run)
         self.group.attrs.update({k: v for k, v in attrs.items() if k != "created"} | {"runs": json.dumps(runs)})
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
             zarr.consolidate_metadata(self.path)
+
+
+def _read_journal(path: Path) -> list[tuple[tuple[int, ...], dict]]:
+    """Records of a journal; a record cut short by a crash mid-write is dropped."""
+    if not path.exists():
+        return []
+    data, out, i = path.read_bytes(), [], 0
+    while i + 8 <= len(data):
+        n = int.from_bytes(data[i:i + 8], "little")
+        if i + 8 + n > len(data):
+            break
+        out.append(pickle.loads(data[i + 8:i + 8 + n]))
+        i += 8 + n
+    return out
 
 
 def _scalar(value, dtype: str):

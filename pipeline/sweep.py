@@ -1,7 +1,7 @@
 """The sweep: continuation chains along kappa as dask.distributed futures, results written as they complete.
 
 Each chain (every coordinate but kappa) starts at the kappa nearest `continuation.start_kappa_deg` and runs
-outward both ways, each point warm-started from its neighbour; a chain of a perturbed or sampled parameter
+outward both ways, each point warm-started from its neighbour (a task solves a few consecutive points); a chain of a perturbed or sampled parameter
 set starts from the nominal chain's first point. Points already in the store with the same content hash
 and a verified status are reused (and still seed their neighbours); everything else is solved.
 """
@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from distributed import Client, as_completed
+from distributed import Client, Future, as_completed
 
 from model.ocp.result import PointResult
 from model.version import code_fingerprint
@@ -35,7 +35,7 @@ from pipeline.store import (
     read_warm,
     store_attrs,
 )
-from pipeline.tasks import PointOutput, solve_task, trim_task
+from pipeline.tasks import PointOutput, solve_segment, trim_task
 
 
 @dataclass
@@ -150,17 +150,24 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
         raise SpecError(f"--scheduler: {len(stray)} worker(s) run different model code than this client "
                         f"(e.g. {min(stray)}); install the same tiltrotor-hv version on every worker")
     attrs = store_attrs(grid, fingerprint, sweep_hash(grid))
-    created = prepare(store_path, grid, attrs)
-    state = read_state(store_path)
-    writer = StoreWriter(store_path)
+    created = not store_path.exists()
+    writer = state = None
+    if not created:
+        prepare(store_path, grid, attrs)  # checks the grid once more
+        writer = StoreWriter(store_path)  # replays what an interrupted run journalled but never moved into the arrays
+        state = read_state(store_path)
     run_id = uuid.uuid4().hex[:8]
 
     reusable = reusable_points(grid, state, force, retry_failed)
     todo = len(grid.jobs) - len(reusable)
     bar = Progress(todo, stream, progress)
 
-    futures: dict = {}  # future -> point index (or ('trim', index))
-    handles: dict = {}  # point index -> future of its solve, or ('stored', index) for reused points
+    # A task solves a segment: consecutive points of one branch, each warm from the one before. Points of a
+    # branch are sequential anyway, so segments cost no parallelism; they divide the per-task cost of the
+    # scheduler and the client (several ms each) among several solves.
+    per_task = grid.spec.continuation.points_per_task
+    segments: dict = {}  # future -> (point indices, upstream future or None)
+    handles: dict = {}  # point index -> its segment's future, or ('stored', index) for a reused point
     constant_nacelle = grid.spec.problem.constant_nacelle
 
     def upstream_of(prev):
@@ -171,71 +178,89 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
             return read_warm(store_path, h[1], constant_nacelle)
         return h
 
-    def submit(idx, prev):
-        if idx in reusable:
-            handles[idx] = ("stored", idx)
-            return
-        job = grid.jobs[idx]
-        fut = client.submit(solve_task, job, upstream_of(prev), key=f"hv-point-{run_id}-{'-'.join(map(str, idx))}",
-                            pure=False)
-        handles[idx] = fut
-        futures[fut] = idx
+    def submit(indices: list, prev, tag: str = ""):
+        upstream = upstream_of(prev)
+        fut = client.submit(solve_segment, tuple(grid.jobs[i] for i in indices), upstream, pure=False,
+                            key=f"hv-points-{run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
+        segments[fut] = (indices, upstream if isinstance(upstream, Future) else None)
+        for i in indices:
+            handles[i] = fut
+        return fut
 
-    previous: dict = {}
-    for chain in sorted(grid.chains, key=lambda c: c.root is not None):  # nominal chains first: others seed from them
-        submit(chain.start, chain.root)
-        previous[chain.start] = chain.root
-        for branch in (chain.up, chain.down):
-            prev = chain.start
-            for idx in branch:
-                submit(idx, prev)
-                previous[idx] = prev
+    def walk(points: list, prev) -> None:
+        """Submit a branch (the points after `prev`) as segments, stepping over reused points."""
+        run: list = []
+        for idx in points:
+            if idx in reusable:
+                if run:
+                    submit(run, prev)
+                    prev = run[-1]
+                    run = []
+                handles[idx] = ("stored", idx)
                 prev = idx
-    for trim in grid.trims:
-        fut = client.submit(trim_task, trim, key=f"hv-trim-{run_id}-{'-'.join(map(str, trim.index))}", pure=False)
-        futures[fut] = ("trim", trim.index)
+                continue
+            run.append(idx)
+            if len(run) == per_task:
+                submit(run, prev)
+                prev, run = run[-1], []
+        if run:
+            submit(run, prev)
+
+    for chain in sorted(grid.chains, key=lambda c: c.root is not None):  # nominal chains first: others seed from them
+        walk([chain.start], chain.root)
+        for branch in (chain.up, chain.down):
+            walk(branch, chain.start)
+    trims = {client.submit(trim_task, t, key=f"hv-trim-{run_id}-{'-'.join(map(str, t.index))}", pure=False): t
+             for t in grid.trims}
+
+    if created:  # a new store is made while the first solves run (nothing arrives before it exists)
+        prepare(store_path, grid, attrs)
+        writer = StoreWriter(store_path)
 
     computed: Counter = Counter()
     solve_s = build_s = 0.0
     failures: list[dict] = []
     trims_done = 0
-    crashed_futures: set = set()
-    queue = as_completed(list(futures))
-    for fut in queue:
-        idx = futures.pop(fut)
-        if isinstance(idx, tuple) and idx and idx[0] == "trim":
-            if fut.status == "finished":
-                writer.write_trim(fut.result())
-                trims_done += 1
-            continue
-        if fut.status == "finished":
-            out = fut.result()
-        else:  # the task's process died (tasks themselves never raise): a crash, or collateral of an upstream one
-            prev = previous.get(idx)
-            upstream = handles.get(prev) if prev is not None else None
-            if upstream is not None and not isinstance(upstream, tuple) and upstream in crashed_futures:
-                retry = client.submit(solve_task, grid.jobs[idx], None, pure=False,
-                                      key=f"hv-point-{run_id}-retry-{'-'.join(map(str, idx))}")
-                handles[idx] = retry
-                futures[retry] = idx
-                queue.add(retry)
+    crashed: set = set()
+    queue = as_completed(list(segments) + list(trims))
+    try:
+        for fut in queue:
+            if fut in trims:
+                if fut.status == "finished":
+                    writer.write_trim(fut.result())
+                    trims_done += 1
                 continue
-            crashed_futures.add(fut)
-            message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
-            out = PointOutput(idx, grid.jobs[idx].point_hash, PointResult(status="crashed"), None, "", message)
-        writer.write_point(out)
-        r = out.result
-        computed[r.status] += 1
-        solve_s += r.solve_s
-        build_s += r.build_s
-        if r.status != "verified":
-            failures.append({"status": r.status, "message": out.message, "worker": out.worker,
-                             **{d: _coord(grid, d, i) for d, i in zip(grid.dims, idx)}})
-        bar.update(r.status)
-        fut.release()
+            indices, upstream = segments.pop(fut)
+            if fut.status == "finished":
+                outputs = fut.result()
+            elif upstream is not None and upstream in crashed:
+                # Collateral of a dead upstream segment (tasks never raise; a worker died): run it cold.
+                queue.add(submit(indices, None, tag="-retry"))
+                continue
+            else:  # its own worker process died, repeatedly (the scheduler retries elsewhere first)
+                crashed.add(fut)
+                message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
+                outputs = [PointOutput(i, grid.jobs[i].point_hash, PointResult(status="crashed"), None, "", message)
+                           for i in indices]
+            for out in outputs:
+                writer.write_point(out)
+                r = out.result
+                computed[r.status] += 1
+                solve_s += r.solve_s
+                build_s += r.build_s
+                if r.status != "verified":
+                    failures.append({"status": r.status, "message": out.message, "worker": out.worker,
+                                     **{d: _coord(grid, d, i) for d, i in zip(grid.dims, out.index)}})
+                bar.update(r.status)
+            if fut not in crashed:
+                fut.release()
+    except BaseException:  # interrupted or failed: what arrived is kept
+        writer.close()
+        raise
 
     wall = time.perf_counter() - start
     threads = worker_threads(client)
+    writer.flush()
     final = read_state(store_path).status
     counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
     summary = SweepSummary(

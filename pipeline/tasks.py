@@ -35,12 +35,14 @@ class TrimOutput:
 
 
 def _warm_of(upstream) -> WarmStart | None:
+    if isinstance(upstream, list):  # an upstream segment: its last point is the neighbour
+        upstream = upstream[-1] if upstream else None
     if isinstance(upstream, PointOutput):
         return upstream.carry
     return upstream  # a WarmStart read back from the store, or None
 
 
-def solve_task(job: PointJob, upstream: PointOutput | WarmStart | None = None) -> PointOutput:
+def solve_task(job: PointJob, upstream=None) -> PointOutput:
     """Solve one point, warm from the neighbour's solution (primal-dual on the same mesh, else as a seed)."""
     warm = _warm_of(upstream)
     start = time.perf_counter()
@@ -55,6 +57,14 @@ def solve_task(job: PointJob, upstream: PointOutput | WarmStart | None = None) -
         crashed = PointResult(status="crashed", solve_s=time.perf_counter() - start)
         return PointOutput(job.index, job.point_hash, crashed, warm, _worker(),
                            message + " | " + traceback.format_exc(limit=3).splitlines()[-1])
+
+
+def solve_segment(jobs: tuple[PointJob, ...], upstream=None) -> list[PointOutput]:
+    """Consecutive points of one branch, each warm from the one before; the first from `upstream`."""
+    outputs: list[PointOutput] = []
+    for job in jobs:
+        outputs.append(solve_task(job, outputs[-1] if outputs else upstream))
+    return outputs
 
 
 def trim_task(job: TrimJob) -> TrimOutput:

@@ -45,7 +45,9 @@ def test_perturbation_store_layout_and_point_round_trip(tmp_path):
                          ipopt_status="Solve_Succeeded",
                          mesh={"nodes": 11, "delay_nodes": 0, "grading": 1.6}, warm=warm)
     idx = (1, 0, 0, 0, 0, 2, 1)
-    StoreWriter(store).write_point(PointOutput(idx, 42, result, warm, "host:1"))
+    writer = StoreWriter(store)
+    writer.write_point(PointOutput(idx, 42, result, warm, "host:1"))
+    writer.close()
     ds = xr.open_zarr(store).load()
     point = ds.isel(case=1, weight_lb=0, omega_min=0, delay_s=0, nodes=0, perturbation=2, kappa_deg=1)
     assert point.status.item() == CODE["unverified"] and point.h0_ft.item() == 71.5 and point.iterations.item() == 17
@@ -75,7 +77,29 @@ def test_writing_into_an_existing_store_never_recreates_it(tmp_path):
     grid = grid_for(tmp_path)
     store = tmp_path / "s.zarr"
     prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
-    StoreWriter(store).write_point(PointOutput((0, 0, 0, 0, 0, 0), 7, PointResult(status="infeasible"), None, "w"))
+    writer = StoreWriter(store)
+    writer.write_point(PointOutput((0, 0, 0, 0, 0, 0), 7, PointResult(status="infeasible"), None, "w"))
+    writer.close()
     prepare(store, grid, store_attrs(grid, "g" * 64, "h" * 64))
     assert read_state(store).status[0, 0, 0, 0, 0, 0] == CODE["infeasible"]
     assert xr.open_zarr(store).attrs["code_fingerprint"] == "f" * 64  # attributes change only when a run finishes
+
+
+def test_results_journalled_before_a_crash_are_replayed_by_the_next_writer(tmp_path):
+    grid = grid_for(tmp_path)
+    store = tmp_path / "j.zarr"
+    prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
+    writer = StoreWriter(store, flush_interval_s=1e9)
+    writer.write_point(PointOutput((1, 1, 0, 0, 0, 2), 9, PointResult(status="verified", h0_ft=80.0), None, "w"))
+    writer.write_point(PointOutput((0, 1, 0, 0, 0, 0), 8, PointResult(status="iteration_limit"), None, "w"))
+    writer._journal.write(b"\x10\x00\x00")  # a record cut short as the process died
+    writer._journal.flush()
+    assert read_state(store).status.max() == 0  # nothing moved into the arrays yet: the 'crash' comes now
+    again = StoreWriter(store)
+    assert again.replayed == 2
+    state = read_state(store)
+    assert state.status[1, 1, 0, 0, 0, 2] == CODE["verified"] and state.point_hash[0, 1, 0, 0, 0, 0] == 8
+    assert state.status[0, 1, 0, 0, 0, 0] == CODE["iteration_limit"] and int((state.status != 0).sum()) == 2
+    again.close()
+    assert not (store / StoreWriter.JOURNAL).exists()
+    assert xr.open_zarr(store).h0_ft.values[1, 1, 0, 0, 0, 2] == 80.0

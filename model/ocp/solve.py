@@ -15,7 +15,7 @@ from model.ocp.driver import SolverOptions, SolverOutcome, driver_for
 from model.ocp.guess import constant_guess, interpolate
 from model.ocp.problem import POINT_PARAMS, Conditions, Structure, bounds, point_parameters
 from model.ocp.result import PointResult, Trajectory, WarmStart
-from model.ocp.verify import DEFAULT_TOLERANCE, verify
+from model.ocp.verify import DEFAULT_TOLERANCE, prepare_verification, verify
 from model.params import SymParams, Vehicle
 from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 
@@ -76,6 +76,7 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
         t0 = time.perf_counter()
         drv = driver_for(struct, options.solver)
         drv.solver(warm=lam_g is not None)  # built once per process; timed apart from the solve
+        prepare_verification(fns)
         build_s += time.perf_counter() - t0
         lbx, ubx = drv.transcription.variable_bounds(b)
         out = drv.solve(np.clip(w0, lbx, ubx), q, lbx, ubx, lam_x, lam_g)
@@ -147,6 +148,7 @@ def prepare_solvers(structures, options: PointOptions = PointOptions()) -> float
         for s in {structure, dataclasses.replace(structure, grading=options.cluster_grading)}:
             for warm in (False, True):
                 driver_for(s, options.solver).solver(warm=warm)
+    prepare_verification(model_functions())
     return time.perf_counter() - start
 
 

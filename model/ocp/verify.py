@@ -69,6 +69,12 @@ def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
 STATE_LABELS = ("w", "u", "theta", "q", "Omega", "h", "x")
 
 
+def prepare_verification(fns: ModelFunctions, substeps: int = 16) -> None:
+    """Build (and compile) the integrators `verify` uses, so their one-off cost is not counted as solve time."""
+    interval_flow(fns, substeps)
+    interval_flow(fns, substeps // 2)
+
+
 def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r0: float, P_case: float,
            p: np.ndarray, tolerance: np.ndarray = DEFAULT_TOLERANCE, substeps: int = 16) -> Verification:
     """X (7, M) and C (3, M) in physical units at node times t (s after the failure)."""
