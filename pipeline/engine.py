@@ -8,11 +8,19 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+import dask
 from distributed import Client, LocalCluster
 
 # One thread per worker and one BLAS/OpenMP thread per process: a solve is single-threaded by design, and
 # oversubscribed math libraries only slow every worker down.
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+# Dask's own housekeeping, tuned for long single-threaded tasks: the worker's statistical profiler samples the
+# task thread every 10 ms (it contends for the GIL with the solve), and the system monitors poll twice a
+# second. Measured on 2 cores: an idle LocalCluster with 2 workers used 6 % of a core in the client and 4-5 %
+# in each worker.
+QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.interval": "2s",
+         "distributed.worker.memory.monitor-interval": "1s", "distributed.scheduler.work-stealing-interval": "500ms"}
 
 
 @contextmanager
@@ -24,7 +32,7 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             yield client
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
+    with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
                       dashboard_address=dashboard_address, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 

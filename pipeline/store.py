@@ -1,7 +1,8 @@
 """The sweep's Zarr (v3) store: the xarray layout, creation, compatibility, point-by-point writes, read-back.
 
-One store per sweep. The client process is its only writer, so no chunk ever has two writers; each chain
-(every coordinate but kappa) is one chunk per variable. Plain `xarray.open_zarr(path)` reads it.
+One store per sweep. The client process is its only writer, so no chunk ever has two writers; a chunk holds
+whole chains (every kappa of some combinations of the other axes), as many as fit in about 4 MB. Plain
+`xarray.open_zarr(path)` reads it.
 """
 
 from __future__ import annotations
@@ -125,7 +126,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     coords["trim_speed_kn"] = ("trim_speed_kn", np.array(speeds), _attrs("trim_speed_kn"))
     data: dict = {}
     enc: dict = {}
-    chunk = tuple(1 for _ in dims[:-1]) + (shape[-1],)
+    chunk = _chunks(shape, 8)
     for name, (units, long_name, dtype) in SCALARS.items():
         fill = np.nan if dtype == "f8" else 0
         data[name] = (dims, _empty(shape, fill, dtype, chunk), {"units": units, "long_name": long_name})
@@ -139,14 +140,16 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "flag_values": np.arange(len(IPOPT_FLAGS), dtype=np.int8), "flag_meanings": " ".join(IPOPT_FLAGS)})
     enc["ipopt_status"] = {"chunks": chunk, "fill_value": 0}
     for name, (units, long_name) in TRAJECTORY.items():
-        data[name] = (dims + ("node",), _empty(shape + (n_node,), np.nan, "f8", chunk + (n_node,)),
+        rows = _chunks(shape, 8 * n_node) + (n_node,)
+        data[name] = (dims + ("node",), _empty(shape + (n_node,), np.nan, "f8", rows),
                       {"units": units, "long_name": long_name})
-        enc[name] = {"chunks": chunk + (n_node,)}
+        enc[name] = {"chunks": rows}
     for name, dim in WARM.items():
         n = n_w if dim == "nlp_w" else n_g
-        data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", chunk + (n,)),
+        rows = _chunks(shape, 8 * n) + (n,)
+        data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
                       {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
-        enc[name] = {"chunks": chunk + (n,)}
+        enc[name] = {"chunks": rows}
     data["h_c_ft"] = (("case", "weight_lb"), grid.h_c_ft, {"units": "ft", "long_name": "reference height h_c"})
     tdims = ("weight_lb",) + ((grid.variant_dim,) if grid.variant_dim else ()) + ("trim_speed_kn",)
     tshape = tuple(len(coords[d][1]) for d in tdims)
@@ -161,6 +164,22 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+CHUNK_BYTES = 4 << 20
+
+
+def _chunks(shape: tuple[int, ...], bytes_per_point: int) -> tuple[int, ...]:
+    """Chunk shape over the point dimensions: the whole kappa axis, then as many chains as fit in CHUNK_BYTES,
+    filling the innermost dimensions first. Few, larger chunks keep each batch of writes to a few operations
+    per variable (each Zarr chunk operation costs the client about a millisecond)."""
+    room = max(1, CHUNK_BYTES // max(1, bytes_per_point * shape[-1]))
+    out = [shape[-1]]
+    for size in reversed(shape[:-1]):
+        take = max(1, min(size, room))
+        out.append(take)
+        room = max(1, room // take)
+    return tuple(reversed(out))
 
 
 def _empty(shape, fill, dtype, chunks):
@@ -325,31 +344,39 @@ class StoreWriter:
         self._last_flush = time.monotonic()
         if not self._pending:
             return
-        chunks: dict[tuple[int, ...], dict[int, dict]] = {}
+        latest: dict[tuple[int, ...], dict] = {}
         for idx, values in self._pending:  # a later result for the same point wins
-            chunks.setdefault(idx[:-1], {})[idx[-1]] = values
-        names = list(self._pending[0][1])
+            latest[idx] = values
         self._pending = []
+        names = list(next(iter(latest.values())))
 
-        async def write(name, head, points):
-            arr = self._arrays[name]._async_array
-            lo, hi = min(points), max(points) + 1
-            region = head + (slice(lo, hi),)
-            block = np.array(await arr.getitem(region))
-            for k, values in points.items():
-                block[k - lo] = values[name]
-            await arr.setitem(region, block)
+        def regions(name):
+            """The pending points of one variable grouped by the chunk that holds them."""
+            arr = self._arrays[name]
+            grid = arr.chunks[:len(next(iter(latest)))]
+            out: dict = {}
+            for idx, values in latest.items():
+                out.setdefault(tuple(i // c for i, c in zip(idx, grid)), []).append((idx, values[name]))
+            for key, points in out.items():
+                lo = [k * c for k, c in zip(key, grid)]
+                region = tuple(slice(a, min(a + c, n)) for a, c, n in zip(lo, grid, arr.shape))
+                yield arr, region, lo, points
+
+        async def write(arr, region, lo, points):
+            block = np.array(await arr._async_array.getitem(region))
+            for idx, value in points:
+                block[tuple(i - a for i, a in zip(idx, lo))] = value
+            await arr._async_array.setitem(region, block)
 
         async def all_writes():
-            await asyncio.gather(*(write(n, head, points) for head, points in chunks.items() for n in names))
+            await asyncio.gather(*(write(*r) for n in names for r in regions(n)))
 
         try:
             zarr_sync(all_writes())
         except AttributeError:  # a zarr without the async internals: the plain, slower path
-            for head, points in chunks.items():
-                for k, values in points.items():
-                    for name, value in values.items():
-                        self._arrays[name][head + (k,)] = value
+            for idx, values in latest.items():
+                for name, value in values.items():
+                    self._arrays[name][idx] = value
 
     def write_trim(self, out) -> None:
         a = self._arrays
