@@ -1,10 +1,6 @@
-"""The paper's Tables 2 and 3 recomputed within the issue's targets (slow: about ten IPOPT multi-starts each)."""
-
-import pytest
+"""The paper's Tables 2 and 3 recomputed within the issue's targets (about ten IPOPT multi-starts each, ~10 s)."""
 
 from pipeline.tables import table2, table3
-
-pytestmark = pytest.mark.slow
 
 
 def test_table2_node_count(vehicle):
