@@ -51,6 +51,7 @@ class TrimJob:
     index: tuple[int, ...]  # (weight, variant)
     vehicle: Vehicle
     speeds_kn: tuple[float, ...]
+    trim_hash: int = 0
 
 
 @dataclass
@@ -124,14 +125,16 @@ def _draw(d, n: int, rng: np.random.Generator) -> np.ndarray:
 
 def point_hash(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions) -> int:
     """64-bit content hash of everything that determines a point: parameters, coordinates, options, code."""
-    payload = json.dumps({
-        "v": HASH_VERSION,
-        "parameters": {k: float(vehicle.values[k]) for k in sorted(vehicle.values)},
+    return _hash({
+        "parameters": dict(vehicle.values),
         "conditions": dataclasses.asdict(cond),
         "structure": dataclasses.asdict(structure),
         "options": repr(options),
-        "code": code_fingerprint(),
-    }, sort_keys=True)
+    })
+
+
+def _hash(content: dict) -> int:
+    payload = json.dumps(content | {"v": HASH_VERSION, "code": code_fingerprint()}, sort_keys=True, default=float)
     return int.from_bytes(hashlib.sha256(payload.encode()).digest()[:8], "little") or 1  # 0 means 'none'
 
 
@@ -214,6 +217,7 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
             chain.root = roots[key]
         chains.append(chain)
 
-    trims = [TrimJob((iw, iv), vehicles[iw, 0, iv], tuple(spec.trim.speeds_kn))
+    trims = [TrimJob((iw, iv), vehicles[iw, 0, iv], tuple(spec.trim.speeds_kn),
+                     _hash({"parameters": dict(vehicles[iw, 0, iv].values), "speeds_kn": spec.trim.speeds_kn}))
              for iw in range(len(a.weight_lb)) for iv in range(len(members))]
     return Grid(spec, spec_path, base, coords, variant_dim, members, jobs, chains, trims, h_c, largest)

@@ -159,6 +159,8 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "long_name": "outcome of the trim", "flag_values": np.arange(len(TRIM_FLAGS), dtype=np.int8),
         "flag_meanings": " ".join(TRIM_FLAGS)})
     enc["trim_status"] = {"fill_value": 0}
+    data["trim_hash"] = (tdims[:-1], np.zeros(tshape[:-1], np.uint64),
+                         {"long_name": "content hash of the trim's parameters and speeds (0: none)"})
     if grid.variant_dim == "sample":
         for name in sorted(grid.variants[0].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
@@ -243,11 +245,14 @@ def check_compatible(path: Path, grid: Grid) -> None:
 class StoredState:
     point_hash: np.ndarray
     status: np.ndarray  # codes
+    trim_hash: np.ndarray  # (weight[, variant])
 
 
 def read_state(path: Path) -> StoredState:
     g = zarr.open_group(path, mode="r")
-    return StoredState(np.asarray(g["point_hash"][...]), np.asarray(g["status"][...]))
+    trim = np.asarray(g["trim_hash"][...])
+    return StoredState(np.asarray(g["point_hash"][...]), np.asarray(g["status"][...]),
+                       trim if trim.ndim == 2 else trim[:, None])
 
 
 def read_warm(path: Path, index: tuple[int, ...], constant_nacelle: bool) -> WarmStart | None:
@@ -381,6 +386,7 @@ class StoreWriter:
     def write_trim(self, out) -> None:
         a = self._arrays
         idx = out.index if self._trim_has_variant else out.index[:1]
+        a["trim_hash"][idx] = np.uint64(out.trim_hash)
         for name in TRIM_VARS:
             a[f"trim_{name}"][idx] = [getattr(p, name) for p in out.points] if out.points else np.nan
         a["trim_status"][idx] = ([TRIM_CODE.get(p.status, TRIM_CODE["not_converged"]) for p in out.points]

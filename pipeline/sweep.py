@@ -211,7 +211,8 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
         for branch in (chain.up, chain.down):
             walk(branch, chain.start)
     trims = {client.submit(trim_task, t, key=f"hv-trim-{run_id}-{'-'.join(map(str, t.index))}", pure=False): t
-             for t in grid.trims}
+             for t in grid.trims
+             if force or state is None or state.trim_hash[t.index] != np.uint64(t.trim_hash)}
 
     if created:  # a new store is made while the first solves run (nothing arrives before it exists)
         prepare(store_path, grid, attrs)

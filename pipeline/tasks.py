@@ -32,6 +32,7 @@ class TrimOutput:
     index: tuple[int, ...]
     points: list[TrimPoint]
     message: str = ""
+    trim_hash: int = 0
 
 
 def _warm_of(upstream) -> WarmStart | None:
@@ -69,9 +70,9 @@ def solve_segment(jobs: tuple[PointJob, ...], upstream=None) -> list[PointOutput
 
 def trim_task(job: TrimJob) -> TrimOutput:
     try:
-        return TrimOutput(job.index, trim_sweep(job.vehicle, job.speeds_kn))
+        return TrimOutput(job.index, trim_sweep(job.vehicle, job.speeds_kn), trim_hash=job.trim_hash)
     except Exception as exc:  # noqa: BLE001
-        return TrimOutput(job.index, [], f"{type(exc).__name__}: {exc}".splitlines()[0])
+        return TrimOutput(job.index, [], f"{type(exc).__name__}: {exc}".splitlines()[0], job.trim_hash)
 
 
 def _worker() -> str:

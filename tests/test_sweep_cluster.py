@@ -106,7 +106,7 @@ def test_store_matches_serial_solves_point_for_point(sweep):
 
 def test_rerun_computes_nothing_and_failed_points_keep_their_status(sweep):
     s = sweep["second"]
-    assert s.computed == 0 and s.reused == 6
+    assert s.computed == 0 and s.reused == 6 and s.trims == 0
     a, b = sweep["before"], sweep["after_rerun"]
     assert np.array_equal(a.status.values, b.status.values)
     assert np.array_equal(a.finished_unix_s.values, b.finished_unix_s.values)
