@@ -168,6 +168,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
     per_task = grid.spec.continuation.points_per_task
     segments: dict = {}  # future -> (point indices, upstream future or None)
     handles: dict = {}  # point index -> its segment's future, or ('stored', index) for a reused point
+    dead: set = set()  # futures whose worker died (their own fault, or an upstream's)
     constant_nacelle = grid.spec.problem.constant_nacelle
 
     def upstream_of(prev):
@@ -180,9 +181,11 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
 
     def submit(indices: list, prev, tag: str = ""):
         upstream = upstream_of(prev)
+        if isinstance(upstream, Future) and upstream in dead:  # its upstream died: start cold
+            upstream = None
         fut = client.submit(solve_segment, tuple(grid.jobs[i] for i in indices), upstream, pure=False,
                             key=f"hv-points-{run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
-        segments[fut] = (indices, upstream if isinstance(upstream, Future) else None)
+        segments[fut] = (indices, prev, upstream if isinstance(upstream, Future) else None)
         for i in indices:
             handles[i] = fut
         return fut
@@ -222,7 +225,6 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
     solve_s = build_s = 0.0
     failures: list[dict] = []
     trims_done = 0
-    crashed: set = set()
     queue = as_completed(list(segments) + list(trims))
     try:
         for fut in queue:
@@ -231,15 +233,17 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
                     writer.write_trim(fut.result())
                     trims_done += 1
                 continue
-            indices, upstream = segments.pop(fut)
+            indices, prev, upstream = segments.pop(fut)
             if fut.status == "finished":
                 outputs = fut.result()
-            elif upstream is not None and upstream in crashed:
-                # Collateral of a dead upstream segment (tasks never raise; a worker died): run it cold.
-                queue.add(submit(indices, None, tag="-retry"))
+            elif upstream is not None and upstream in dead:
+                # Collateral of a dead upstream segment (tasks never raise; a worker died): submitted again,
+                # from the upstream's own resubmission if it had one, else cold.
+                dead.add(fut)
+                queue.add(submit(indices, prev, tag=f"-retry{len(dead)}"))
                 continue
             else:  # its own worker process died, repeatedly (the scheduler retries elsewhere first)
-                crashed.add(fut)
+                dead.add(fut)
                 message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
                 outputs = [PointOutput(i, grid.jobs[i].point_hash, PointResult(status="crashed"), None, "", message)
                            for i in indices]
@@ -253,7 +257,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
                     failures.append({"status": r.status, "message": out.message, "worker": out.worker,
                                      **{d: _coord(grid, d, i) for d, i in zip(grid.dims, out.index)}})
                 bar.update(r.status)
-            if fut not in crashed:
+            if fut not in dead:
                 fut.release()
     except BaseException:  # interrupted or failed: what arrived is kept
         writer.close()

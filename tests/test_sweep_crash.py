@@ -37,7 +37,7 @@ def spec_path(tmp_path):
     path = tmp_path / "crash.yaml"
     path.write_text(yaml.safe_dump({
         "name": "crash",
-        "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40, 50]},
+        "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40, 50, 60]},
         "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [8.0]},
         "continuation": {"points_per_task": 1},
     }))
@@ -54,7 +54,9 @@ def test_a_dead_worker_marks_its_point_crashed_and_the_chain_goes_on(spec_path, 
         summary = run_sweep(spec_path, store, client, progress=False, grid=grid)
     ds = xr.open_zarr(store).load().squeeze()
     status = dict(zip(ds.kappa_deg.values.tolist(), ds.status.values.tolist()))
-    assert status == {30.0: CODE["verified"], 40.0: CODE["crashed"], 50.0: CODE["verified"]}
-    assert summary.counts["crashed"] == 1 and summary.computed == 3
+    # 50 and 60 hang on 40 one after the other: both are resubmitted, neither is blamed.
+    assert status == {30.0: CODE["verified"], 40.0: CODE["crashed"], 50.0: CODE["verified"],
+                      60.0: CODE["verified"]}
+    assert summary.counts["crashed"] == 1 and summary.computed == 4
     (failure,) = summary.failures
     assert failure["kappa_deg"] == 40.0 and failure["status"] == "crashed" and "KilledWorker" in failure["message"]
