@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 import pickle
+import socket
 import time
 import warnings
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
+from typing import Self
 
 import dask.array
 import numpy as np
@@ -401,6 +404,50 @@ class StoreWriter:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
             zarr.consolidate_metadata(self.path)
+
+
+class StoreLock:
+    """One sweep at a time per store: a second writer would interleave chunk writes with the first.
+
+    The lock is a file beside the store holding the owner's host and pid; a lock whose process is gone (on
+    this host) is taken over, so a crash never leaves the store locked for good."""
+
+    def __init__(self, store: Path):
+        self.path = Path(f"{Path(store).resolve()}.lock")
+        self.owned = False
+
+    def __enter__(self) -> Self:
+        me = f"{socket.gethostname()} {os.getpid()}"
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                owner = self.path.read_text().strip() if self.path.exists() else ""
+                host, _, pid = owner.partition(" ")
+                if host == socket.gethostname() and pid.isdigit() and not _alive(int(pid)):
+                    self.path.unlink(missing_ok=True)  # its process is gone: a stale lock
+                    continue
+                raise SpecError(f"{self.path.with_suffix('')}: in use by another sweep ({owner or 'unknown'});"
+                                f" if none is running, remove {self.path}") from None
+            with os.fdopen(fd, "w") as f:
+                f.write(me)
+            self.owned = True
+            return self
+        raise SpecError(f"{self.path}: could not take the store's lock")
+
+    def __exit__(self, *exc) -> None:
+        if self.owned:
+            self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _read_journal(path: Path) -> list[tuple[tuple[int, ...], dict]]:

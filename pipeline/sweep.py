@@ -28,6 +28,7 @@ from pipeline.spec import SpecError, load_spec
 from pipeline.store import (
     CODE,
     FLAGS,
+    StoreLock,
     StoreWriter,
     check_compatible,
     prepare,
@@ -143,6 +144,12 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
     start = time.perf_counter()
     store_path = Path(store_path)
     grid = grid or plan_sweep(spec_path, store_path, overrides)  # every spec error surfaces here
+    with StoreLock(store_path):
+        return _run(grid, store_path, client, force, retry_failed, progress, stream, start)
+
+
+def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed: bool, progress: bool, stream,
+         start: float) -> SweepSummary:
     fingerprint = code_fingerprint()
     # Points are hashed with the client's model code; workers running other code would store mislabelled results.
     stray = {w for w, fp in client.run(code_fingerprint).items() if fp != fingerprint}

@@ -1,8 +1,11 @@
 """The store's layout for perturbation and Monte Carlo grids, point writes and read-back (no solves)."""
 
 import json
+import os
+import socket
 
 import numpy as np
+import pytest
 import xarray as xr
 import yaml
 
@@ -10,8 +13,8 @@ from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.store import CODE, StoreWriter, prepare, read_state, read_warm, store_attrs
+from pipeline.spec import SpecError, load_spec
+from pipeline.store import CODE, StoreLock, StoreWriter, prepare, read_state, read_warm, store_attrs
 from pipeline.tasks import PointOutput
 
 AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}
@@ -103,3 +106,16 @@ def test_results_journalled_before_a_crash_are_replayed_by_the_next_writer(tmp_p
     again.close()
     assert not (store / StoreWriter.JOURNAL).exists()
     assert xr.open_zarr(store).h0_ft.values[1, 1, 0, 0, 0, 2] == 80.0
+
+
+def test_one_sweep_at_a_time_per_store_and_stale_locks_are_taken_over(tmp_path):
+    store = tmp_path / "s.zarr"
+    with StoreLock(store) as lock:
+        assert lock.path.read_text() == f"{socket.gethostname()} {os.getpid()}"
+        with pytest.raises(SpecError, match="in use by another sweep"):
+            StoreLock(store).__enter__()
+    assert not lock.path.exists()
+    lock.path.write_text(f"{socket.gethostname()} 999999999")  # a process that no longer exists
+    with StoreLock(store):
+        pass
+    assert not lock.path.exists()
