@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import xarray as xr
 
 REQUIRED = {"speed_kn", "w_kn", "theta_deg", "thrust_total_lb", "stick", "power_required_hp", "status"}
 
@@ -45,3 +46,15 @@ def test_errors_are_one_line_exit_2(args, expected):
     assert expected in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert r.stdout == ""
+
+
+def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "run", "--out", str(out), "--workers", "2"],
+                          capture_output=True, text=True, timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "| T1" in proc.stdout  # the trim table beside Table 1
+    assert (out / "aero_fits.png").stat().st_size > 10_000 and (out / "trim.json").exists()
+    ds = xr.open_zarr(out / "quick.zarr")
+    assert ds.sizes["kappa_deg"] == 9 and int((ds.status == 1).sum()) == 9  # every ray verified
+    assert json.loads((out / "sweep_summary.json").read_text())["computed"] == 9
