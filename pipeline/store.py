@@ -242,6 +242,9 @@ def check_compatible(path: Path, grid: Grid) -> None:
             raise SpecError(f"{path}: holds a different grid ({dim} differs from the spec); use another --store")
     if set(old.sizes) != set(fresh.sizes):
         raise SpecError(f"{path}: holds a different grid (dimensions differ); use another --store")
+    missing = sorted(set(fresh.variables) - set(old.variables))
+    if missing:
+        raise SpecError(f"{path}: written by another version of this tool (no '{missing[0]}'); use another --store")
 
 
 @dataclass

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+import zarr
 
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
@@ -119,3 +120,16 @@ def test_one_sweep_at_a_time_per_store_and_stale_locks_are_taken_over(tmp_path):
     with StoreLock(store):
         pass
     assert not lock.path.exists()
+
+
+def test_a_store_from_another_layout_is_refused_untouched(tmp_path):
+    grid = grid_for(tmp_path)
+    store = tmp_path / "old.zarr"
+    prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
+    zarr.open_group(store, mode="r+").__delitem__("trim_hash")
+    with pytest.raises(SpecError, match="another version.*trim_hash"):
+        prepare(store, grid, {})
+    not_a_store = tmp_path / "plain"
+    not_a_store.mkdir()
+    with pytest.raises(SpecError, match="not a sweep store"):
+        prepare(not_a_store, grid, {})
