@@ -127,8 +127,10 @@ def test_a_store_from_another_layout_is_refused_untouched(tmp_path):
     store = tmp_path / "old.zarr"
     prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
     zarr.open_group(store, mode="r+").__delitem__("trim_hash")
+    before = sorted((p.relative_to(store), p.stat().st_mtime_ns) for p in store.rglob("*"))
     with pytest.raises(SpecError, match="another version.*trim_hash"):
         prepare(store, grid, {})
+    assert sorted((p.relative_to(store), p.stat().st_mtime_ns) for p in store.rglob("*")) == before
     not_a_store = tmp_path / "plain"
     not_a_store.mkdir()
     with pytest.raises(SpecError, match="not a sweep store"):
