@@ -40,13 +40,6 @@ class Range(_Strict):
         return [float(self.start + i * step) for i in range(self.count)]
 
 
-def _float_list(v):
-    """Lists of numbers may be written with integers (`weight_lb: [14000]`): accept them as floats."""
-    if isinstance(v, list):
-        return [float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v]
-    return v
-
-
 class Axes(_Strict):
     case: list[Literal["oei", "aei"]] = Field(min_length=1)
     weight_lb: list[Finite] = Field(min_length=1)
@@ -55,7 +48,6 @@ class Axes(_Strict):
     delay_s: list[Finite] = Field(default=[0.0], min_length=1)
     nodes: list[int] = Field(default=[11], min_length=1)
 
-    _floats = field_validator("weight_lb", "omega_min", "delay_s", "kappa_deg", mode="before")(_float_list)
 
     @field_validator("case", "weight_lb", "omega_min", "delay_s", "nodes")
     @classmethod
@@ -117,20 +109,6 @@ class Reference(_Strict):
     V_c_kn: Finite = 0.0
     h_c_ft: Finite | dict[Literal["oei", "aei"], Finite | HeightByWeight] = 40.0
 
-    @model_validator(mode="before")
-    @classmethod
-    def _ints(cls, data):
-        if isinstance(data, dict):
-            data = dict(data)
-            for key in ("V_c_kn", "h_c_ft"):
-                if isinstance(data.get(key), int) and not isinstance(data.get(key), bool):
-                    data[key] = float(data[key])
-            h = data.get("h_c_ft")
-            if isinstance(h, dict):
-                data["h_c_ft"] = {c: (float(x) if isinstance(x, int) else
-                                      {float(w): float(y) if isinstance(y, int) else y for w, y in x.items()}
-                                      if isinstance(x, dict) else x) for c, x in h.items()}
-        return data
 
     def h_c(self, case: str, weight_lb: float) -> float:
         """h_c for one case and weight; raises KeyError naming what is missing."""
@@ -158,8 +136,6 @@ class Distribution(_Strict):
     low: Finite | None = None
     high: Finite | None = None
 
-    _floats = field_validator("mean", "std", "mode", "low", "high", mode="before")(
-        lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
 
     @model_validator(mode="after")
     def _complete(self):
@@ -194,8 +170,6 @@ class Problem(_Strict):
     rate_scale: Finite = Field(default=1.0, gt=0)
     tf_max_s: Finite = Field(default=30.0, gt=1.0)
 
-    _floats = field_validator("nacelle_at_failure_deg", "rate_scale", "tf_max_s", mode="before")(
-        lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
 
 
 class Solver(_Strict):
@@ -210,8 +184,6 @@ class Solver(_Strict):
     max_iter: int = Field(default=500, ge=1)
     max_wall_time_s: Finite = Field(default=60.0, gt=0)
 
-    _floats = field_validator("tf_guesses_s", "max_wall_time_s", mode="before")(
-        lambda v: _float_list(v) if isinstance(v, list) else (float(v) if isinstance(v, int) else v))
 
 
 class Continuation(_Strict):
@@ -221,14 +193,11 @@ class Continuation(_Strict):
     start_kappa_deg: Finite = Field(default=40.0, ge=-90.0, le=90.0)
     points_per_task: int = Field(default=6, ge=1, le=1000)  # consecutive points of a branch solved in one task
 
-    _floats = field_validator("start_kappa_deg", mode="before")(
-        lambda v: float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
 
 
 class Trim(_Strict):
     speeds_kn: list[Finite] = Field(default=[0.0, 20.0, 40.0, 60.0], min_length=1)
 
-    _floats = field_validator("speeds_kn", mode="before")(_float_list)
 
 
 class SweepSpec(_Strict):
@@ -246,17 +215,6 @@ class SweepSpec(_Strict):
     trim: Trim = Trim()
     max_points: int = Field(default=DEFAULT_MAX_POINTS, ge=1)
 
-    @model_validator(mode="before")
-    @classmethod
-    def _ints(cls, data):
-        if isinstance(data, dict):
-            data = dict(data)
-            for key in ("overrides", "perturbations"):
-                if isinstance(data.get(key), dict):
-                    data[key] = {k: _float_list(v) if isinstance(v, list) else
-                                 (float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
-                                 for k, v in data[key].items()}
-        return data
 
     @model_validator(mode="after")
     def _variants(self):
