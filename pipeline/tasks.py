@@ -54,10 +54,10 @@ def solve_task(job: PointJob, upstream=None) -> PointOutput:
         carry = result.warm if result.warm is not None else warm
         return PointOutput(job.index, job.point_hash, result, carry, _worker())
     except Exception as exc:  # noqa: BLE001 - a crash is a recorded status, never a lost chain
-        message = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        message = f"{type(exc).__name__}: {exc}".splitlines()[0] + f" (at {where.filename}:{where.lineno})"
         crashed = PointResult(status="crashed", solve_s=time.perf_counter() - start)
-        return PointOutput(job.index, job.point_hash, crashed, warm, _worker(),
-                           message + " | " + traceback.format_exc(limit=3).splitlines()[-1])
+        return PointOutput(job.index, job.point_hash, crashed, warm, _worker(), message)
 
 
 def solve_segment(jobs: tuple[PointJob, ...], upstream=None) -> list[PointOutput]:
