@@ -92,7 +92,13 @@ limits:
   i_n_f_min_deg: {value: 60.0, unit: deg, source: "paper eq. 47"}
   w_f_max_ft_s: {value: 10.0, unit: ft/s, source: "paper Appendix"}
   u_f_max_ft_s: {value: 40.0, unit: ft/s, source: "paper Table 4 nominal (the Appendix prints 100: see header)"}
+  u_f_min_ft_s: {value: 0.0, unit: ft/s, source: "estimate: eq. 45 bounds u_f from above only; a landing moving backward is not a safe landing",
+                 note: "0 admits a vertical touchdown (hover starts) and forbids the backward landings eq. 45 alone allows"}
+  h_clear_ft: {value: 2.0, unit: ft, source: "estimate: height kept before touchdown, so the first ground contact is the landing",
+               note: "interior nodes and midpoints keep h >= h_clear h0/(h0 + h_clear): 2 ft from high starts, tending to h0 for starts near the ground; the last midpoint keeps h >= 0"}
 
 numerics:
   V_eps_ft_s: {value: 0.5, unit: ft/s, source: "estimate: regularizes the flow direction at zero airspeed",
                note: "forces scale with V^2, so the direction's ambiguity at V = 0 carries no force"}
+  vrs_blend: {value: 0.05, unit: "-", source: "estimate: width of the smooth switch from eq. 21 to eq. 22 at the vortex-ring boundary",
+              note: "in 1 - (2 U_c + 3)^2 - U_t^2; eq. 22 meets the momentum root on that boundary within 0.06 of v_h, so the blend moves no root far"}

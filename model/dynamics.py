@@ -16,8 +16,8 @@ from model.params import PARAM_NAMES, SymParams, Vehicle
 from model.paths import AERO_FITS_JSON
 from model.rotor import (
     hover_induced_velocity,
+    inflow_equation,
     inflow_newton,
-    inflow_residual,
     power_required,
     rotor_flow,
     thrust,
@@ -38,7 +38,7 @@ def _equations(x, c, vbar, P_a, p, aero: AeroModel, inflow=None):
     v_h = hover_induced_velocity(C_T, Omega, P)
     U_c, U_t = rotor_flow(w, u, q, i_n, beta, v_h, P)
     if inflow is not None:
-        vbar = inflow(U_c, U_t)
+        vbar = inflow(U_c, U_t, P.vrs_blend)
     mu = U_t * ca.sqrt(C_T / 2.0)
     T = thrust(C_T, Omega, P)
     P_r = power_required(C_T, Omega, vbar, U_c, mu, P)
@@ -56,7 +56,7 @@ def _equations(x, c, vbar, P_a, p, aero: AeroModel, inflow=None):
     )
     outputs = ca.vertcat(2 * T, P_r, U_c, U_t, mu, v_h, beta, delta_e, loads.A_x, loads.A_z, loads.M,
                          loads.S_ss, loads.wing_z, loads.fuselage_z, loads.tail_z)
-    return xdot, inflow_residual(vbar, U_c, U_t), outputs
+    return xdot, inflow_equation(vbar, U_c, U_t, P.vrs_blend), outputs
 
 
 @dataclass(frozen=True)

@@ -117,9 +117,12 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "i_n_f_min_deg": Spec("deg", ge=0, le=95),
         "w_f_max_ft_s": Spec("ft/s", gt=0),
         "u_f_max_ft_s": Spec("ft/s", gt=0),
+        "u_f_min_ft_s": Spec("ft/s", ge=-100, le=100),
+        "h_clear_ft": Spec("ft", ge=0, le=50),
     },
     "numerics": {
         "V_eps_ft_s": Spec("ft/s", gt=0, le=5),
+        "vrs_blend": Spec("-", gt=0, le=0.5),
     },
 }
 
@@ -131,6 +134,7 @@ _RELATIONS = (
     (("theta_f_min_deg", "theta_f_max_deg"), lambda a, b: a < b, "must be below theta_f_max_deg"),
     (("i_n_min_deg", "i_n_max_deg"), lambda a, b: a < b, "must be below i_n_max_deg"),
     (("Omega_bar_min", "Omega_bar_max"), lambda a, b: a < b, "must be below Omega_bar_max"),
+    (("u_f_min_ft_s", "u_f_max_ft_s"), lambda a, b: a < b, "must be below u_f_max_ft_s"),
 )
 
 

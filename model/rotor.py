@@ -25,9 +25,14 @@ def inflow_residual(vbar, U_c, U_t):
     return vbar**4 + 2.0 * U_c * vbar**3 + (U_c**2 + U_t**2) * vbar**2 - 1.0
 
 
+def vortex_ring_depth(U_c, U_t):
+    """1 - (2 U_c + 3)^2 - U_t^2: positive inside the paper's vortex-ring region, negative outside."""
+    return 1.0 - (2.0 * U_c + 3.0) ** 2 - U_t**2
+
+
 def in_vortex_ring(U_c, U_t):
     """The paper's vortex-ring test: (2 U_c + 3)^2 + U_t^2 <= 1."""
-    return (2.0 * U_c + 3.0) ** 2 + U_t**2 <= 1.0
+    return vortex_ring_depth(U_c, U_t) >= 0.0
 
 
 def vortex_ring_inflow(U_c, U_t):
@@ -35,18 +40,32 @@ def vortex_ring_inflow(U_c, U_t):
     return U_c * (0.373 * U_c**2 + 0.598 * U_t**2 - 1.991)
 
 
-def inflow_newton(U_c, U_t, damped_steps: int = 30, full_steps: int = 6):
-    """vbar for simulation, as the paper solves it: Newton on eq. 21 from vbar = 1 with step 0.75,
-    then a few full steps to machine precision; eq. 22 inside the vortex-ring state.
+def inflow_equation(vbar, U_c, U_t, blend):
+    """The one inflow law of the optimizer and the simulation: eq. 21 outside the vortex-ring region, eq. 22
+    inside, switched smoothly (width `blend` in vortex_ring_depth).
+
+    The optimizer needs a smooth residual; the simulation must use the same law, or a solution could verify only
+    by avoiding the states where two laws disagree. Eq. 22 meets the momentum root on the region's boundary
+    (within 0.06 at every U_t), so the blend moves no root far from either law.
+    """
+    s = 0.5 * (1.0 + ca.tanh(vortex_ring_depth(U_c, U_t) / blend))
+    return (1.0 - s) * inflow_residual(vbar, U_c, U_t) + s * (vbar - vortex_ring_inflow(U_c, U_t))
+
+
+def inflow_newton(U_c, U_t, blend, damped_steps: int = 30, full_steps: int = 6):
+    """vbar for simulation, as the paper solves it: Newton from vbar = 1 with step 0.75, then a few full steps
+    to machine precision, on the same law as the optimizer (inflow_equation: eq. 22 inside the vortex ring).
 
     Unrolled into the expression graph so that one CasADi call evaluates it (no Python loop per sample).
     """
+    v = ca.SX.sym("v")
+    U = ca.SX.sym("U", 3)
+    f = inflow_equation(v, U[0], U[1], U[2])
+    step = ca.Function("inflow_step", [v, U], [f / ca.jacobian(f, v)])
     v = 1.0
     for k in range(damped_steps + full_steps):
-        f = inflow_residual(v, U_c, U_t)
-        df = 4.0 * v**3 + 6.0 * U_c * v**2 + 2.0 * (U_c**2 + U_t**2) * v
-        v = v - (0.75 if k < damped_steps else 1.0) * f / df
-    return ca.if_else(in_vortex_ring(U_c, U_t), vortex_ring_inflow(U_c, U_t), v)
+        v = v - (0.75 if k < damped_steps else 1.0) * step(v, ca.vertcat(U_c, U_t, blend))
+    return v
 
 
 def power_coefficient(C_T, vbar, U_c, mu, P: SymParams):

@@ -10,6 +10,7 @@ from model.params import SymParams
 from model.rotor import (
     hover_induced_velocity,
     in_vortex_ring,
+    inflow_equation,
     inflow_newton,
     inflow_residual,
     power_required,
@@ -18,7 +19,8 @@ from model.rotor import (
 )
 
 Uc, Ut = ca.SX.sym("Uc"), ca.SX.sym("Ut")
-NEWTON = ca.Function("v", [Uc, Ut], [inflow_newton(Uc, Ut)])
+BLEND = 0.05
+NEWTON = ca.Function("v", [Uc, Ut], [inflow_newton(Uc, Ut, BLEND)])
 
 
 def test_corrected_eq21_is_momentum_theory():
@@ -50,6 +52,28 @@ def test_vortex_ring_branch():
     uc, ut = -1.5, 0.2
     assert in_vortex_ring(uc, ut)
     assert float(NEWTON(uc, ut)) == pytest.approx(vortex_ring_inflow(uc, ut))
+
+
+def test_optimizer_and_simulation_share_one_inflow_law():
+    # The NLP's algebraic inflow solves inflow_equation = 0; the simulation's Newton must land on that root,
+    # inside the vortex ring (eq. 22), outside it (eq. 21) and across the smoothed boundary.
+    V = ca.SX.sym("V")
+    law = ca.Function("law", [V, Uc, Ut], [inflow_equation(V, Uc, Ut, BLEND)])
+    for uc in np.linspace(-1.95, -1.05, 10):
+        for ut in (0.0, 0.3):
+            v = float(NEWTON(uc, ut))
+            assert abs(float(law(v, uc, ut))) < 1e-10
+    # Deep in the ring the law is eq. 22; far outside it is momentum theory.
+    assert float(NEWTON(-1.5, 0.0)) == pytest.approx(vortex_ring_inflow(-1.5, 0.0), abs=1e-9)
+    assert float(NEWTON(0.3, 0.5)) == pytest.approx(float(ca.DM(0)) + _momentum_root(0.3, 0.5), abs=1e-9)
+    # Continuous across the boundary: no jump where the paper switches laws (U_c = -1, -2 at U_t = 0).
+    vs = [float(NEWTON(uc, 0.0)) for uc in np.linspace(-0.9, -1.1, 41)]
+    assert np.max(np.abs(np.diff(vs))) < 0.02
+
+
+def _momentum_root(uc, ut):
+    roots = np.roots([1, 2 * uc, uc**2 + ut**2, 0, -1])
+    return min(r.real for r in roots if abs(r.imag) < 1e-9 and r.real > 0)
 
 
 def test_induced_power_matches_hand_formula(vehicle):

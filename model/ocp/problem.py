@@ -64,7 +64,7 @@ class Conditions:
     delay_s: float = 0.0
     rate_scale: float = 1.0
     i_n0_deg: float | None = 90.0
-    tf_min_s: float = 1.0
+    tf_min_s: float = 0.3  # a start a few feet up may land within a second
     tf_max_s: float = 30.0
 
     def __post_init__(self):
@@ -118,6 +118,17 @@ def initial_trim(fns, x0_bar, c0_bar, v0, P: SymParams, p):
     return level_flight_residual(xdot, x0, P), P_r0
 
 
+def ground_clearance(h0_bar, P: SymParams):
+    """The height (normalized) every node and midpoint before the last interval keeps above the ground.
+
+    h >= 0 alone lets a landing touch the ground mid-flight at any speed and fly on ("bounce"): the first
+    ground contact must be the touchdown that eqs. 43-47 judge. h_clear h0 / (h0 + h_clear) is h_clear for
+    starts well above it and tends to h0 for starts near the ground, which could not keep a fixed margin.
+    """
+    c = P.h_clear_ft / P.R_ft
+    return c * h0_bar / (h0_bar + c + 1e-9)
+
+
 def power_available(t_s, P_r0, P_case, P: SymParams):
     """Eq. 17: from the power in use (P_AEO = trim power required) to P_OEI (or 0) with time constant t_p."""
     return (P_r0 - P_case) * ca.exp(-t_s / P.t_p_s) + P_case
@@ -160,11 +171,12 @@ def bounds(vehicle: Vehicle, cond: Conditions) -> Bounds:
     c0_lo, c0_hi = c_lo.copy(), c_hi.copy()
     if cond.i_n0_deg is not None:
         c0_lo[2] = c0_hi[2] = cond.i_n0_deg * DEG
-    # Touchdown: h = 0, theta window, u <= u_max, w <= w_max (sink rate), nacelle >= 60 deg (eqs. 43-47).
+    # Touchdown: h = 0, theta window, u_min <= u <= u_max, w <= w_max (sink rate), nacelle >= 60 deg
+    # (eqs. 43-47; u_min is ours: eq. 45 alone counts a landing flying backward as safe).
     xf_lo, xf_hi = x_lo.copy(), x_hi.copy()
     xf_lo[5] = xf_hi[5] = 0.0
     xf_lo[2], xf_hi[2] = v["theta_f_min_deg"] * DEG, v["theta_f_max_deg"] * DEG
-    xf_hi[1], xf_hi[0] = v["u_f_max_ft_s"], v["w_f_max_ft_s"]
+    xf_lo[1], xf_hi[1], xf_hi[0] = v["u_f_min_ft_s"], v["u_f_max_ft_s"], v["w_f_max_ft_s"]
     cf_lo, cf_hi = c_lo.copy(), c_hi.copy()
     cf_lo[2] = max(cf_lo[2], v["i_n_f_min_deg"] * DEG)
     tau = 1.0 / float(seconds_per_tau(P))

@@ -21,6 +21,7 @@ from model.ocp.problem import (
     POINT_PARAMS,
     Bounds,
     Structure,
+    ground_clearance,
     initial_trim,
     objective,
     power_available,
@@ -102,6 +103,11 @@ class HermiteSimpson:
             ("initial_trim", trim_res, 0.0, 0.0),
             ("ray", ray_constraint(X[:, 0], rho, kappa, V_c, h_c), 0.0, 0.0),
         ]
+        # Above the ground until touchdown (h >= 0 is a bound on every node; this keeps a margin before the
+        # last interval, so the final node is the first ground contact).
+        clear = ground_clearance(X[5, 0], P)
+        groups.append(("ground_clearance", ca.vertcat(X[5, 1:M - 1].T, Xm[5, :M - 2].T) - clear, 0.0, np.inf))
+        groups.append(("ground_last_midpoint", Xm[5, M - 2], 0.0, np.inf))
         if na > 1:  # pilot delay: the controls stay at their trim values
             groups.append(("delay_hold", ca.vec(C[:, 1:na] - ca.repmat(C[:, 0], 1, na - 1)), 0.0, 0.0))
         if structure.constant_nacelle:

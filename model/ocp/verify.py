@@ -3,7 +3,10 @@
 The check uses f_sim (inflow by Newton on eq. 21 with the vortex-ring branch, not the NLP's algebraic
 variable), controls linear between nodes (the interpolant Hermite-Simpson's midpoint rule assumes) and the
 exact power-available history of eq. 17. Per interval, from each node state to the next node: the acceptance
-test. Whole flight, open loop from the first node: information only, since the airframe is unstable.
+test. Two more conditions pass or fail a solution: the height between nodes (cubic Hermite from the node heights
+and climb rates, eq. 6) stays above the ground until touchdown, and the optimizer's inflow at every node is the
+root the simulation's Newton finds (the same law, eq. 21/22, on the same branch). Whole flight, open loop from
+the first node: information only, since the airframe is unstable.
 """
 
 from __future__ import annotations
@@ -15,12 +18,15 @@ import casadi as ca
 import numpy as np
 
 from model.compiled import compiled_or_interpreted
-from model.dynamics import ModelFunctions
+from model.dynamics import OUTPUT_NAMES, ModelFunctions
 from model.normalization import NU, NX
 from model.params import PARAM_INDEX
+from model.rotor import inflow_newton
 
 # Per-state tolerance of the interval check: w, u (ft/s), theta (rad), q (rad/s), Omega (rad/s), h, x (ft).
 DEFAULT_TOLERANCE = np.array([0.5, 0.5, np.radians(0.5), np.radians(2.0), 0.005 * 61.68, 0.5, 2.0])
+INFLOW_TOLERANCE = 0.05  # |vbar_NLP - vbar_Newton| at a node, in units of v_h
+GROUND_TOLERANCE_FT = 0.5  # how far below h = 0 the interpolated flight may dip before touchdown
 
 
 @dataclass
@@ -36,6 +42,8 @@ class Verification:
     replay_departure_s: float | None  # first node time where the replay leaves the tolerance band
     replay_final: dict
     passed: bool
+    ground_margin_ft: float = float("nan")  # lowest height before touchdown (interpolated between nodes)
+    inflow_error: float = float("nan")  # worst |vbar_NLP - vbar_Newton| at the nodes, over INFLOW_TOLERANCE
 
 
 @lru_cache(maxsize=8)
@@ -73,11 +81,37 @@ def prepare_verification(fns: ModelFunctions, substeps: int = 16) -> None:
     """Build (and compile) the integrators `verify` uses, so their one-off cost is not counted as solve time."""
     interval_flow(fns, substeps)
     interval_flow(fns, substeps // 2)
+    newton_inflow(fns)
+
+
+@lru_cache(maxsize=8)
+def newton_inflow(fns: ModelFunctions) -> ca.Function:
+    """(x, c, p) -> the simulation's inflow vbar (Newton on the law f_sim uses), for comparison with the NLP's."""
+    x, c, p = ca.SX.sym("x", NX), ca.SX.sym("c", NU), ca.SX.sym("p", fns.n_p)
+    out = fns.outputs(x, c, 1.0, p)  # U_c and U_t do not depend on the inflow (normalized by v_h)
+    v = inflow_newton(out[OUTPUT_NAMES.index("U_c")], out[OUTPUT_NAMES.index("U_t")], p[PARAM_INDEX["vrs_blend"]])
+    return ca.Function("newton_inflow", [x, c, p], [v])
+
+
+def ground_margin(X: np.ndarray, t: np.ndarray, samples: int = 8, final_skip: float = 0.05) -> float:
+    """Lowest height (ft) of the flight before touchdown: a cubic Hermite through each interval's node heights
+    and climb rates (eq. 6), sampled; the last 5 % of the final interval (the touchdown itself) is left out."""
+    h = X[5]
+    hdot = X[1] * np.sin(X[2]) - X[0] * np.cos(X[2])
+    s = np.linspace(0.0, 1.0, samples + 1)
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    dt = np.diff(t)[:, None]
+    curve = (h00 * h[:-1, None] + h10 * dt * hdot[:-1, None] + h01 * h[1:, None] + h11 * dt * hdot[1:, None])
+    keep = np.ones_like(curve, bool)
+    keep[-1] = s < 1.0 - final_skip
+    return float(np.min(curve[keep]))
 
 
 def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r0: float, P_case: float,
-           p: np.ndarray, tolerance: np.ndarray = DEFAULT_TOLERANCE, substeps: int = 16) -> Verification:
-    """X (7, M) and C (3, M) in physical units at node times t (s after the failure)."""
+           p: np.ndarray, tolerance: np.ndarray = DEFAULT_TOLERANCE, substeps: int = 16,
+           V: np.ndarray | None = None) -> Verification:
+    """X (7, M) and C (3, M) in physical units at node times t (s after the failure); V the NLP's inflow at the
+    nodes (checked against the simulation's when given)."""
     M = X.shape[1]
     aux = np.vstack([C[:, :-1], C[:, 1:], t[None, :-1], np.diff(t)[None, :], np.full((1, M - 1), P_r0),
                      np.full((1, M - 1), P_case)])
@@ -97,6 +131,11 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
     off = np.max(np.abs(replay - X) / tolerance[:, None], axis=0)
     departed = np.nonzero(off > 1.0)[0]
     max_error = float(np.max(scaled)) if scaled.size else 0.0
+    margin = ground_margin(X, t)
+    inflow_err = 0.0
+    if V is not None:
+        v_sim = np.asarray(newton_inflow(fns).map(M)(X, C, p)).ravel()
+        inflow_err = float(np.max(np.abs(v_sim - np.asarray(V).ravel())) / INFLOW_TOLERANCE)
     return Verification(
         max_interval_error=max_error,
         interval_errors=errors,
@@ -107,5 +146,8 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
         replay_departure_s=float(t[departed[0]]) if departed.size else None,
         replay_final={"h_ft": float(replay[5, -1]), "w_ft_s": float(replay[0, -1]),
                       "u_ft_s": float(replay[1, -1]), "theta_deg": float(np.degrees(replay[2, -1]))},
-        passed=bool(np.isfinite(max_error) and max_error <= 1.0),
+        passed=bool(np.isfinite(max_error) and max_error <= 1.0 and margin >= -GROUND_TOLERANCE_FT
+                    and inflow_err <= 1.0),
+        ground_margin_ft=margin,
+        inflow_error=inflow_err,
     )
