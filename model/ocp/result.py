@@ -8,8 +8,11 @@ import numpy as np
 
 # verified: converged and passed the interval check; unverified: converged, failed it; the rest: IPOPT
 # outcomes. The pipeline adds not_run and crashed for points it never solved or whose task died.
+# ground: no start on the ray can land, down to the ground itself; the boundary on that ray lies on the ground
+# (h0 = 0 at the ray's ground speed), proven by the solver's infeasibility and a fixed start just above it.
+# no_region: the diagram's reference search found no unsafe start, so there is no boundary to find (not solved).
 STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error",
-            "not_run", "crashed")
+            "not_run", "crashed", "ground", "no_region")
 
 
 @dataclass
@@ -61,6 +64,8 @@ class PointResult:
     integrator_error: float = float("nan")
     worst_state: str = ""
     replay_departure_s: float | None = None
+    ground_margin_ft: float = float("nan")
+    inflow_error: float = float("nan")
     replay_final: dict = field(default_factory=dict)
     max_violation: float = float("nan")
     ipopt_status: str = ""
@@ -68,8 +73,12 @@ class PointResult:
     mesh: dict = field(default_factory=dict)
     attempts: list = field(default_factory=list)
     conditions: dict = field(default_factory=dict)
+    fine_mesh_change: float = float("nan")  # relative change of h0 or V0 on the finer mesh (NaN: not checked)
+    start: str = ""  # the start that won: 'warm:prev', 'cold:tf=4,rho=4', 'rescue:...', '...+refine', ...
+    improved: bool = False  # the lowest verified answer is not the first one verified (a plain chain's answer)
     trajectory: Trajectory | None = None
     warm: WarmStart | None = None
+    families: list = field(default_factory=list)  # distinct verified solutions (WarmStart), lowest rho first
 
     @property
     def converged(self) -> bool:

@@ -13,7 +13,7 @@ from model.dynamics import model_functions
 from model.normalization import control_scale, seconds_per_tau, state_scale
 from model.ocp.driver import SolverOptions, SolverOutcome, driver_for
 from model.ocp.guess import constant_guess, interpolate
-from model.ocp.problem import POINT_PARAMS, Conditions, Structure, bounds, point_parameters
+from model.ocp.problem import POINT_PARAMS, Conditions, Structure, bounds, point_parameters, start_on_ray
 from model.ocp.result import PointResult, Trajectory, WarmStart
 from model.ocp.verify import DEFAULT_TOLERANCE, prepare_verification, verify
 from model.params import SymParams, Vehicle
@@ -22,8 +22,15 @@ from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 
 @dataclass(frozen=True)
 class PointOptions:
-    """How hard to try. Rungs: warm start, seeds, cold starts, coarse-to-fine; max_nodes caps refinement;
-    exhaustive runs every rung even after a verified answer and keeps the best verified."""
+    """How hard to try. Rungs: neighbours' solutions, cold starts, rescue, coarse-to-fine; max_nodes caps
+    refinement; exhaustive runs every rung even after a verified answer and keeps the best verified.
+
+    branch_search: every neighbour offered and every cold start is solved and the lowest verified rho kept
+    (local minima abound: short flights that land at once, long ones that fly on); without it the first
+    verified answer is kept. When nothing verifies, the rescue rung tries cold starts at `rescue_rho` (scaled
+    to the ray: no start below the ground), then a coarse mesh; a downward ray that stays infeasible is
+    checked near the ground (`ground_check`) before it is called infeasible.
+    """
 
     solver: SolverOptions = field(default_factory=SolverOptions)
     tolerance: tuple = tuple(DEFAULT_TOLERANCE)
@@ -36,6 +43,11 @@ class PointOptions:
     rho_guess: float = 4.0
     tf_guesses_s: tuple = (4.0, 8.0, 16.0)  # flight times of the cold starts
     multistart: bool = True  # run every cold start and keep the best verified (else stop at the first)
+    branch_search: bool = False
+    rescue_rho: tuple = (1.0, 2.0, 8.0, 16.0, 32.0)  # normalized distances of the rescue rung's cold starts
+    ground_check: bool = True
+    neighbours_only: bool = False  # solve the offered starts (and refine them) and nothing else
+    max_families: int = 3  # distinct verified solutions a branch search hands on to the next point
 
     def largest_mesh(self, structure: Structure) -> Structure:
         """The finest mesh refinement can reach from `structure` (for sizing stored solutions)."""
@@ -45,99 +57,255 @@ class PointOptions:
         return dataclasses.replace(structure, nodes=nodes)
 
 
+@dataclass(frozen=True)
+class Start:
+    """A solution offered as a start: a neighbour's (same structure: primal and dual; else interpolated)."""
+
+    label: str  # 'prev', 'next', 'weight', ... : recorded as the winning start when it wins
+    warm: WarmStart
+
+
 @dataclass
 class _Candidate:
     structure: Structure
     outcome: SolverOutcome
-    q: np.ndarray
+    label: str
     verification: object = None
-    attempts: list = field(default_factory=list)
 
 
-def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions = PointOptions(),
-                warm: WarmStart | None = None, seeds: tuple[WarmStart, ...] = ()) -> PointResult:
-    """Solve eqs. 41-47 for one ray; the result's status says what happened (see result.STATUSES).
+class _Search:
+    """The attempts of one point: each solved, verified when it could win, the lowest verified kept."""
 
-    warm: a neighbour's solution on the same structure (primal and dual warm start). seeds: solutions on
-    other meshes (same delay phase), interpolated onto this one as primal starts, tried after the warm start.
-    """
-    start = time.perf_counter()
-    fns = model_functions()
-    q = point_parameters(fns, vehicle, cond)
-    b = bounds(vehicle, cond)
-    attempts: list[dict] = []
-    tried: list[_Candidate] = []
-    best: _Candidate | None = None
+    def __init__(self, vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions):
+        self.fns = model_functions()
+        self.vehicle, self.cond, self.structure, self.options = vehicle, cond, structure, options
+        self.q = point_parameters(self.fns, vehicle, cond)
+        self.b = bounds(vehicle, cond)
+        self.attempts: list[dict] = []
+        self.tried: list[_Candidate] = []
+        self.best: _Candidate | None = None
+        self.first_verified: _Candidate | None = None
+        self.verified: list[_Candidate] = []
+        self.build_s = 0.0
 
-    build_s = 0.0
+    def transcription(self, struct: Structure):
+        return driver_for(struct, self.options.solver).transcription
 
-    def attempt(struct: Structure, label: str, w0, lam_x=None, lam_g=None, eligible: bool = True) -> _Candidate:
-        nonlocal best, build_s
+    def attempt(self, struct: Structure, label: str, w0, lam_x=None, lam_g=None, eligible: bool = True,
+                rho_fixed: float | None = None) -> _Candidate:
         t0 = time.perf_counter()
-        drv = driver_for(struct, options.solver)
+        drv = driver_for(struct, self.options.solver)
         drv.solver(warm=lam_g is not None)  # built once per process; timed apart from the solve
-        prepare_verification(fns)
-        build_s += time.perf_counter() - t0
-        lbx, ubx = drv.transcription.variable_bounds(b)
-        out = drv.solve(np.clip(w0, lbx, ubx), q, lbx, ubx, lam_x, lam_g)
-        cand = _Candidate(struct, out, q)
+        prepare_verification(self.fns)
+        self.build_s += time.perf_counter() - t0
+        lbx, ubx = drv.transcription.variable_bounds(self.b)
+        if rho_fixed is not None:
+            lbx[-1] = ubx[-1] = rho_fixed
+        out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
+        cand = _Candidate(struct, out, label)
         record = {"strategy": label, "nodes": struct.nodes, "status": out.status, "iterations": out.iterations,
                   "solve_s": round(out.solve_s, 4)}
         if out.status == "converged":
-            cand.verification = _verify(fns, drv.transcription, out.w, q, vehicle, options)
-            record["max_interval_error"] = cand.verification.max_interval_error
-            record["worst"] = f"{cand.verification.worst_state}@{cand.verification.worst_interval}"
             record["rho"] = float(out.w[-1])
-            if eligible and cand.verification.passed and (best is None or out.w[-1] < best.outcome.w[-1]):
-                best = cand
-        attempts.append(record)
-        tried.append(cand)
+            # Only a candidate that could win (or, in a branch search, be carried on as a family) is worth its
+            # verification (a third of a warm solve's cost).
+            if (not eligible or self.best is None or out.w[-1] < self.best.outcome.w[-1] or rho_fixed is not None
+                    or self.options.branch_search):
+                cand.verification = _verify(self.fns, drv.transcription, out.w, self.q, self.vehicle, self.options)
+                record["max_interval_error"] = cand.verification.max_interval_error
+                record["worst"] = f"{cand.verification.worst_state}@{cand.verification.worst_interval}"
+                if eligible and cand.verification.passed:
+                    self.first_verified = self.first_verified or cand
+                    self.verified.append(cand)
+                    if self.best is None or out.w[-1] < self.best.outcome.w[-1]:
+                        self.best = cand
+        self.attempts.append(record)
+        self.tried.append(cand)
         return cand
 
-    multistarting = False
+    def from_start(self, start: Start) -> _Candidate | None:
+        warm = start.warm
+
+        def name(kind: str) -> str:
+            return kind if start.label in ("warm", "seed") else f"{kind}:{start.label}"
+
+        if warm.structure == self.structure:
+            return self.attempt(self.structure, name("warm"), warm.w, warm.lam_x, warm.lam_g)
+        if (warm.structure.delay_nodes > 0) != (self.structure.delay_nodes > 0):
+            return None
+        src, dst = self.transcription(warm.structure), self.transcription(self.structure)
+        return self.attempt(self.structure, name("seed"), interpolate(src, warm.w, dst))
+
+    def cold(self, tf_s: float, rho: float, label: str = "cold", struct: Structure | None = None,
+             eligible: bool = True, rho_fixed: float | None = None) -> _Candidate:
+        struct = struct or self.structure
+        w0 = constant_guess(self.transcription(struct), self.fns, self.vehicle, self.cond, rho, tf_s)
+        return self.attempt(struct, f"{label}:tf={tf_s:g},rho={rho:.3g}", w0, eligible=eligible,
+                            rho_fixed=rho_fixed)
+
+    def refine(self, cand: _Candidate | None, done) -> None:
+        """Converged but not verified, and able to win: first the same nodes clustered toward the failure (where
+        the power decays with t_p = 0.2 s, far faster than the node spacing), then more nodes (2N-1), each warm
+        from the interpolated solution, up to max_nodes."""
+        o = self.options
+        while (cand is not None and o.refine and cand.outcome.status == "converged"
+               and cand.verification is not None and not cand.verification.passed and not done()):
+            s = cand.structure
+            if s.grading < o.cluster_grading:
+                finer = dataclasses.replace(s, grading=o.cluster_grading)
+            elif 2 * s.nodes - 1 <= o.max_nodes:
+                finer = dataclasses.replace(s, nodes=2 * s.nodes - 1)
+            else:
+                return
+            w0 = interpolate(self.transcription(s), cand.outcome.w, self.transcription(finer))
+            cand = self.attempt(finer, f"{cand.label.split('+')[0]}+refine", w0)
+
+    def chosen(self) -> _Candidate:
+        """The answer: the lowest verified, else the lowest converged (verified now if it was skipped), else
+        the last attempt."""
+        cand = self.best or _best_converged(self.tried) or self.tried[-1]
+        if cand.outcome.status == "converged" and cand.verification is None:
+            cand.verification = _verify(self.fns, self.transcription(cand.structure), cand.outcome.w, self.q,
+                                        self.vehicle, self.options)
+        return cand
+
+    def families(self) -> list[WarmStart]:
+        """The distinct verified solutions, lowest rho first, at most max_families: local minima a neighbour
+        may continue (the same answer reached from two starts counts once)."""
+        out: list[_Candidate] = []
+        for c in sorted(self.verified, key=lambda c: c.outcome.w[-1]):
+            if all(not _same_family(c, d, self.transcription) for d in out):
+                out.append(c)
+        return [WarmStart(c.structure, c.outcome.w, c.outcome.lam_x, c.outcome.lam_g)
+                for c in out[:self.options.max_families]]
+
+    def ground_rho(self) -> float:
+        """Normalized distance along the ray to the ground (inf for rays that do not point down)."""
+        if self.cond.kappa_deg >= 0:
+            return np.inf
+        P = SymParams(self.q[:self.fns.n_p])
+        return self.cond.h_c_ft / P.R_ft / abs(np.sin(np.radians(self.cond.kappa_deg)))
+
+    def rho_guesses(self, hint: float | None) -> list[float]:
+        """Cold starts' distances, scaled to the ray: the hint (a neighbour's answer) or the default, and never
+        at or below the ground."""
+        cap = 0.8 * self.ground_rho()
+        return [min(hint if hint is not None else self.options.rho_guess, cap)]
+
+
+def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions = PointOptions(),
+                warm: WarmStart | None = None, seeds: tuple[WarmStart, ...] = (),
+                starts: tuple[Start, ...] = ()) -> PointResult:
+    """Solve eqs. 41-47 for one ray; the result's status says what happened (see result.STATUSES).
+
+    starts: neighbours' solutions, each tried (primal-dual on the same structure, else interpolated); warm and
+    seeds are the same for callers with one neighbour (labelled 'warm' and 'seed').
+    """
+    t_start = time.perf_counter()
+    o = options
+    search = _Search(vehicle, cond, structure, o)
+    offered = list(starts) + ([Start("warm", warm)] if warm is not None else []) + [Start("seed", s) for s in seeds]
+    # Keep going while the options ask for every rung (exhaustive, branch search) or nothing has verified.
+    keep_all = o.exhaustive or o.branch_search
 
     def done() -> bool:
-        return best is not None and not options.exhaustive and not multistarting
+        return search.best is not None and not keep_all
 
-    # Rung 1: warm start from a neighbour (same structure: primal and dual).
-    if warm is not None and warm.structure == structure:
-        cand = attempt(structure, "warm", warm.w, warm.lam_x, warm.lam_g)
-        _refine(cand, attempt, options, done)
-    for seed in seeds:
+    # Rung 1: the neighbours' solutions.
+    for st in offered:
         if done():
             break
-        if (seed.structure.delay_nodes > 0) != (structure.delay_nodes > 0):
-            continue
-        src = driver_for(seed.structure, options.solver).transcription
-        dst = driver_for(structure, options.solver).transcription
-        cand = attempt(structure, "seed", interpolate(src, seed.w, dst))
-        _refine(cand, attempt, options, done)
-    # Rung 2: the paper's constant guess, once per guessed flight time. Cold solves land on different local
-    # minima (short flights that land fast, long ones that fly on), so with multistart every guess is run and
-    # the best verified kept.
-    if not done():
-        multistarting = options.multistart
-        tr = driver_for(structure, options.solver).transcription
-        for tf_guess in options.tf_guesses_s or ((6.0,) if not tried else ()):
-            cand = attempt(structure, "cold", constant_guess(tr, fns, vehicle, cond, options.rho_guess, tf_guess))
-            _refine(cand, attempt, options, done)
-            if done():
+        search.refine(search.from_start(st), done)
+    hint = float(search.best.outcome.w[-1]) if search.best is not None else None
+    # Rung 2: the paper's constant guess, once per guessed flight time (with multistart every guess is run and
+    # the best verified kept). In a branch search the cold results live on as families in the neighbours' starts,
+    # so a point runs them when no offered start verified (the chain's first point, a lost branch) or always
+    # with `exhaustive`.
+    if (search.best is None or o.exhaustive) and not o.neighbours_only:
+        for rho in search.rho_guesses(hint):
+            for tf in o.tf_guesses_s or (6.0,):
+                search.refine(search.cold(tf, rho), lambda: False)
+                if search.best is not None and not (o.multistart or keep_all):
+                    break
+    # Rung 3 (nothing verified): cold starts at distances spread along the ray, then a coarse mesh first.
+    if search.best is None and not o.neighbours_only:
+        cap = 0.95 * search.ground_rho()
+        for rho in sorted({min(r, cap) for r in o.rescue_rho} - {o.rho_guess}):
+            for tf in (o.tf_guesses_s[0], o.tf_guesses_s[-1]) if o.tf_guesses_s else (6.0,):
+                search.refine(search.cold(tf, rho, "rescue"), done)
+            if search.best is not None:
                 break
-        multistarting = False
-    # Rung 3: a coarse mesh first, interpolated up.
-    if not done() and options.coarse_first and structure.nodes > options.coarse_nodes:
-        coarse = dataclasses.replace(structure, nodes=options.coarse_nodes)
-        tr_c = driver_for(coarse, options.solver).transcription
-        c = attempt(coarse, "coarse", constant_guess(tr_c, fns, vehicle, cond, options.rho_guess,
-                                                     (*options.tf_guesses_s, 6.0)[0]), eligible=False)
+    if search.best is None and o.coarse_first and structure.nodes > o.coarse_nodes and not o.neighbours_only:
+        coarse = dataclasses.replace(structure, nodes=o.coarse_nodes)
+        c = search.cold((*o.tf_guesses_s, 6.0)[0], o.rho_guess, "coarse", struct=coarse, eligible=False)
         if c.outcome.status == "converged":
-            tr = driver_for(structure, options.solver).transcription
-            cand = attempt(structure, "coarse_to_fine", interpolate(tr_c, c.outcome.w, tr))
-            _refine(cand, attempt, options, done)
+            w0 = interpolate(search.transcription(coarse), c.outcome.w, search.transcription(structure))
+            search.refine(search.attempt(structure, "coarse_to_fine", w0), done)
+    # Rung 4: a downward ray with no safe start at all may be unsafe down to the ground.
+    ground = None
+    if search.best is None and o.ground_check and np.isfinite(search.ground_rho()) and not o.neighbours_only:
+        ground = _ground_check(search)
 
-    chosen = best or _best_converged(tried) or tried[-1]
-    return _result(fns, vehicle, cond, structure, chosen, attempts, q, b, time.perf_counter() - start - build_s,
-                   build_s)
+    elapsed = time.perf_counter() - t_start - search.build_s
+    if ground is not None:
+        return ground(elapsed)
+    chosen = search.chosen()
+    result = _result(search.fns, vehicle, cond, structure, chosen, search.attempts, search.q, search.b, elapsed,
+                     search.build_s)
+    result.start = chosen.label
+    result.families = search.families() if o.branch_search else []
+    first = search.first_verified
+    result.improved = bool(search.best is not None and first is not None
+                           and search.best.outcome.w[-1] < first.outcome.w[-1] * (1 - 1e-4) - 1e-9)
+    return result
+
+
+def solve_fixed_start(vehicle: Vehicle, cond: Conditions, structure: Structure, rho: float,
+                      options: PointOptions = PointOptions()) -> PointResult:
+    """Can the start at distance `rho` on the ray land safely? The boundary-point problem with rho fixed (a
+    feasibility problem): 'verified' means a safe landing exists and passed the check; otherwise the status of
+    the last attempt (infeasible after every flight-time guess means: no safe landing found)."""
+    t_start = time.perf_counter()
+    search = _Search(vehicle, cond, structure, options)
+    for tf in options.tf_guesses_s or (6.0,):
+        search.refine(search.cold(tf, rho, "fixed", rho_fixed=rho), lambda: search.best is not None)
+        if search.best is not None:
+            break
+    chosen = search.chosen()
+    result = _result(search.fns, vehicle, cond, structure, chosen, search.attempts, search.q, search.b,
+                     time.perf_counter() - t_start - search.build_s, search.build_s)
+    result.start = chosen.label
+    return result
+
+
+def _ground_check(search: _Search):
+    """A start just above the ground on the ray: if even it cannot land, the ray is unsafe down to h = 0 and its
+    boundary lies on the ground (status 'ground'); if it can, that start is a feasible point of the ray's
+    problem and the ray is solved again from it."""
+    cond = search.cond
+    h_check = min(1.0, 0.5 * cond.h_c_ft)
+    rho_g = search.ground_rho()
+    rho_check = rho_g * (1.0 - h_check / cond.h_c_ft)
+    for tf in (0.5, 2.0):
+        cand = search.cold(tf, rho_check, "ground_check", eligible=False, rho_fixed=rho_check)
+        if cand.outcome.status == "converged":
+            if cand.verification.passed:
+                out = cand.outcome
+                search.refine(search.attempt(search.structure, "from_ground_check", out.w, out.lam_x, out.lam_g),
+                              lambda: search.best is not None)
+            return None
+        if cand.outcome.status != "infeasible":  # not proven: no verdict
+            return None
+    V0_kn, _ = start_on_ray(search.vehicle, cond, rho_g)
+
+    def result(elapsed: float) -> PointResult:
+        return PointResult(
+            status="ground", h0_ft=0.0, V0_kn=V0_kn, rho=float(rho_g), start="ground_check",
+            iterations=sum(a["iterations"] for a in search.attempts), solve_s=elapsed, build_s=search.build_s,
+            attempts=search.attempts, nodes_requested=search.structure.nodes,
+            conditions=_conditions(search.vehicle, cond))
+
+    return result
 
 
 def prepare_solvers(structures, options: PointOptions = PointOptions()) -> float:
@@ -152,22 +320,11 @@ def prepare_solvers(structures, options: PointOptions = PointOptions()) -> float
     return time.perf_counter() - start
 
 
-def _refine(cand: _Candidate, attempt, options: PointOptions, done) -> None:
-    """Converged but not verified: first the same nodes clustered toward the failure (where the power decays
-    with t_p = 0.2 s, far faster than the node spacing), then more nodes (2N-1), each warm from the
-    interpolated solution, up to max_nodes."""
-    while (options.refine and cand.outcome.status == "converged" and not cand.verification.passed
-           and not done()):
-        s = cand.structure
-        if s.grading < options.cluster_grading:
-            finer = dataclasses.replace(s, grading=options.cluster_grading)
-        elif 2 * s.nodes - 1 <= options.max_nodes:
-            finer = dataclasses.replace(s, nodes=2 * s.nodes - 1)
-        else:
-            return
-        src = driver_for(cand.structure, options.solver).transcription
-        dst = driver_for(finer, options.solver).transcription
-        cand = attempt(finer, "refine", interpolate(src, cand.outcome.w, dst))
+def _same_family(a: _Candidate, b: _Candidate, transcription) -> bool:
+    """Two verified answers are one local minimum when rho agrees to 1e-3 and the flight time to 5 %."""
+    ra, rb = a.outcome.w[-1], b.outcome.w[-1]
+    ta, tb = (transcription(c.structure).unpack(c.outcome.w).tau_f for c in (a, b))
+    return abs(ra - rb) <= 1e-3 * max(abs(ra), 0.1) and abs(ta - tb) <= 0.05 * max(ta, tb)
 
 
 def _best_converged(cands: list) -> _Candidate | None:
@@ -176,9 +333,9 @@ def _best_converged(cands: list) -> _Candidate | None:
 
 
 def _verify(fns, tr, w, q, vehicle, options):
-    X, C, _V, t, P_r0 = _physical(fns, tr, w, q)
+    X, C, V, t, P_r0 = _physical(fns, tr, w, q)
     P_case = q[fns.n_p + POINT_PARAMS.index("P_case_ft_lb_s")]
-    return verify(fns, X, C, t, P_r0, P_case, q[:fns.n_p], np.asarray(options.tolerance))
+    return verify(fns, X, C, t, P_r0, P_case, q[:fns.n_p], np.asarray(options.tolerance), V=V)
 
 
 def _physical(fns, tr, w, q):
@@ -224,6 +381,7 @@ def _result(fns, vehicle, cond, structure, cand, attempts, q, b, elapsed, build_
         tf_at_bound=bool(u.tau_f > hi * (1 - 1e-4) or u.tau_f < lo * (1 + 1e-4)),
         max_interval_error=ver.max_interval_error, integrator_error=ver.integrator_error,
         worst_state=ver.worst_state, replay_departure_s=ver.replay_departure_s, replay_final=ver.replay_final,
+        ground_margin_ft=ver.ground_margin_ft, inflow_error=ver.inflow_error,
         max_violation=out.max_violation, ipopt_status=out.ipopt_status,
         mesh={"nodes": cand.structure.nodes, "delay_nodes": cand.structure.delay_nodes,
               "grading": cand.structure.grading, "tf_free_s": tf_free_s},

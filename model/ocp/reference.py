@@ -1,0 +1,121 @@
+"""The reference point (V_c, h_c) of eq. 41, found as the paper places it: in the middle of the unsafe hover
+interval [low hover, high hover], by hover checks (is a start in hover at height h safe?) and bracketing."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from model.ocp.problem import Conditions, Structure
+from model.ocp.solve import PointOptions, solve_fixed_start, solve_point
+from model.params import Vehicle
+
+# Statuses of a reference search. hover: an unsafe hover interval exists; off_hover: hover is safe at every
+# height tried, but a start at a small speed is not (h_c, V_c there); no_region: no unsafe start was found.
+REFERENCE_STATUSES = ("hover", "off_hover", "no_region")
+
+
+@dataclass(frozen=True)
+class ReferenceSearch:
+    """Where to look: a scan of heights (ft, ascending), refined by bisection to `tolerance_ft`; the speeds (kn)
+    of the small-speed lines tried when hover is safe everywhere."""
+
+    heights_ft: tuple[float, ...] = (4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0, 512.0, 1024.0)
+    tolerance_ft: float = 1.0
+    speeds_kn: tuple[float, ...] = (5.0, 10.0, 20.0)
+    check_max_iter: int = 150  # IPOPT iterations per attempt of a fixed-start check
+
+
+@dataclass
+class Check:
+    """One fixed start: level flight at (V_kn, h_ft) at the failure; safe if a verified safe landing exists."""
+
+    h_ft: float
+    V_kn: float
+    safe: bool
+    status: str
+    tf_s: float
+
+
+@dataclass
+class ReferencePoint:
+    status: str
+    h_c_ft: float = float("nan")
+    V_c_kn: float = 0.0
+    h_low_ft: float = float("nan")  # the unsafe interval at V_c: [h_low, h_high]
+    h_high_ft: float = float("nan")
+    open_top: bool = False  # unsafe at the highest height scanned: h_high is a lower bound
+    checks: list[Check] = field(default_factory=list)
+
+
+def start_is_safe(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
+                  options: PointOptions | None = None, delay_s: float = 0.0, **conditions) -> Check:
+    """The hover check (V_kn = 0) or its small-speed twin: the ray problem with rho fixed at 0 from (V, h)."""
+    cond = Conditions(case=case, kappa_deg=90.0, h_c_ft=h_ft, V_c_kn=V_kn, delay_s=delay_s, **conditions)
+    r = solve_fixed_start(vehicle, cond, structure, 0.0, options or PointOptions())
+    return Check(h_ft, V_kn, r.status == "verified", r.status, r.tf_s)
+
+
+def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
+                   search: ReferenceSearch | None = None, delay_s: float = 0.0, **conditions) -> ReferencePoint:
+    """h_c in the middle of the unsafe hover interval; where hover is safe at every height, the same along the
+    first small-speed line that has an unsafe interval (V_c there); else no region.
+
+    A scan finds one unsafe height h_u (from the middle of the scan outward); the boundary-point problem on
+    the vertical rays from h_u (kappa = +-90 deg, lowest of every start) gives the interval's ends; each end is
+    then bracketed by a fixed start just inside it, which must be unsafe (else the end is found by bisection).
+    """
+    checks: list[Check] = []
+    options, search = options or PointOptions(), search or ReferenceSearch()
+    # A fixed start near the boundary is nearly feasible, and proving it infeasible can take IPOPT thousands of
+    # iterations; capped, an unproven check counts as unsafe (the interval errs on the large side).
+    fixed = dataclasses.replace(options, branch_search=False, exhaustive=False,
+                                solver=dataclasses.replace(options.solver, max_iter=search.check_max_iter))
+    ray = dataclasses.replace(options, branch_search=True)
+    for V in (0.0, *search.speeds_kn):
+        def safe(h: float, V: float = V) -> bool:
+            c = start_is_safe(vehicle, case, h, V, structure, fixed, delay_s, **conditions)
+            checks.append(c)
+            return c.safe
+
+        h_u = next((h for h in _middle_out(search.heights_ft) if not safe(h)), None)
+        if h_u is None:
+            continue
+        ends = []
+        for kappa in (-90.0, 90.0):
+            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=delay_s, **conditions)
+            r = solve_point(vehicle, cond, structure, ray)
+            ends.append(r.h0_ft if r.status in ("verified", "ground") else float("nan"))
+        h_low, h_high = ends
+        top = max(search.heights_ft)
+        open_top = not h_high <= top  # also NaN: no safe start found above
+        h_high = min(h_high, top) if not open_top else top
+        # Just inside an end a start is nearly feasible and slow to prove unsafe: check 5 % of the interval in.
+        delta = max(search.tolerance_ft, 0.05 * (h_high - h_low) if h_high > h_low else search.tolerance_ft)
+        # Bracket each end: just inside it must be unsafe.
+        if not (h_low >= 0) or (h_low > 0 and safe(h_low + delta)):
+            h_low = _bisect(safe, 0.0, h_u, True, search.tolerance_ft)
+        if not open_top and safe(h_high - delta):
+            h_high = _bisect(safe, h_u, h_high, False, search.tolerance_ft)
+        return ReferencePoint("hover" if V == 0.0 else "off_hover", 0.5 * (h_low + h_high), V, h_low, h_high,
+                              open_top, checks)
+    return ReferencePoint("no_region", checks=checks)
+
+
+def _middle_out(heights: tuple[float, ...]) -> list[float]:
+    """The scan in the order most likely to meet an unsafe height first: from the middle outward."""
+    hs = sorted(heights)
+    mid = len(hs) // 2 - 1
+    order = sorted(range(len(hs)), key=lambda i: (abs(i - mid), -i))
+    return [hs[i] for i in order]
+
+
+def _bisect(safe, lo: float, hi: float, safe_at_lo: bool, tolerance_ft: float) -> float:
+    """The edge between lo (safe_at_lo) and hi (the other verdict), to tolerance."""
+    while hi - lo > tolerance_ft:
+        mid = 0.5 * (lo + hi)
+        if safe(mid) == safe_at_lo:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
