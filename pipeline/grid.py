@@ -14,6 +14,7 @@ from scipy import stats
 
 from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure
+from model.ocp.reference import ReferenceSearch
 from model.ocp.solve import PointOptions
 from model.params import ConfigError, Vehicle, load_vehicle
 from model.version import code_fingerprint
@@ -21,7 +22,7 @@ from pipeline.spec import SpecError, SweepSpec, grid_size
 
 # Point dimensions in storage order; the variant dimension (perturbation or sample) is inserted before kappa.
 BASE_DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes")
-HASH_VERSION = 1  # bump when the meaning of a stored point changes without a code change in model/
+HASH_VERSION = 2  # bump when the meaning of a stored point changes without a code change in model/
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,21 @@ class TrimJob:
     trim_hash: int = 0
 
 
+@dataclass(frozen=True)
+class ReferenceJob:
+    """The search for one diagram's reference point (`h_c_ft: auto`): everything but kappa of its chain."""
+
+    index: tuple[int, ...]  # the chain's head (every point coordinate but kappa)
+    vehicle: Vehicle
+    case: str
+    structure: Structure
+    options: PointOptions
+    search: ReferenceSearch
+    delay_s: float
+    conditions: dict  # the other Conditions fields shared by the chain (rate_scale, i_n0_deg, tf_max_s)
+    reference_hash: int
+
+
 @dataclass
 class Chain:
     """Points sharing every coordinate but kappa, in solve order: the start, then outward up, then down."""
@@ -62,6 +78,14 @@ class Chain:
     up: list[tuple[int, ...]]
     down: list[tuple[int, ...]]
     root: tuple[int, ...] | None = None  # the variant-0 chain start it is seeded from (None for variant 0)
+    reference: ReferenceJob | None = None  # the search its h_c comes from ('auto'), else None
+
+    @property
+    def head(self) -> tuple[int, ...]:
+        return self.start[:-1]
+
+    def in_kappa_order(self) -> list[tuple[int, ...]]:
+        return [*reversed(self.down), self.start, *self.up]
 
 
 @dataclass
@@ -75,7 +99,8 @@ class Grid:
     jobs: dict[tuple[int, ...], PointJob]
     chains: list[Chain]
     trims: list[TrimJob]
-    h_c_ft: np.ndarray  # (case, weight)
+    h_c_ft: np.ndarray  # (case, weight); NaN where 'auto'
+
     largest: dict[int, Structure] = field(default_factory=dict)  # per nodes value: finest reachable mesh
 
     @property
@@ -91,7 +116,13 @@ def point_options(spec: SweepSpec) -> PointOptions:
     s = spec.solver
     return PointOptions(solver=SolverOptions(max_iter=s.max_iter, max_wall_time_s=s.max_wall_time_s),
                         refine=s.refine, max_nodes=s.max_nodes, multistart=s.multistart, exhaustive=s.exhaustive,
-                        coarse_first=s.coarse_first, tf_guesses_s=tuple(s.tf_guesses_s))
+                        coarse_first=s.coarse_first, tf_guesses_s=tuple(s.tf_guesses_s),
+                        branch_search=s.branch_search)
+
+
+def reference_search(spec: SweepSpec) -> ReferenceSearch:
+    r = spec.reference.search
+    return ReferenceSearch(tuple(r.heights_ft), r.tolerance_ft, tuple(r.speeds_kn))
 
 
 def variants(spec: SweepSpec, origin: str) -> tuple[str | None, list[Variant]]:
@@ -123,14 +154,16 @@ def _draw(d, n: int, rng: np.random.Generator) -> np.ndarray:
     return stats.truncnorm.rvs(lo, hi, loc=d.mean, scale=d.std, size=n, random_state=rng)
 
 
-def point_hash(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions) -> int:
-    """64-bit content hash of everything that determines a point: parameters, coordinates, options, code."""
+def point_hash(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions,
+               extra: dict | None = None) -> int:
+    """64-bit content hash of everything that determines a point: parameters, coordinates, options, code (and,
+    for an 'auto' reference, how it is searched: the h_c it finds is a function of the rest)."""
     return _hash({
         "parameters": dict(vehicle.values),
         "conditions": dataclasses.asdict(cond),
         "structure": dataclasses.asdict(structure),
         "options": repr(options),
-    })
+    } | (extra or {}))
 
 
 def _hash(content: dict) -> int:
@@ -183,6 +216,8 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
     p = spec.problem
     i_n0 = None if p.nacelle_at_failure_deg == "free" else float(p.nacelle_at_failure_deg)
     kappas = coords["kappa_deg"]
+    search = reference_search(spec)
+    sweeping = {"sweep_back": spec.continuation.sweep_back, "weight_rescue": spec.continuation.weight_rescue}
     jobs: dict[tuple[int, ...], PointJob] = {}
     chains: list[Chain] = []
     roots: dict[tuple[int, ...], tuple[int, ...]] = {}
@@ -199,17 +234,25 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
             raise SpecError(f"{origin}: axes.nodes: {exc}") from None
         largest[nodes] = options.largest_mesh(dataclasses.replace(structure, delay_nodes=p.delay_nodes))
         head = (ic, iw, io, idl, inn) + ((iv,) if variant_dim else ())
+        shared = {"rate_scale": p.rate_scale, "i_n0_deg": i_n0, "tf_max_s": p.tf_max_s}
+        ref_job = None
+        extra = dict(sweeping)
+        if spec.reference.auto:
+            ref_content = {"search": dataclasses.asdict(search), "case": case, "delay_s": delay} | shared
+            ref_job = ReferenceJob(head, vehicle, case, structure, options, search, delay, shared,
+                                   point_hash(vehicle, Conditions(case=case, delay_s=delay, **shared), structure,
+                                              options, {"reference": ref_content}))
+            extra["reference"] = ref_content
         for ik, kappa in enumerate(kappas):
             try:
                 cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=float(h_c[ic, iw]),
-                                  V_c_kn=spec.reference.V_c_kn, delay_s=delay, rate_scale=p.rate_scale,
-                                  i_n0_deg=i_n0, tf_max_s=p.tf_max_s)
+                                  V_c_kn=spec.reference.V_c_kn, delay_s=delay, **shared)
             except ValueError as exc:
                 raise SpecError(f"{origin}: problem: {exc}") from None
             jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, structure, options,
-                                          point_hash(vehicle, cond, structure, options))
+                                          point_hash(vehicle, cond, structure, options, extra))
         chain = Chain(start=head + (start_k,), up=[head + (k,) for k in range(start_k + 1, len(kappas))],
-                      down=[head + (k,) for k in range(start_k - 1, -1, -1)])
+                      down=[head + (k,) for k in range(start_k - 1, -1, -1)], reference=ref_job)
         key = (ic, iw, io, idl, inn)
         if iv == 0:
             roots[key] = chain.start

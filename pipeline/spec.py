@@ -101,18 +101,59 @@ class Axes(_Strict):
 
 
 HeightByWeight = dict[float, Finite]
+Auto = Literal["auto"]
+
+
+class ReferenceSearchSpec(_Strict):
+    """How `h_c_ft: auto` is found (model.ocp.reference): hover checks at these heights, ends to tolerance_ft;
+    small-speed lines at speeds_kn where hover is safe at every height."""
+
+    heights_ft: list[Finite] = Field(default=[4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0, 512.0, 1024.0],
+                                     min_length=2)
+    tolerance_ft: Finite = Field(default=1.0, gt=0)
+    speeds_kn: list[Finite] = Field(default=[5.0, 10.0, 20.0])
+
+    @field_validator("heights_ft")
+    @classmethod
+    def _heights(cls, v):
+        if any(h <= 0 or h > 5000 for h in v) or sorted(set(v)) != list(v):
+            raise ValueError("heights must be distinct, ascending, in (0, 5000] ft")
+        return v
+
+    @field_validator("speeds_kn")
+    @classmethod
+    def _speeds(cls, v):
+        if any(not 0 < x <= 60 for x in v):
+            raise ValueError("speeds must lie in (0, 60] kn")
+        return v
 
 
 class Reference(_Strict):
-    """The reference point (V_c, h_c) of eq. 41. h_c: one height, one per case, or one per case and weight."""
+    """The reference point (V_c, h_c) of eq. 41. h_c: 'auto' (the middle of the unsafe hover interval, searched
+    per diagram as the paper places it), one height, one per case, or one per case and weight."""
 
     V_c_kn: Finite = 0.0
-    h_c_ft: Finite | dict[Literal["oei", "aei"], Finite | HeightByWeight] = 40.0
+    h_c_ft: Auto | Finite | dict[Literal["oei", "aei"], Finite | HeightByWeight] = "auto"
+    search: ReferenceSearchSpec = ReferenceSearchSpec()
 
+    @field_validator("h_c_ft")
+    @classmethod
+    def _heights(cls, v):
+        values = [v] if not isinstance(v, dict) else [x for per in v.values()
+                                                      for x in (per.values() if isinstance(per, dict) else [per])]
+        if any(isinstance(x, float) and not 0 <= x <= 5000 for x in values):
+            raise ValueError("reference heights must lie in [0, 5000] ft")
+        return v
+
+    @property
+    def auto(self) -> bool:
+        return self.h_c_ft == "auto"
 
     def h_c(self, case: str, weight_lb: float) -> float:
-        """h_c for one case and weight; raises KeyError naming what is missing."""
+        """h_c for one case and weight (NaN for 'auto'); raises KeyError naming what is missing."""
         h = self.h_c_ft
+        if h == "auto":
+            return float("nan")
         if isinstance(h, float):
             return h
         if case not in h:
@@ -180,7 +221,11 @@ class Solver(_Strict):
     multistart: bool = True
     exhaustive: bool = False
     coarse_first: bool = True
-    tf_guesses_s: list[Finite] = Field(default=[4.0, 8.0, 16.0], min_length=1)
+    tf_guesses_s: list[Finite] = Field(default=[2.0, 4.0, 8.0, 16.0], min_length=1)
+    # Every point: warm starts from each solved neighbour and every cold start, the lowest verified kept.
+    branch_search: bool = True
+    # After the sweep back, each verified point solved again on 2N-1 nodes: flags answers that move > 2 %.
+    mesh_check: bool = False
     max_iter: int = Field(default=500, ge=1)
     max_wall_time_s: Finite = Field(default=60.0, gt=0)
 
@@ -192,6 +237,10 @@ class Continuation(_Strict):
 
     start_kappa_deg: Finite = Field(default=40.0, ge=-90.0, le=90.0)
     points_per_task: int = Field(default=6, ge=1, le=1000)  # consecutive points of a branch solved in one task
+    # After the outward passes, each chain is swept back both ways (every point warm from each neighbour) until
+    # no point improves; points still failing then start from their verified neighbours in weight.
+    sweep_back: bool = True
+    weight_rescue: bool = True
 
 
 

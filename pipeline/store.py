@@ -29,12 +29,21 @@ from model.ocp.problem import Structure
 from model.ocp.result import STATUSES, WarmStart
 from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import Grid
+from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
 from pipeline.spec import SpecError
 
 # Status codes: 0 (the fill) is not_run; the rest follow the solver's vocabulary.
 FLAGS = ("not_run",) + tuple(s for s in STATUSES if s != "not_run")
 CODE = {name: i for i, name in enumerate(FLAGS)}
 TRIM_FLAGS = ("not_run", "trimmed", "out_of_limits", "not_converged", "crashed")
+# Per diagram: how its reference point was set. fixed: from the spec; hover / off_hover / no_region: the search's
+# outcome (model.ocp.reference); crashed: the search task died.
+REFERENCE_FLAGS = ("not_run", "fixed", "hover", "off_hover", "no_region", "crashed")
+REFERENCE_CODE = {name: i for i, name in enumerate(REFERENCE_FLAGS)}
+# Which start won a point (the part of the attempt's label that names it; see model.ocp.solve).
+START_KINDS = ("none", "prev", "next", "nominal", "weight", "warm", "seed", "cold", "rescue", "coarse_to_fine",
+               "from_ground_check", "ground_check", "fixed")
+START_CODE = {name: i for i, name in enumerate(START_KINDS)}
 TRIM_CODE = {name: i for i, name in enumerate(TRIM_FLAGS)}
 
 # name: (units, long_name, dtype)
@@ -56,6 +65,19 @@ SCALARS = {
     "mesh_grading": ("1", "node clustering exponent of the mesh that passed (1: equally spaced)", "f8"),
     "point_hash": ("1", "content hash of everything that determines the point (0: none)", "u8"),
     "finished_unix_s": ("s", "when the point was written (seconds since 1970-01-01 UTC)", "f8"),
+    "ground_margin_ft": ("ft", "lowest height before touchdown, interpolated between nodes", "f8"),
+    "inflow_error": ("1", "worst difference of the NLP's and the simulation's inflow over tolerance (pass: <= 1)",
+                     "f8"),
+    "fine_mesh_change": ("1", "relative change of h0 or V0 on a mesh of 2N-1 nodes (NaN: not checked)", "f8"),
+    "improved": ("1", "1 where a neighbour's solution or another start beat a plain chain's answer", "i1"),
+    "swept_back": ("1", "1 once the point's chain was swept back to its fixed point (no point improves)", "i1"),
+}
+# Per diagram (every point coordinate but kappa): the reference point and the unsafe hover interval.
+REFERENCE_VARS = {
+    "h_c_ft": ("ft", "reference height h_c (eq. 41)"),
+    "V_c_kn": ("kn", "reference speed V_c (eq. 41)"),
+    "h_low_ft": ("ft", "low end of the unsafe interval at V_c found by the reference search (low hover)"),
+    "h_high_ft": ("ft", "high end of the unsafe interval at V_c found by the reference search (high hover)"),
 }
 # IPOPT's return statuses, stored as codes: string variables would break Dataset.where for users.
 IPOPT_FLAGS = ("none", "Solve_Succeeded", "Solved_To_Acceptable_Level", "Infeasible_Problem_Detected",
@@ -153,7 +175,31 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
                       {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
         enc[name] = {"chunks": rows}
-    data["h_c_ft"] = (("case", "weight_lb"), grid.h_c_ft, {"units": "ft", "long_name": "reference height h_c"})
+    data["start"] = (dims, _empty(shape, 0, np.int8, chunk), {
+        "long_name": "which start won the point", "flag_values": np.arange(len(START_KINDS), dtype=np.int8),
+        "flag_meanings": " ".join(START_KINDS),
+        "comment": "prev/next/nominal/weight: a neighbour's solution (along kappa, from the nominal chain, in "
+                   "weight); cold/rescue: constant guesses; see model/ocp/solve.py"})
+    enc["start"] = {"chunks": chunk, "fill_value": 0}
+    data["quality"] = (dims, _empty(shape, 0, np.int16, chunk), {
+        "long_name": "quality flags of the point, judged against its diagram", "flag_masks": QUALITY_MASKS,
+        "flag_meanings": " ".join(QUALITY_FLAGS), "comment": "0: no flag; see pipeline/quality.py"})
+    enc["quality"] = {"chunks": chunk, "fill_value": 0}
+    heads = dims[:-1]
+    hshape = shape[:-1]
+    h_c = np.broadcast_to(grid.h_c_ft.reshape(grid.h_c_ft.shape + (1,) * (len(hshape) - 2)), hshape).copy()
+    for name, (units, long_name) in REFERENCE_VARS.items():
+        data[name] = (heads, h_c if name == "h_c_ft" else
+                      np.full(hshape, grid.spec.reference.V_c_kn if name == "V_c_kn" else np.nan),
+                      {"units": units, "long_name": long_name})
+    data["reference_status"] = (heads, np.full(hshape, REFERENCE_CODE["not_run" if grid.spec.reference.auto
+                                                                      else "fixed"], np.int8), {
+        "long_name": "how the reference point was set", "flag_values": np.arange(len(REFERENCE_FLAGS), dtype=np.int8),
+        "flag_meanings": " ".join(REFERENCE_FLAGS)})
+    data["reference_hash"] = (heads, np.zeros(hshape, np.uint64),
+                              {"long_name": "content hash of the reference search (0: none or fixed)"})
+    data["h_high_open"] = (heads, np.zeros(hshape, np.int8),
+                           {"long_name": "1 where unsafe up to the highest height searched (h_high a lower bound)"})
     tdims = ("weight_lb",) + ((grid.variant_dim,) if grid.variant_dim else ()) + ("trim_speed_kn",)
     tshape = tuple(len(coords[d][1]) for d in tdims)
     for name, (units, long_name) in TRIM_VARS.items():
@@ -252,13 +298,27 @@ class StoredState:
     point_hash: np.ndarray
     status: np.ndarray  # codes
     trim_hash: np.ndarray  # (weight[, variant])
+    rho: np.ndarray
+    swept_back: np.ndarray
+    reference_hash: np.ndarray  # per diagram (point dimensions but kappa)
+    reference_status: np.ndarray
+    h_c_ft: np.ndarray
+    V_c_kn: np.ndarray
+    h_low_ft: np.ndarray
+    h_high_ft: np.ndarray
+    h_high_open: np.ndarray
 
 
 def read_state(path: Path) -> StoredState:
     g = zarr.open_group(path, mode="r")
     trim = np.asarray(g["trim_hash"][...])
-    return StoredState(np.asarray(g["point_hash"][...]), np.asarray(g["status"][...]),
-                       trim if trim.ndim == 2 else trim[:, None])
+
+    def arr(name):
+        return np.asarray(g[name][...])
+
+    return StoredState(arr("point_hash"), arr("status"), trim if trim.ndim == 2 else trim[:, None], arr("rho"),
+                       arr("swept_back"), arr("reference_hash"), arr("reference_status"), arr("h_c_ft"),
+                       arr("V_c_kn"), arr("h_low_ft"), arr("h_high_ft"), arr("h_high_open"))
 
 
 def read_warm(path: Path, index: tuple[int, ...], constant_nacelle: bool) -> WarmStart | None:
@@ -321,7 +381,8 @@ class StoreWriter:
             value = r.mesh.get(name[5:]) if name.startswith("mesh_") else getattr(r, name, None)
             values[name] = _scalar(value, dtype)
         values |= {"point_hash": np.uint64(out.point_hash), "finished_unix_s": time.time(),
-                   "status": np.int8(CODE[r.status]),
+                   "status": np.int8(CODE[r.status]), "start": np.int8(START_CODE.get(start_kind(r.start), 0)),
+                   "improved": np.int8(bool(r.improved)), "swept_back": np.int8(bool(getattr(out, "swept_back", 0))),
                    "ipopt_status": np.int8(IPOPT_CODE.get(r.ipopt_status, IPOPT_CODE["other"])
                                            if r.ipopt_status else 0)}
         traj = r.trajectory
@@ -388,6 +449,31 @@ class StoreWriter:
             for idx, values in latest.items():
                 for name, value in values.items():
                     self._arrays[name][idx] = value
+
+    def write_reference(self, out, status: str | None = None) -> None:
+        """A diagram's reference point (and the unsafe hover interval the search found)."""
+        a, ref, idx = self._arrays, out.reference, out.index
+        for name in REFERENCE_VARS:
+            a[name][idx] = float(getattr(ref, name))
+        a["reference_status"][idx] = REFERENCE_CODE[status or ref.status]
+        a["reference_hash"][idx] = np.uint64(out.reference_hash)
+        a["h_high_open"][idx] = int(ref.open_top)
+
+    def mark_swept_back(self, indices) -> None:
+        """Chains at their fixed point: flag their points (written directly; a handful of chunk writes)."""
+        arr = self._arrays["swept_back"]
+        for idx in indices:
+            arr[idx] = 1
+
+    def write_quality(self) -> dict[str, int]:
+        """Judge every point against its diagram (pipeline/quality.py) and store the flags; returns counts."""
+        self.flush()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)  # the journal file beside
+            ds = xr.open_zarr(self.path, consolidated=False)
+            q = quality_flags(ds)
+        self._arrays["quality"][...] = q
+        return {name: int(np.count_nonzero(q & mask)) for name, mask in zip(QUALITY_FLAGS, QUALITY_MASKS)}
 
     def write_trim(self, out) -> None:
         a = self._arrays
@@ -465,6 +551,13 @@ def _read_journal(path: Path) -> list[tuple[tuple[int, ...], dict]]:
         out.append(pickle.loads(data[i + 8:i + 8 + n]))
         i += 8 + n
     return out
+
+
+def start_kind(label: str) -> str:
+    """'warm:prev+refine@pass2' -> 'prev', 'cold:tf=4,rho=4' -> 'cold', 'coarse_to_fine' -> 'coarse_to_fine'."""
+    head = (label or "none").split("+")[0].split("@")[0]
+    kind, _, rest = head.partition(":")
+    return rest.split(":")[0] if kind in ("warm", "seed") and rest else kind
 
 
 def _scalar(value, dtype: str):

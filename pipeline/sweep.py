@@ -20,14 +20,17 @@ from pathlib import Path
 import numpy as np
 from distributed import Client, Future, as_completed
 
+from model.ocp.reference import ReferencePoint
 from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline.engine import worker_threads
-from pipeline.grid import Grid, build_grid
+from pipeline.grid import Chain, Grid, build_grid
 from pipeline.spec import SpecError, load_spec
 from pipeline.store import (
     CODE,
     FLAGS,
+    REFERENCE_CODE,
+    REFERENCE_FLAGS,
     StoreLock,
     StoreWriter,
     check_compatible,
@@ -36,7 +39,15 @@ from pipeline.store import (
     read_warm,
     store_attrs,
 )
-from pipeline.tasks import PointOutput, solve_segment, trim_task
+from pipeline.tasks import (
+    PointOutput,
+    StoredPoint,
+    reference_task,
+    solve_segment,
+    solve_task,
+    sweep_back,
+    trim_task,
+)
 
 
 @dataclass
@@ -58,14 +69,20 @@ class SweepSummary:
     dashboard: str = ""
     created_store: bool = False
     failures: list[dict] = field(default_factory=list)
+    quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (pipeline/quality.py)
+    improved: int = 0  # points the sweep back improved
+    rescued: int = 0  # failed points solved from a neighbour in weight
+    references: int = 0  # reference searches run
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     def text(self) -> str:
         counts = ", ".join(f"{k} {v}" for k, v in self.counts.items() if v)
+        flags = ", ".join(f"{k} {v}" for k, v in self.quality.items() if v) or "none"
         return (f"{self.store}: {self.points} points; computed {self.computed}, reused {self.reused}; "
-                f"trims {self.trims}\n  status: {counts}\n"
+                f"trims {self.trims}; reference searches {self.references}; improved by the sweep back "
+                f"{self.improved}, rescued in weight {self.rescued}\n  status: {counts}\n  quality flags: {flags}\n"
                 f"  wall {self.wall_s:.1f} s, summed solve {self.solve_s:.1f} s (+ solver builds {self.build_s:.1f} s)"
                 f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %")
 
@@ -163,129 +180,297 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         prepare(store_path, grid, attrs)  # checks the grid once more
         writer = StoreWriter(store_path)  # replays what an interrupted run journalled but never moved into the arrays
         state = read_state(store_path)
-    run_id = uuid.uuid4().hex[:8]
-
-    reusable = reusable_points(grid, state, force, retry_failed)
-    todo = len(grid.jobs) - len(reusable)
-    bar = Progress(todo, stream, progress)
-
-    # A task solves a segment: consecutive points of one branch, each warm from the one before. Points of a
-    # branch are sequential anyway, so segments cost no parallelism; they divide the per-task cost of the
-    # scheduler and the client (several ms each) among several solves.
-    per_task = grid.spec.continuation.points_per_task
-    segments: dict = {}  # future -> (point indices, upstream future or None)
-    handles: dict = {}  # point index -> its segment's future, or ('stored', index) for a reused point
-    dead: set = set()  # futures whose worker died (their own fault, or an upstream's)
-    constant_nacelle = grid.spec.problem.constant_nacelle
-
-    def upstream_of(prev):
-        if prev is None:
-            return None
-        h = handles[prev]
-        if isinstance(h, tuple):  # a reused neighbour seeds from its stored solution
-            return read_warm(store_path, h[1], constant_nacelle)
-        return h
-
-    def submit(indices: list, prev, tag: str = ""):
-        upstream = upstream_of(prev)
-        if isinstance(upstream, Future) and upstream in dead:  # its upstream died: start cold
-            upstream = None
-        fut = client.submit(solve_segment, tuple(grid.jobs[i] for i in indices), upstream, pure=False,
-                            key=f"hv-points-{run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
-        segments[fut] = (indices, prev, upstream if isinstance(upstream, Future) else None)
-        for i in indices:
-            handles[i] = fut
-        return fut
-
-    def walk(points: list, prev) -> None:
-        """Submit a branch (the points after `prev`) as segments, stepping over reused points."""
-        run: list = []
-        for idx in points:
-            if idx in reusable:
-                if run:
-                    submit(run, prev)
-                    prev = run[-1]
-                    run = []
-                handles[idx] = ("stored", idx)
-                prev = idx
-                continue
-            run.append(idx)
-            if len(run) == per_task:
-                submit(run, prev)
-                prev, run = run[-1], []
-        if run:
-            submit(run, prev)
-
-    for chain in sorted(grid.chains, key=lambda c: c.root is not None):  # nominal chains first: others seed from them
-        walk([chain.start], chain.root)
-        for branch in (chain.up, chain.down):
-            walk(branch, chain.start)
-    trims = {client.submit(trim_task, t, key=f"hv-trim-{run_id}-{'-'.join(map(str, t.index))}", pure=False): t
-             for t in grid.trims
-             if force or state is None or state.trim_hash[t.index] != np.uint64(t.trim_hash)}
-
+    run = _Run(grid, store_path, client, state, reusable_points(grid, state, force, retry_failed), force,
+               Progress(0, stream, False))
+    run.bar = Progress(len(grid.jobs) - len(run.reusable), stream, progress)
+    run.submit_all()
     if created:  # a new store is made while the first solves run (nothing arrives before it exists)
         prepare(store_path, grid, attrs)
         writer = StoreWriter(store_path)
-
-    computed: Counter = Counter()
-    solve_s = build_s = 0.0
-    failures: list[dict] = []
-    trims_done = 0
-    queue = as_completed(list(segments) + list(trims))
+    run.writer = writer
     try:
-        for fut in queue:
-            if fut in trims:
-                if fut.status == "finished":
-                    writer.write_trim(fut.result())
-                    trims_done += 1
-                continue
-            indices, prev, upstream = segments.pop(fut)
-            if fut.status == "finished":
-                outputs = fut.result()
-            elif upstream is not None and upstream in dead:
-                # Collateral of a dead upstream segment (tasks never raise; a worker died): submitted again,
-                # from the upstream's own resubmission if it had one, else cold.
-                dead.add(fut)
-                queue.add(submit(indices, prev, tag=f"-retry{len(dead)}"))
-                continue
-            else:  # its own worker process died, repeatedly (the scheduler retries elsewhere first)
-                dead.add(fut)
-                message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
-                outputs = [PointOutput(i, grid.jobs[i].point_hash, PointResult(status="crashed"), None, "", message)
-                           for i in indices]
-            for out in outputs:
-                writer.write_point(out)
-                r = out.result
-                computed[r.status] += 1
-                solve_s += r.solve_s
-                build_s += r.build_s
-                if r.status != "verified":
-                    failures.append({"status": r.status, "message": out.message, "worker": out.worker,
-                                     **{d: _coord(grid, d, i) for d, i in zip(grid.dims, out.index)}})
-                bar.update(r.status)
-            if fut not in dead:
-                fut.release()
+        run.collect()
+        if grid.spec.continuation.weight_rescue:
+            run.rescue_in_weight()
     except BaseException:  # interrupted or failed: what arrived is kept
         writer.close()
         raise
 
     wall = time.perf_counter() - start
     threads = worker_threads(client)
-    writer.flush()
+    quality = writer.write_quality()
     final = read_state(store_path).status
     counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
+    computed = Counter(run.latest[i].result.status for i in run.computed_points)
     summary = SweepSummary(
-        store=str(store_path), points=len(grid.jobs), reused=len(reusable), computed=sum(computed.values()),
-        counts=counts, computed_counts=dict(computed), trims=trims_done, wall_s=wall, solve_s=solve_s,
-        build_s=build_s, workers=threads,
-        parallel_efficiency=solve_s / (wall * threads) if wall > 0 and solve_s > 0 else 0.0,
-        dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created, failures=failures)
-    run = {"id": run_id, "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "force": force,
-           **{k: getattr(summary, k) for k in ("points", "reused", "computed", "wall_s", "solve_s", "workers")},
-           "counts": counts, "failures": failures[:200]}
-    writer.finish(run, attrs)
+        store=str(store_path), points=len(grid.jobs), reused=len(run.reusable), computed=len(run.computed_points),
+        counts=counts, computed_counts=dict(computed), trims=run.trims_done, wall_s=wall, solve_s=run.solve_s,
+        build_s=run.build_s, workers=threads,
+        parallel_efficiency=run.solve_s / (wall * threads) if wall > 0 and run.solve_s > 0 else 0.0,
+        dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
+        failures=run.failure_list(), quality=quality, improved=run.improved, rescued=run.rescued,
+        references=run.references_done)
+    record = {"id": run.run_id, "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "force": force,
+              **{k: getattr(summary, k) for k in ("points", "reused", "computed", "wall_s", "solve_s", "workers",
+                                                   "improved", "rescued", "references")},
+              "counts": counts, "quality": quality, "failures": summary.failures[:200]}
+    writer.finish(record, attrs)
     return summary
+
+
+class _Run:
+    """One run's graph and its bookkeeping: references, chains in segments, sweeps back, rescues in weight."""
+
+    def __init__(self, grid: Grid, store_path: Path, client: Client, state, reusable: set, force: bool, bar):
+        self.grid, self.store_path, self.client, self.state = grid, store_path, client, state
+        self.reusable, self.force, self.bar = reusable, force, bar
+        self.run_id = uuid.uuid4().hex[:8]
+        self.writer = None
+        self.per_task = grid.spec.continuation.points_per_task
+        self.constant_nacelle = grid.spec.problem.constant_nacelle
+        self.segments: dict = {}  # future -> (point indices, upstream point or None, upstream future, label, chain)
+        self.handles: dict = {}  # point index -> its segment's future, or ('stored', index) for a reused point
+        self.dead: set = set()  # futures whose worker died (their own fault, or an upstream's)
+        self.references: dict = {}  # chain head -> future, stored ReferencePoint, or None (fixed h_c)
+        self.ref_futures: dict = {}  # future -> ReferenceJob
+        self.backs: dict = {}  # future -> chain
+        self.trims: dict = {}
+        self.latest: dict = {}  # point index -> its newest PointOutput of this run
+        self.computed_points: set = set()
+        self.waiting: dict = {}  # chain head -> points still to arrive before its sweep back
+        self.chain_of = {i: c for c in grid.chains for i in c.in_kappa_order()}
+        self.queue = None
+        self.solve_s = self.build_s = 0.0
+        self.trims_done = self.improved = self.rescued = self.references_done = 0
+        self.messages: dict = {}
+
+    # Submission ---------------------------------------------------------------------------------------------
+    def reference_of(self, chain: Chain):
+        """The chain's reference: None (fixed h_c), a future of the search, or the stored search result."""
+        job = chain.reference
+        if job is None:
+            return None
+        if job.index in self.references:
+            return self.references[job.index]
+        st = self.state
+        if (not self.force and st is not None and st.reference_hash[job.index] == np.uint64(job.reference_hash)
+                and st.reference_status[job.index] not in (REFERENCE_CODE["not_run"], REFERENCE_CODE["crashed"])):
+            ref = ReferencePoint(REFERENCE_FLAGS[st.reference_status[job.index]], float(st.h_c_ft[job.index]),
+                                 float(st.V_c_kn[job.index]), float(st.h_low_ft[job.index]),
+                                 float(st.h_high_ft[job.index]), bool(st.h_high_open[job.index]))
+        else:
+            ref = self.client.submit(reference_task, job, pure=False,
+                                     key=f"hv-reference-{self.run_id}-{'-'.join(map(str, job.index))}")
+            self.ref_futures[ref] = job
+        self.references[job.index] = ref
+        return ref
+
+    def upstream_of(self, prev):
+        if prev is None:
+            return None
+        h = self.handles[prev]
+        if isinstance(h, tuple):  # a reused neighbour seeds from its stored solution
+            return read_warm(self.store_path, h[1], self.constant_nacelle)
+        return h
+
+    def submit(self, indices: list, prev, chain: Chain, label: str, tag: str = ""):
+        upstream = self.upstream_of(prev)
+        if isinstance(upstream, Future) and upstream in self.dead:  # its upstream died: start cold
+            upstream = None
+        fut = self.client.submit(solve_segment, tuple(self.grid.jobs[i] for i in indices), upstream,
+                                 self.reference_of(chain), label, pure=False,
+                                 key=f"hv-points-{self.run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
+        self.segments[fut] = (indices, prev, upstream if isinstance(upstream, Future) else None, label, chain)
+        for i in indices:
+            self.handles[i] = fut
+        return fut
+
+    def walk(self, points: list, prev, chain: Chain, label: str) -> None:
+        """Submit a branch (the points after `prev`) as segments, stepping over reused points."""
+        run: list = []
+        for idx in points:
+            if idx in self.reusable:
+                if run:
+                    self.submit(run, prev, chain, label)
+                    prev, label = run[-1], "prev"
+                    run = []
+                self.handles[idx] = ("stored", idx)
+                prev, label = idx, "prev"
+                continue
+            run.append(idx)
+            if len(run) == self.per_task:
+                self.submit(run, prev, chain, label)
+                prev, label, run = run[-1], "prev", []
+        if run:
+            self.submit(run, prev, chain, label)
+
+    def submit_all(self) -> None:
+        grid = self.grid
+        for chain in sorted(grid.chains, key=lambda c: c.root is not None):  # nominal chains first: they seed others
+            todo = [i for i in chain.in_kappa_order() if i not in self.reusable]
+            self.waiting[chain.head] = set(todo)
+            self.walk([chain.start], chain.root, chain, "nominal")
+            for branch in (chain.up, chain.down):
+                self.walk(branch, chain.start, chain, "prev")
+            if not todo:
+                self.maybe_sweep_back(chain)
+        st = self.state
+        self.trims = {self.client.submit(trim_task, t, key=f"hv-trim-{self.run_id}-{'-'.join(map(str, t.index))}",
+                                         pure=False): t
+                      for t in grid.trims if self.force or st is None or st.trim_hash[t.index] != np.uint64(t.trim_hash)}
+
+    def maybe_sweep_back(self, chain: Chain) -> None:
+        """Once every point of a chain has arrived: sweep it back (unless it has nothing new and was swept)."""
+        spec = self.grid.spec
+        order = chain.in_kappa_order()
+        fresh = [i for i in order if i in self.latest]
+        if not spec.continuation.sweep_back:
+            return
+        if not fresh and self.state is not None and all(self.state.swept_back[i] for i in order):
+            return
+        parts = [self.latest.get(i) or self.stored_point(i) for i in order]
+        fut = self.client.submit(sweep_back, tuple(self.grid.jobs[i] for i in order), parts,
+                                 self.reference_value(chain), chain.start, 6, spec.solver.mesh_check, pure=False,
+                                 key=f"hv-back-{self.run_id}-{'-'.join(map(str, chain.head))}-{len(self.backs)}")
+        self.backs[fut] = chain
+        if self.queue is not None:
+            self.queue.add(fut)
+
+    def reference_value(self, chain: Chain):
+        ref = self.reference_of(chain)
+        return ref.result() if isinstance(ref, Future) else ref
+
+    def stored_point(self, idx) -> StoredPoint:
+        st = self.state
+        status = FLAGS[st.status[idx]]
+        warm = read_warm(self.store_path, idx, self.constant_nacelle) if status == "verified" else None
+        return StoredPoint(idx, status, float(st.rho[idx]), warm)
+
+    # Collection ---------------------------------------------------------------------------------------------
+    def collect(self) -> None:
+        self.queue = as_completed(list(self.ref_futures) + list(self.segments) + list(self.trims) + list(self.backs))
+        for fut in self.queue:
+            if fut in self.trims:
+                if fut.status == "finished":
+                    self.writer.write_trim(fut.result())
+                    self.trims_done += 1
+            elif fut in self.ref_futures:
+                self.ref_futures.pop(fut)
+                if fut.status == "finished":
+                    out = fut.result()
+                    self.writer.write_reference(out)
+                    self.references_done += 1
+                    if out.message:
+                        self.messages[out.index] = out.message
+            elif fut in self.backs:
+                chain = self.backs.pop(fut)
+                if fut.status == "finished":
+                    outs = fut.result()
+                    self.improved += sum(o.result.improved and o.result.start.count("@pass") > 0 for o in outs)
+                    for out in outs:
+                        self.write(out, count=False)
+                    self.writer.mark_swept_back([i for i in chain.in_kappa_order() if i not in self.latest
+                                                 or not self.latest[i].swept_back])
+            else:
+                self.collect_segment(fut)
+
+    def collect_segment(self, fut) -> None:
+        indices, prev, upstream, label, chain = self.segments.pop(fut)
+        if fut.status == "finished":
+            outputs = fut.result()
+        elif upstream is not None and upstream in self.dead:
+            # Collateral of a dead upstream segment (tasks never raise; a worker died): submitted again,
+            # from the upstream's own resubmission if it had one, else cold.
+            self.dead.add(fut)
+            self.queue.add(self.submit(indices, prev, chain, label, tag=f"-retry{len(self.dead)}"))
+            return
+        else:  # its own worker process died, repeatedly (the scheduler retries elsewhere first)
+            self.dead.add(fut)
+            message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
+            outputs = [PointOutput(i, self.grid.jobs[i].point_hash, PointResult(status="crashed"), None, "", message)
+                       for i in indices]
+        for out in outputs:
+            self.write(out)
+            self.bar.update(out.result.status)
+        if fut not in self.dead:
+            fut.release()
+        waiting = self.waiting[chain.head]
+        waiting.difference_update(indices)
+        if not waiting:
+            self.maybe_sweep_back(chain)
+
+    def write(self, out: PointOutput, count: bool = True) -> None:
+        self.writer.write_point(out)
+        self.latest[out.index] = out
+        if count:
+            self.computed_points.add(out.index)
+            self.solve_s += out.result.solve_s
+            self.build_s += out.result.build_s
+        if out.message:
+            self.messages[out.index] = out.message
+
+    def rescue_in_weight(self) -> None:
+        """Points of this run that found no answer, started from their nearest verified neighbour in weight (same
+        kappa and other coordinates), round after round while any is rescued; rescued chains are swept back."""
+        w_axis = self.grid.dims.index("weight_lb")
+        n_w = len(self.grid.coords["weight_lb"])
+        for _ in range(max(n_w - 1, 0)):
+            failed = [i for i in sorted(self.computed_points)
+                      if self.latest[i].result.status not in ("verified", "ground", "no_region")]
+            futures = {}
+            for idx in failed:
+                source = self.weight_neighbour(idx, w_axis, n_w)
+                if source is None:
+                    continue
+                chain = self.chain_of[idx]
+                fut = self.client.submit(solve_task, self.grid.jobs[idx], source, "weight",
+                                         self.reference_value(chain), pure=False,
+                                         key=f"hv-rescue-{self.run_id}-{'-'.join(map(str, idx))}-{len(futures)}")
+                futures[fut] = idx
+            rescued_chains = {}
+            for fut in as_completed(list(futures)):
+                if fut.status != "finished":
+                    continue
+                out = fut.result()
+                if out.result.status in ("verified", "ground"):
+                    self.rescued += 1
+                    self.write(out, count=False)
+                    chain = self.chain_of[out.index]
+                    rescued_chains[chain.head] = chain
+            if not rescued_chains:
+                return
+            for chain in rescued_chains.values():
+                self.maybe_sweep_back(chain)
+            backs = list(self.backs)
+            self.queue = as_completed(backs)
+            for fut in self.queue:
+                chain = self.backs.pop(fut)
+                if fut.status == "finished":
+                    for out in fut.result():
+                        self.write(out, count=False)
+
+    def weight_neighbour(self, idx, w_axis: int, n_w: int):
+        """The verified solution nearest in weight at the same kappa and other coordinates (this run's or stored)."""
+        for step in range(1, n_w):
+            for j in (idx[w_axis] - step, idx[w_axis] + step):
+                if not 0 <= j < n_w:
+                    continue
+                other = idx[:w_axis] + (j,) + idx[w_axis + 1:]
+                out = self.latest.get(other)
+                if out is not None and out.result.status == "verified":
+                    return out
+                if out is None and self.state is not None and self.state.status[other] == CODE["verified"]:
+                    return self.stored_point(other)
+        return None
+
+    def failure_list(self) -> list[dict]:
+        out = []
+        for idx in sorted(self.computed_points):
+            r = self.latest[idx]
+            if r.result.status not in ("verified", "ground"):
+                out.append({"status": r.result.status, "message": r.message, "worker": r.worker,
+                            **{d: _coord(self.grid, d, i) for d, i in zip(self.grid.dims, idx)}})
+        return out
 
 
 def _coord(grid: Grid, dim: str, i: int):

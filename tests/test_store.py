@@ -15,7 +15,7 @@ from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import build_grid
 from pipeline.spec import SpecError, load_spec
-from pipeline.store import CODE, StoreLock, StoreWriter, prepare, read_state, read_warm, store_attrs
+from pipeline.store import CODE, REFERENCE_CODE, StoreLock, StoreWriter, prepare, read_state, read_warm, store_attrs
 from pipeline.tasks import PointOutput
 
 AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}
@@ -37,8 +37,11 @@ def test_perturbation_store_layout_and_point_round_trip(tmp_path):
     assert ds.status.dims == ("case", "weight_lb", "omega_min", "delay_s", "nodes", "perturbation", "kappa_deg")
     assert list(ds.perturbation.values) == ["nominal", "K_ind=1.2", "K_ind=1.05", "c_d=0.03"]
     assert list(ds.perturbation_parameter.values) == ["none", "K_ind", "K_ind", "c_d"]
-    assert ds.h_c_ft.sel(case="aei", weight_lb=14000).item() == 100.0
-    assert ds.h_c_ft.sel(case="oei", weight_lb=13000).item() == 40.0
+    # One reference point per diagram (every point dimension but kappa), here fixed by the spec.
+    assert ds.h_c_ft.dims == ds.status.dims[:-1]
+    assert np.all(ds.h_c_ft.sel(case="aei", weight_lb=14000).values == 100.0)
+    assert np.all(ds.h_c_ft.sel(case="oei", weight_lb=13000).values == 40.0)
+    assert np.all(ds.reference_status.values == REFERENCE_CODE["fixed"])
     assert int(ds.status.max()) == CODE["not_run"] == 0 and np.all(np.isnan(ds.h0_ft.values))
     assert ds.trim_status.dims == ("weight_lb", "perturbation", "trim_speed_kn")
 

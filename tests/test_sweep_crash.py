@@ -38,7 +38,8 @@ def spec_path(tmp_path):
     path.write_text(yaml.safe_dump({
         "name": "crash",
         "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40, 50, 60]},
-        "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [8.0]},
+        "reference": {"h_c_ft": 40.0},
+        "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [4.0]},
         "continuation": {"points_per_task": 1},
     }))
     return path

@@ -1,9 +1,8 @@
 # The paper's Fig. 7: H-V diagrams with all engines inoperative (AEI), W = 11,000-15,000 lb, Omega_min = 0.6,
 # 11 nodes, V_c = 0. The paper notes the AEI diagrams are large even at 11,000 lb and that with
 # Omega_min = 0.78 the heights "increase drastically" toward kappa = 90 deg; rays near vertical are the hard
-# ones (a cold single-point probe at kappa = 88 deg from h_c = 100 ft was infeasible at 11,000 and 15,000 lb,
-# while kappa = -88 deg gave low-hover heights of 5-6 ft), so the chains start at 20 deg and reach the
-# vertical by continuation. h_c = 100 ft for every weight: an estimate, to refine from the computed diagrams.
+# ones, so the chains start at 20 deg and reach the vertical by continuation. h_c: 'auto', the middle of each
+# diagram's unsafe hover interval (model/ocp/reference.py).
 name: fig7_aei
 description: "Fig. 7: AEI H-V diagrams, 11,000-15,000 lb, Omega_min 0.6, 11 nodes, kappa -85..85 deg"
 axes:
@@ -14,6 +13,8 @@ axes:
   nodes: [11]
 reference:
   V_c_kn: 0
-  h_c_ft: 100
+  h_c_ft: auto
+solver:
+  mesh_check: true
 continuation:
   start_kappa_deg: 20

@@ -1,8 +1,8 @@
 # A small sweep for a first run (the README's main job) and a quick look: one OEI diagram at 14,000 lb,
-# 11 nodes, nine rays from (V_c, h_c) = (0 kn, 60 ft) covering the low-hover branch (kappa < 0), the knee
-# (0) and the high-hover branch (kappa > 0). About a minute or two on 2 cores.
+# 11 nodes, nine rays from (V_c, h_c) covering the low-hover branch (kappa < 0), the knee (0) and the
+# high-hover branch (kappa > 0); h_c in the middle of the unsafe hover interval, found first ('auto').
 name: quick
-description: "OEI, 14,000 lb, Omega_min 0.78, 11 nodes, kappa -80..80 deg (9 rays), h_c 60 ft"
+description: "OEI, 14,000 lb, Omega_min 0.78, 11 nodes, kappa -80..80 deg (9 rays), h_c auto"
 axes:
   case: [oei]
   weight_lb: [14000]
@@ -11,4 +11,4 @@ axes:
   nodes: [11]
 reference:
   V_c_kn: 0
-  h_c_ft: 60
+  h_c_ft: auto

@@ -1,0 +1,88 @@
+"""Quality flags: each stored point judged on its own and against its diagram (its neighbours along kappa).
+
+A converged, verified point can still be suspect: the reference point itself safe on its ray, a flight time
+pinned at a bound, a family change between neighbours, a spike in the boundary. The flags say so in the store
+(`quality`, CF flag_masks), computed from stored values only, so any store can be judged again.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import xarray as xr
+
+QUALITY_FLAGS = (
+    "reference_safe",  # rho = 0: the reference point itself can land on this ray (no boundary found on it)
+    "tf_at_bound",  # the free flight time sits on a bound: t_f carries no meaning, and may shape the answer
+    "improved",  # a neighbour's solution or another start beat the plain chain's answer
+    "mesh_dependent",  # the answer moves more than 2 % on the finer mesh (stored where the check ran)
+    "on_ground",  # the ray is unsafe down to the ground: the boundary lies on the ground (status 'ground')
+    "family_change",  # t_f differs by more than 2x from a verified neighbour's: another solution family
+    "spike",  # V0 more than 8 kn above both verified neighbours
+    "ground_contact",  # an interior node below 0.5 ft (the first ground contact is not the touchdown)
+    "backward",  # touchdown moving backward (u_f < -1 ft/s)
+    "not_verified",  # no verified answer (status other than verified, ground, no_region)
+    "no_region",  # the reference search found no unsafe start: nothing to bound
+)
+QUALITY_MASKS = np.array([1 << i for i in range(len(QUALITY_FLAGS))], dtype=np.int16)
+BIT = dict(zip(QUALITY_FLAGS, (int(m) for m in QUALITY_MASKS)))
+
+SPIKE_KN = 8.0
+FAMILY_RATIO = 2.0
+MESH_TOLERANCE = 0.02
+
+
+def _codes(var: xr.DataArray) -> dict[str, int]:
+    return dict(zip(str(var.attrs["flag_meanings"]).split(), (int(v) for v in var.attrs["flag_values"])))
+
+
+def quality_flags(ds: xr.Dataset) -> np.ndarray:
+    """The quality bits of every point of a sweep store (int16, the shape of `status`)."""
+    codes = _codes(ds["status"])
+    status = ds["status"].values
+    verified = status == codes["verified"]
+    q = np.zeros(status.shape, np.int16)
+
+    def set_(name: str, mask) -> None:
+        q[np.asarray(mask, bool)] |= BIT[name]
+
+    rho, tf, V0 = (ds[n].values for n in ("rho", "tf_s", "V0_kn"))
+    set_("reference_safe", verified & (rho <= 1e-6))
+    set_("tf_at_bound", verified & (ds["tf_at_bound"].values == 1))
+    set_("improved", ds["improved"].values == 1 if "improved" in ds else False)
+    if "fine_mesh_change" in ds:
+        set_("mesh_dependent", verified & (ds["fine_mesh_change"].values > MESH_TOLERANCE))
+    set_("on_ground", status == codes.get("ground", -1))
+    set_("no_region", status == codes.get("no_region", -1))
+    set_("not_verified", ~np.isin(status, [codes["verified"], codes.get("ground", -1), codes.get("no_region", -1)]))
+
+    # Along kappa (the last point dimension), between verified neighbours.
+    v = np.where(verified, V0, np.nan)
+    t = np.where(verified, tf, np.nan)
+    for idx in np.ndindex(status.shape[:-1]):
+        good = np.flatnonzero(np.isfinite(v[idx]))
+        for a, i, b in zip(good, good[1:], good[2:]):
+            if v[idx][i] - max(v[idx][a], v[idx][b]) > SPIKE_KN:
+                q[idx + (i,)] |= BIT["spike"]
+        for a, i in itertools.pairwise(good):
+            ratio = t[idx][i] / t[idx][a]
+            if not 1 / FAMILY_RATIO <= ratio <= FAMILY_RATIO:
+                q[idx + (a,)] |= BIT["family_change"]
+                q[idx + (i,)] |= BIT["family_change"]
+
+    # The landing itself: interior nodes above the ground, touchdown not backward.
+    h, u = ds["h_ft"].values, ds["u_ft_s"].values
+    finite = np.isfinite(h)
+    n = finite.sum(axis=-1)
+    last = np.maximum(n - 1, 0)[..., None]
+    interior = finite & (np.arange(h.shape[-1]) > 0) & (np.arange(h.shape[-1]) < last)
+    low = np.where(interior, h, np.inf).min(axis=-1) < 0.5
+    set_("ground_contact", verified & (n > 2) & low)
+    u_last = np.take_along_axis(u, last, axis=-1)[..., 0]
+    set_("backward", verified & (u_last < -1.0))
+    return q
+
+
+def quality_counts(q: np.ndarray) -> dict[str, int]:
+    return {name: int(np.count_nonzero(q & BIT[name])) for name in QUALITY_FLAGS}
