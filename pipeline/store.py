@@ -2,22 +2,26 @@
 
 One store per sweep. The client process is its only writer, so no chunk ever has two writers; a chunk holds
 whole chains (every kappa of some combinations of the other axes), as many as fit in about 4 MB. Plain
-`xarray.open_zarr(path)` reads it.
+`xarray.open_zarr(path)` reads it. The store is data only: nothing read from it (arrays, attributes, the
+journal) is ever executed, so opening a store from someone else is safe.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import logging
+import math
 import os
-import pickle
 import socket
+import struct
 import time
 import warnings
+import zlib
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Self
+from typing import NoReturn, Self
 
 import dask.array
 import numpy as np
@@ -30,6 +34,8 @@ from model.ocp.result import STATUSES, WarmStart
 from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import Grid
 from pipeline.spec import SpecError
+
+log = logging.getLogger(__name__)
 
 # Status codes: 0 (the fill) is not_run; the rest follow the solver's vocabulary.
 FLAGS = ("not_run",) + tuple(s for s in STATUSES if s != "not_run")
@@ -245,6 +251,9 @@ def check_compatible(path: Path, grid: Grid) -> None:
     missing = sorted(set(fresh.variables) - set(old.variables))
     if missing:
         raise SpecError(f"{path}: written by another version of this tool (no '{missing[0]}'); use another --store")
+    # A journal the next writer would refuse stops the sweep here, before any cluster starts.
+    group = zarr.open_group(path, mode="r")
+    read_journal(Path(path) / StoreWriter.JOURNAL, journal_layout({n: group[n] for n in JOURNALLED}))
 
 
 @dataclass
@@ -283,22 +292,32 @@ class StoreWriter:
     the Zarr arrays in batches, one read-modify-write per chunk and variable, every `flush_interval_s`: a
     point touches ~40 arrays, and writing them per point cost the client ~40 ms of CPU per point, more than
     the solve itself. A crash loses only the solves in flight: the next writer replays the journal first.
+
+    The journal is data only (see `read_journal`): per result a JSON header naming each variable's dtype and
+    shape, the raw bytes, and a CRC-32, checked against the store's own layout before any of it is written.
     """
 
-    JOURNAL = "_journal.pkl"
+    JOURNAL = "_journal.bin"
+    # Journals of earlier versions were pickles: never read (unpickling runs code), only reported.
+    LEGACY_JOURNAL = "_journal.pkl"
 
     def __init__(self, path: Path, flush_interval_s: float = 10.0, max_pending: int = 2048):
         self.path = Path(path)
         self.group = zarr.open_group(path, mode="r+")
         self._arrays = {name: self.group[name] for name in self.group.array_keys()}
+        self._layout = journal_layout(self._arrays)
         self.n_node = self._arrays["t_s"].shape[-1]
         # Trims have a variant dimension only when the sweep has one.
         self._trim_has_variant = len(self._arrays["trim_status"].shape) == 3
         self.flush_interval_s, self.max_pending = flush_interval_s, max_pending
         self._pending: list[tuple[tuple[int, ...], dict]] = []
         self._last_flush = time.monotonic()
+        legacy = self.path / self.LEGACY_JOURNAL
+        if legacy.exists():
+            log.warning("%s: a pickle journal of an earlier version, not read (unpickling can run code): its results,"
+                        " if any, are not replayed; delete it once you no longer need it", legacy)
         self._journal_path = self.path / self.JOURNAL
-        replayed = _read_journal(self._journal_path)
+        replayed = read_journal(self._journal_path, self._layout)  # refuses a bad journal before any write
         if replayed:  # the previous run stopped before moving these into the arrays
             self._pending = replayed
             self._flush_arrays()
@@ -307,8 +326,7 @@ class StoreWriter:
 
     def write_point(self, out) -> None:
         values = self.point_values(out)
-        record = pickle.dumps((out.index, values), protocol=pickle.HIGHEST_PROTOCOL)
-        self._journal.write(len(record).to_bytes(8, "little") + record)
+        self._journal.write(encode_record(out.index, values, self._layout))
         self._journal.flush()
         self._pending.append((out.index, values))
         if len(self._pending) >= self.max_pending or time.monotonic() - self._last_flush >= self.flush_interval_s:
@@ -453,18 +471,130 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _read_journal(path: Path) -> list[tuple[tuple[int, ...], dict]]:
-    """Records of a journal; a record cut short by a crash mid-write is dropped."""
-    if not path.exists():
+# What a journal record holds: every per-point variable the writer sets (trims are written directly).
+JOURNALLED = (*SCALARS, "status", "ipopt_status", *TRAJECTORY, *WARM)
+# Codes a replayed flag variable may hold: anything else would be a value no flag_meanings entry explains.
+_FLAG_RANGE = {"status": len(FLAGS), "ipopt_status": len(IPOPT_FLAGS)}
+# A record: magic, header and payload lengths, the JSON header, the payload, CRC-32 of header and payload.
+# Raw bytes rather than JSON numbers or base64 text: a point with warm-start vectors of a few thousand floats
+# appends in about 0.1 ms this way, against 1-2 ms through json.dumps of base64 strings.
+_MAGIC = b"HVJ1"
+_FRAME = struct.Struct("<4sIQ")
+_CRC = struct.Struct("<I")
+_MAX_HEADER = 1 << 20  # a real header is ~2 kB; a larger claim is not a record of ours
+_MAX_REASON = 160
+
+
+@dataclass(frozen=True)
+class JournalLayout:
+    """The shape of the point grid and, per journalled variable, its dtype string and per-point shape, taken
+    from the store's own arrays: a record is accepted only if it matches them exactly."""
+
+    grid: tuple[int, ...]
+    variables: dict[str, tuple[str, tuple[int, ...]]]
+
+    @property
+    def payload_bytes(self) -> int:
+        return sum(math.prod(shape) * np.dtype(dtype).itemsize for dtype, shape in self.variables.values())
+
+
+def journal_layout(arrays: dict) -> JournalLayout:
+    grid = tuple(arrays["status"].shape)
+    return JournalLayout(grid, {name: (np.dtype(arrays[name].dtype).str, tuple(arrays[name].shape[len(grid):]))
+                                for name in JOURNALLED})
+
+
+def encode_record(index: tuple[int, ...], values: dict, layout: JournalLayout) -> bytes:
+    """One journal record: a JSON header (the point's index; each variable's name, dtype and shape) and the
+    variables' raw bytes in that order (little-endian, as the dtype strings say), so every float round-trips
+    exactly, NaN included."""
+    names, parts = [], []
+    for name, (dtype, shape) in layout.variables.items():
+        a = np.asarray(values[name], dtype=dtype)
+        if a.shape != shape:  # a writer bug: fail now, not when the journal is replayed after a crash
+            raise ValueError(f"{name}: shape {a.shape}, the store holds {shape} per point")
+        names.append([name, dtype, list(shape)])
+        parts.append(a.tobytes())
+    header = json.dumps({"index": [int(i) for i in index], "variables": names}, separators=(",", ":")).encode()
+    body = header + b"".join(parts)
+    return _FRAME.pack(_MAGIC, len(header), len(body) - len(header)) + body + _CRC.pack(zlib.crc32(body))
+
+
+def decode_record(header: bytes | memoryview, payload: bytes | memoryview, layout: JournalLayout) -> tuple[tuple[int, ...], dict]:
+    """A record's header and payload back into (index, values); ValueError (its reason) unless it is exactly a
+    record of this layout. Only JSON and the raw bytes of the store's own numeric dtypes are read."""
+    try:
+        record = json.loads(bytes(header))
+    except RecursionError:  # absurdly nested JSON: not ours
+        raise ValueError("header nested too deeply") from None
+    if not isinstance(record, dict) or set(record) != {"index", "variables"}:
+        raise ValueError("expected a header with 'index' and 'variables'")
+    index, variables = record["index"], record["variables"]
+    if (not isinstance(index, list) or len(index) != len(layout.grid)
+            or not all(type(i) is int and 0 <= i < n for i, n in zip(index, layout.grid))):
+        raise ValueError(f"index is not a point of the {'x'.join(map(str, layout.grid))} grid")
+    if not isinstance(variables, list) or not all(isinstance(v, list) and len(v) == 3 and isinstance(v[0], str)
+                                                  for v in variables):
+        raise ValueError("expected variables as [name, dtype, shape]")
+    names = [v[0] for v in variables]
+    if len(set(names)) != len(names) or set(names) != set(layout.variables):
+        odd = sorted(set(names) - set(layout.variables)) or sorted(set(layout.variables) - set(names)) or names
+        raise ValueError(f"variables differ from the store's (e.g. '{odd[0][:40]}')")
+    values, offset = {}, 0
+    for name, dtype, shape in variables:
+        want_dtype, want_shape = layout.variables[name]
+        if dtype != want_dtype or shape != list(want_shape):
+            raise ValueError(f"{name}: expected {want_dtype} of shape {list(want_shape)}")
+        count = math.prod(want_shape)
+        values[name] = np.frombuffer(payload, dtype=want_dtype, count=count, offset=offset).reshape(want_shape)
+        offset += count * np.dtype(want_dtype).itemsize
+    for name, n in _FLAG_RANGE.items():
+        if not 0 <= int(values[name]) < n:
+            raise ValueError(f"{name}: code {int(values[name])} is not a flag value")
+    return tuple(index), values
+
+
+def read_journal(path: Path, layout: JournalLayout) -> list[tuple[tuple[int, ...], dict]]:
+    """The results journalled at `path` (none if there is no journal), in order.
+
+    A last record that ends early (the file stops inside it) was cut short by a crash mid-write: dropped.
+    Anything else that is not exactly a record of this store's layout (no magic, a bad checksum, other names,
+    dtypes or shapes, an index off the grid) refuses the whole journal with a SpecError naming the file and
+    the record, before anything of it reaches the arrays; the file is left as it is for inspection.
+    """
+    try:
+        data = memoryview(path.read_bytes())
+    except FileNotFoundError:
         return []
-    data, out, i = path.read_bytes(), [], 0
-    while i + 8 <= len(data):
-        n = int.from_bytes(data[i:i + 8], "little")
-        if i + 8 + n > len(data):
+    expected = layout.payload_bytes
+    out: list = []
+    pos = 0
+    while pos < len(data):
+        n = len(out) + 1
+        if len(data) - pos < _FRAME.size:
+            log.info("%s: dropped a last record cut short (%d bytes)", path, len(data) - pos)
             break
-        out.append(pickle.loads(data[i + 8:i + 8 + n]))
-        i += 8 + n
+        magic, n_header, n_payload = _FRAME.unpack_from(data, pos)
+        if magic != _MAGIC or n_header > _MAX_HEADER or n_payload != expected:
+            _refuse(path, n, "not a record of this store's journal")
+        body = pos + _FRAME.size
+        end = body + n_header + n_payload + _CRC.size
+        if end > len(data):
+            log.info("%s: dropped a last record cut short (%d of %d bytes)", path, len(data) - pos, end - pos)
+            break
+        if zlib.crc32(data[body:end - _CRC.size]) != _CRC.unpack_from(data, end - _CRC.size)[0]:
+            _refuse(path, n, "checksum mismatch")
+        try:
+            out.append(decode_record(data[body:body + n_header], data[body + n_header:end - _CRC.size], layout))
+        except (ValueError, TypeError) as exc:  # also json.JSONDecodeError and UnicodeDecodeError
+            _refuse(path, n, " ".join(str(exc).split())[:_MAX_REASON])
+        pos = end
     return out
+
+
+def _refuse(path: Path, record: int, reason: str) -> NoReturn:
+    raise SpecError(f"{path}: record {record} is not a result of this store ({reason}); nothing was replayed:"
+                    f" move the file out of the store to resume it without those results")
 
 
 def _scalar(value, dtype: str):

@@ -1,8 +1,15 @@
 """The store's layout for perturbation and Monte Carlo grids, point writes and read-back (no solves)."""
 
 import json
+import logging
 import os
+import pickle
 import socket
+import struct
+import subprocess
+import sys
+import time
+import zlib
 
 import numpy as np
 import pytest
@@ -15,7 +22,17 @@ from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import build_grid
 from pipeline.spec import SpecError, load_spec
-from pipeline.store import CODE, StoreLock, StoreWriter, prepare, read_state, read_warm, store_attrs
+from pipeline.store import (
+    CODE,
+    StoreLock,
+    StoreWriter,
+    encode_record,
+    prepare,
+    read_journal,
+    read_state,
+    read_warm,
+    store_attrs,
+)
 from pipeline.tasks import PointOutput
 
 AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}
@@ -135,3 +152,190 @@ def test_a_store_from_another_layout_is_refused_untouched(tmp_path):
     not_a_store.mkdir()
     with pytest.raises(SpecError, match="not a sweep store"):
         prepare(not_a_store, grid, {})
+
+
+def fresh_store(tmp_path, name="t.zarr"):
+    grid = grid_for(tmp_path)
+    store = tmp_path / name
+    prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
+    return grid, store
+
+
+def snapshot(store):
+    return sorted((str(p.relative_to(store)), p.stat().st_mtime_ns, p.stat().st_size) for p in store.rglob("*"))
+
+
+class RunsCode:
+    """Unpickling this runs a shell command: what a crafted journal of the old (pickle) format could hold."""
+
+    def __init__(self, command: str):
+        self.command = command
+
+    def __reduce__(self):
+        return os.system, (self.command,)
+
+
+def test_a_hostile_pickle_journal_of_an_earlier_version_is_never_run(tmp_path, caplog):
+    _, store = fresh_store(tmp_path)
+    marker = tmp_path / "pwned"
+    record = pickle.dumps(((0, 0, 0, 0, 0, 0), RunsCode(f"touch {marker}")))
+    assert b"system" in record  # the payload is real: pickle.loads of it would run the command
+    legacy = store / StoreWriter.LEGACY_JOURNAL
+    legacy.write_bytes(len(record).to_bytes(8, "little") + record)  # exactly the old journal's framing
+    prepare(store, grid_for(tmp_path), {})  # the checks before a sweep read no pickle either
+    with caplog.at_level(logging.WARNING, logger="pipeline.store"):
+        writer = StoreWriter(store)
+    assert not marker.exists()
+    assert writer.replayed == 0 and read_state(store).status.max() == 0
+    assert any(str(legacy) in r.getMessage() and "not read" in r.getMessage() for r in caplog.records)
+    writer.write_point(PointOutput((1, 0, 0, 0, 0, 1), 5, PointResult(status="verified", h0_ft=50.0), None, "w"))
+    writer.close()  # the store still works
+    assert read_state(store).status[1, 0, 0, 0, 0, 1] == CODE["verified"] and not marker.exists()
+    assert legacy.read_bytes().endswith(record)  # left as it was: nothing is lost
+
+    # The same pickle where the new journal belongs is refused as not a record; still nothing runs.
+    (store / StoreWriter.JOURNAL).write_bytes(len(record).to_bytes(8, "little") + record)
+    with pytest.raises(SpecError, match="_journal.bin: record 1 is not a result of this store"):
+        StoreWriter(store)
+    assert not marker.exists()
+
+
+def _record(writer, index=(0, 1, 0, 0, 0, 2)) -> bytes:
+    """A real journal record of the writer's store."""
+    values = writer.point_values(PointOutput(index, 11, PointResult(status="verified", h0_ft=60.0), None, "w"))
+    return encode_record(index, values, writer._layout)
+
+
+def _valid_record(store):
+    """A real journal record of this store, and the header and payload it is made of."""
+    writer = StoreWriter(store)
+    record = _record(writer)
+    writer.close()
+    n_header = struct.unpack_from("<4sIQ", record)[1]
+    return record, json.loads(record[16:16 + n_header]), record[16 + n_header:-4]
+
+
+def _frame(header: dict, payload: bytes, magic: bytes = b"HVJ1") -> bytes:
+    head = json.dumps(header).encode()
+    body = head + payload
+    return struct.pack("<4sIQ", magic, len(head), len(payload)) + body + struct.pack("<I", zlib.crc32(body))
+
+
+def _tamper(kind: str, header: dict, payload: bytes) -> bytes:
+    h = json.loads(json.dumps(header))
+    names = [v[0] for v in h["variables"]]
+    if kind == "unknown name":
+        h["variables"][0][0] = "__import__('os').system"
+    elif kind == "missing name":
+        h["variables"][-1][0] = h["variables"][0][0]
+    elif kind == "wrong shape":
+        i = names.index("t_s")
+        h["variables"][i][2] = [h["variables"][i][2][0] - 1]
+        h["variables"][-1][2] = [h["variables"][-1][2][0] + 1]  # the same total bytes
+    elif kind == "non-numeric dtype":
+        h["variables"][names.index("h0_ft")][1] = "|O"
+    elif kind == "index off the grid":
+        h["index"][-1] = 99
+    elif kind == "index not integers":
+        h["index"][0] = "0"
+    elif kind == "status not a flag":
+        i = names.index("status")
+        offset = sum(np.prod(v[2], dtype=int) * np.dtype(v[1]).itemsize for v in h["variables"][:i])
+        payload = payload[:offset] + b"\x7f" + payload[offset + 1:]
+    elif kind == "header not JSON":
+        return _frame({}, payload)[:16] + b"\x80" * 8 + payload
+    elif kind == "extra key":
+        h["code"] = "os.system('touch x')"
+    elif kind == "bad checksum":
+        good = _frame(h, payload)
+        return good[:-4] + bytes(4 * [good[-1] ^ 0xFF])
+    elif kind == "no magic":
+        return _frame(h, payload, magic=b"\x80\x04\x95\x00")
+    return _frame(h, payload)
+
+
+TAMPERED = ["unknown name", "missing name", "wrong shape", "non-numeric dtype", "index off the grid",
+            "index not integers", "status not a flag", "header not JSON", "extra key", "bad checksum", "no magic"]
+
+
+@pytest.mark.parametrize("kind", TAMPERED)
+def test_a_malformed_journal_is_refused_whole_naming_the_file_and_the_store_is_untouched(tmp_path, kind):
+    grid, store = fresh_store(tmp_path)
+    record, header, payload = _valid_record(store)
+    bad = _tamper(kind, header, payload)
+    if kind == "header not JSON":  # its lengths must still frame it, or it would read as cut short
+        bad = struct.pack("<4sIQ", b"HVJ1", 8, len(payload)) + bad[16:] + struct.pack("<I", zlib.crc32(bad[16:]))
+    journal = store / StoreWriter.JOURNAL
+    journal.write_bytes(record + bad + record)
+    before = snapshot(store)
+    with pytest.raises(SpecError) as err:
+        StoreWriter(store)
+    message = str(err.value)
+    assert message.startswith(f"{journal}: record 2 is not a result of this store") and "\n" not in message
+    with pytest.raises(SpecError, match="record 2"):
+        prepare(store, grid, {})  # refused before a sweep starts its cluster, too
+    assert snapshot(store) == before and read_state(store).status.max() == 0  # not even record 1 was applied
+
+
+def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path):
+    _, store = fresh_store(tmp_path)
+    _, header, payload = _valid_record(store)
+    (store / StoreWriter.JOURNAL).write_bytes(_tamper("wrong shape", header, payload))
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "sweep", str(tmp_path / "s.yaml"), "--store",
+                           str(store), "--dry-run"], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in proc.stderr
+
+
+def test_a_record_cut_short_is_dropped_and_later_results_win(tmp_path):
+    _, store = fresh_store(tmp_path)
+    writer = StoreWriter(store, flush_interval_s=1e9)
+    point = (1, 1, 0, 0, 0, 0)
+    writer.write_point(PointOutput(point, 1, PointResult(status="iteration_limit"), None, "w"))
+    writer.write_point(PointOutput((0, 0, 0, 0, 0, 1), 2, PointResult(status="infeasible"), None, "w"))
+    writer.write_point(PointOutput(point, 3, PointResult(status="verified", h0_ft=77.0), None, "w"))
+    record = _record(writer)
+    for cut in (len(record) - 1, len(record) // 2, 20):  # a crash at any point of the write
+        writer._journal.write(record[:cut])
+        writer._journal.flush()
+        assert len(read_journal(store / StoreWriter.JOURNAL, writer._layout)) == 3
+        writer._journal.truncate(writer._journal.tell() - cut)
+        writer._journal.seek(0, os.SEEK_END)
+    writer._journal.write(record[:len(record) // 2])
+    writer._journal.flush()
+    assert read_state(store).status.max() == 0  # the 'crash': nothing reached the arrays
+    again = StoreWriter(store)
+    assert again.replayed == 3
+    state = read_state(store)
+    assert state.status[point] == CODE["verified"] and state.point_hash[point] == 3  # the later result won
+    assert state.status[0, 0, 0, 0, 0, 1] == CODE["infeasible"] and state.status[0, 1, 0, 0, 0, 2] == 0
+    again.close()
+    assert xr.open_zarr(store).h0_ft.values[point] == 77.0
+
+
+def test_a_journal_record_round_trips_exactly_and_appends_in_well_under_a_millisecond(tmp_path):
+    _, store = fresh_store(tmp_path)
+    writer = StoreWriter(store, flush_interval_s=1e9)
+    n_w, n_g = writer._arrays["warm_w"].shape[-1], writer._arrays["warm_lam_g"].shape[-1]
+    structure = Structure(nodes=41, grading=1.6)
+    assert writer.n_node >= 41 and n_w >= nlp_dimensions(structure)[1]  # sized for the sweep's finest mesh
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=n_w)
+    w[3] = np.nan
+    warm = WarmStart(structure, w, rng.normal(size=n_w), rng.normal(size=n_g))
+    result = PointResult(status="unverified", h0_ft=71.5, V0_kn=np.nan, iterations=17, warm=warm,
+                         ipopt_status="Solve_Succeeded", mesh={"nodes": 41, "delay_nodes": 0, "grading": 1.6})
+    times = []
+    for k in range(200):
+        out = PointOutput((k % 2, k % 2, 0, 0, 0, k % 3), k + 1, result, None, "w")
+        t0 = time.perf_counter()
+        writer.write_point(out)
+        times.append(time.perf_counter() - t0)
+    assert np.median(times) < 1e-3, f"median append {1e3 * np.median(times):.2f} ms"
+    (index, values), = read_journal(store / StoreWriter.JOURNAL, writer._layout)[-1:]
+    expected = writer.point_values(out)
+    assert index == out.index and set(values) == set(expected)
+    for name, value in expected.items():
+        if name != "finished_unix_s":
+            assert np.array_equal(values[name], np.asarray(value), equal_nan=True), name
+    writer.close()
