@@ -9,6 +9,7 @@ journal) is ever executed, so opening a store from someone else is safe.
 from __future__ import annotations
 
 import asyncio
+import fcntl
 import json
 import logging
 import math
@@ -430,45 +431,75 @@ class StoreWriter:
 class StoreLock:
     """One sweep at a time per store: a second writer would interleave chunk writes with the first.
 
-    The lock is a file beside the store holding the owner's host and pid; a lock whose process is gone (on
-    this host) is taken over, so a crash never leaves the store locked for good."""
+    The lock is an exclusive flock(2) on a file beside the store (`PATH.lock`), which also holds the owner's
+    host and pid for the error message. The kernel drops a flock when its process dies, however it dies, so
+    a lock left by a dead process is free without anyone judging it stale, and taking it is one atomic call:
+    of any number of processes racing for the same file, exactly one gets it. (The previous scheme read the
+    pid, checked it was dead and replaced the file: two processes could both do that and both 'own' it.)
+    flock works across hosts on NFSv4 and on local file systems; where the file system has no locks the
+    sweep stops with one line saying so.
+    """
+
+    ATTEMPTS = 20
 
     def __init__(self, store: Path):
-        self.path = Path(f"{Path(store).resolve()}.lock")
-        self.owned = False
+        self.store = Path(store)
+        self.path = Path(f"{self.store.resolve()}.lock")
+        self._fd: int | None = None
+
+    @property
+    def owned(self) -> bool:
+        return self._fd is not None
 
     def __enter__(self) -> Self:
-        me = f"{socket.gethostname()} {os.getpid()}"
-        for _ in range(2):
+        me = f"{socket.gethostname()} {os.getpid()}".encode()
+        for _ in range(self.ATTEMPTS):
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                owner = self.path.read_text().strip() if self.path.exists() else ""
-                host, _, pid = owner.partition(" ")
-                if host == socket.gethostname() and pid.isdigit() and not _alive(int(pid)):
-                    self.path.unlink(missing_ok=True)  # its process is gone: a stale lock
-                    continue
-                raise SpecError(f"{self.path.with_suffix('')}: in use by another sweep ({owner or 'unknown'});"
-                                f" if none is running, remove {self.path}") from None
-            with os.fdopen(fd, "w") as f:
-                f.write(me)
-            self.owned = True
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise SpecError(f"{self.store}: cannot create its lock file {self.path} ({exc.strerror})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                owner = _read_owner(fd)
+                os.close(fd)
+                raise SpecError(f"{self.store}: in use by another sweep ({owner or 'unknown'}); wait for it to"
+                                f" finish or use another --store") from None
+            except OSError as exc:
+                os.close(fd)
+                raise SpecError(f"{self.store}: cannot lock {self.path} ({exc.strerror}); this file system may"
+                                f" not support locks: put the store on a local disk") from None
+            # The previous owner unlinks the file before it lets go: if that happened between our open() and
+            # flock(), we hold a lock on a file nobody else will open. Only the file at the path counts.
+            try:
+                current = os.stat(self.path)
+            except FileNotFoundError:
+                current = None
+            held = os.fstat(fd)
+            if current is None or (current.st_dev, current.st_ino) != (held.st_dev, held.st_ino):
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, me, 0)
+            self._fd = fd
             return self
-        raise SpecError(f"{self.path}: could not take the store's lock")
+        raise SpecError(f"{self.store}: could not take its lock {self.path} (it keeps being replaced)")
 
     def __exit__(self, *exc) -> None:
-        if self.owned:
+        if self._fd is not None:
+            # Unlink while still holding the lock, then release: a waiter that opened this file sees it is no
+            # longer at the path and starts over.
             self.path.unlink(missing_ok=True)
+            os.close(self._fd)
+            self._fd = None
 
 
-def _alive(pid: int) -> bool:
+def _read_owner(fd: int) -> str:
+    """The 'host pid' a lock file holds (empty while its owner has not written it yet)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+        return os.pread(fd, 256, 0).decode(errors="replace").strip()
+    except OSError:
+        return ""
 
 
 # What a journal record holds: every per-point variable the writer sets (trims are written directly).

@@ -2,6 +2,7 @@
 
 import json
 import logging
+import multiprocessing
 import os
 import pickle
 import socket
@@ -10,6 +11,7 @@ import subprocess
 import sys
 import time
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -130,13 +132,78 @@ def test_one_sweep_at_a_time_per_store_and_stale_locks_are_taken_over(tmp_path):
     store = tmp_path / "s.zarr"
     with StoreLock(store) as lock:
         assert lock.path.read_text() == f"{socket.gethostname()} {os.getpid()}"
-        with pytest.raises(SpecError, match="in use by another sweep"):
+        with pytest.raises(SpecError) as err:
             StoreLock(store).__enter__()
+        message = str(err.value)
+        assert message.startswith(f"{store}: in use by another sweep ({socket.gethostname()} {os.getpid()})")
+        assert "\n" not in message
     assert not lock.path.exists()
-    lock.path.write_text(f"{socket.gethostname()} 999999999")  # a process that no longer exists
-    with StoreLock(store):
-        pass
+    lock.path.write_text(f"{socket.gethostname()} 999999999")  # left by a process that no longer exists
+    with StoreLock(store) as again:
+        assert again.path.read_text() == f"{socket.gethostname()} {os.getpid()}"
     assert not lock.path.exists()
+
+
+def _hold_then_die(store: str, held, die) -> None:
+    StoreLock(Path(store)).__enter__()
+    held.set()
+    die.wait(20)
+    os._exit(0)  # no release, no cleanup: as a killed sweep leaves its lock
+
+
+def test_a_lock_held_by_another_live_process_is_refused_and_free_once_it_dies(tmp_path):
+    ctx = multiprocessing.get_context("fork")
+    store = tmp_path / "s.zarr"
+    held, die = ctx.Event(), ctx.Event()
+    proc = ctx.Process(target=_hold_then_die, args=(str(store), held, die))
+    proc.start()
+    assert held.wait(20)
+    with pytest.raises(SpecError, match=f"{store}: in use by another sweep \\({socket.gethostname()} {proc.pid}\\)"):
+        StoreLock(store).__enter__()
+    die.set()
+    proc.join(20)
+    assert Path(f"{store}.lock").read_text() == f"{socket.gethostname()} {proc.pid}"  # left behind
+    with StoreLock(store) as lock:
+        assert lock.path.read_text() == f"{socket.gethostname()} {os.getpid()}"
+
+
+def _contend(rank: int, trials: list[tuple[str, int]], barrier, results) -> None:
+    """One racing process: in each trial it takes part if its rank is below the trial's number of
+    contenders, tries the lock the moment the barrier opens, and holds it until every contender has tried."""
+    for store, contenders in trials:
+        barrier.wait()
+        lock = None
+        if rank < contenders:
+            try:
+                lock = StoreLock(Path(store)).__enter__()
+                results.put((store, rank, "won"))
+            except Exception as exc:  # noqa: BLE001 - reported, so a broken lock fails the test instead of hanging it
+                results.put((store, rank, str(exc) if isinstance(exc, SpecError) else repr(exc)))
+        barrier.wait()
+        if lock is not None:
+            lock.__exit__(None, None, None)
+
+
+def test_processes_racing_for_a_stale_lock_never_both_win(tmp_path):
+    ctx = multiprocessing.get_context("fork")  # forked: the racers need no second import of the pipeline
+    trials = [(str(tmp_path / f"s{t}.zarr"), 2 + t % 3) for t in range(300)]  # 2, 3 or 4 contenders
+    for store, _ in trials:  # each trial starts on a lock left by a dead process
+        Path(f"{store}.lock").write_text(f"{socket.gethostname()} 999999999")
+    barrier, results = ctx.Barrier(4, timeout=20), ctx.Queue()
+    procs = [ctx.Process(target=_contend, args=(rank, trials, barrier, results)) for rank in range(4)]
+    start = time.perf_counter()
+    for proc in procs:
+        proc.start()
+    outcomes = [results.get(timeout=30) for _ in range(sum(n for _, n in trials))]
+    for proc in procs:
+        proc.join(timeout=30)
+        assert proc.exitcode == 0
+    assert time.perf_counter() - start < 10
+    for store, contenders in trials:
+        mine = [o for s, _, o in outcomes if s == store]
+        assert len(mine) == contenders and mine.count("won") == 1, (store, mine)
+        assert all(o.startswith(f"{store}: in use by another sweep") for o in mine if o != "won")
+        assert not Path(f"{store}.lock").exists()  # the winner's exit removed it
 
 
 def test_a_store_from_another_layout_is_refused_untouched(tmp_path):
