@@ -31,7 +31,7 @@ def one(spec_path: Path, workers: int, tmp: Path) -> dict:
     structures = sorted({job.structure for job in grid.jobs.values()}, key=repr)
     options = next(iter(grid.jobs.values())).options
     store = tmp / f"bench_{workers}.zarr"
-    with connect(workers=workers, dashboard_address=":0") as client:
+    with connect(workers=workers, dashboard_address="127.0.0.1:0") as client:
         t0 = time.perf_counter()
         builds = client.run(prepare_solvers, structures, options)
         build_wall = time.perf_counter() - t0

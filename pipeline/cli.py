@@ -136,6 +136,7 @@ def cmd_run(args) -> int:
     from pipeline.engine import connect
     from pipeline.sweep import plan_sweep, run_sweep
 
+    dashboard = _dashboard(args.dashboard_address)
     out = Path(args.out)
     spec = Path(args.spec) if args.spec else CONFIG_DIR / "sweeps" / "quick.yaml"
     store = out / f"{spec.stem}.zarr"
@@ -148,7 +149,7 @@ def cmd_run(args) -> int:
     (out / "trim.txt").write_text(text + "\n")
     print(text)
     figure = plot_fits(out / "aero_fits.png")
-    with connect(None, args.workers, ":0") as client:
+    with connect(None, args.workers, dashboard) as client:
         print(f"\nsweep {spec.name} on {client.dashboard_link}", file=sys.stderr)
         summary = run_sweep(spec, store, client, grid=grid)
     (out / "sweep_summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
@@ -166,6 +167,7 @@ def cmd_sweep(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers: at least 1")
+    dashboard = _dashboard(args.dashboard_address)
     overrides = parse_overrides(args.set or [])
     grid = plan_sweep(args.spec, args.store, overrides)  # spec and store checked before any cluster starts
     if args.dry_run:
@@ -175,7 +177,7 @@ def cmd_sweep(args) -> int:
               f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
         return 0
     try:
-        with connect(args.scheduler, args.workers, args.dashboard_address) as client:
+        with connect(args.scheduler, args.workers, dashboard) as client:
             print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
             summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
                                 grid=grid, retry_failed=args.retry_failed)
@@ -185,6 +187,22 @@ def cmd_sweep(args) -> int:
         return 130
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.text())
     return 1 if summary.counts.get("crashed") else 0
+
+
+def _dashboard(text: str | None) -> str:
+    from pipeline.engine import DEFAULT_DASHBOARD, dashboard_address
+
+    try:
+        return dashboard_address(text or DEFAULT_DASHBOARD)
+    except ValueError as exc:
+        raise UsageError(f"--dashboard-address {exc}") from None
+
+
+def _dashboard_option(p: argparse.ArgumentParser) -> None:
+    # The default lives in pipeline.engine (DEFAULT_DASHBOARD), which is not imported here: it loads dask.
+    p.add_argument("--dashboard-address", metavar="HOST:PORT",
+                   help="dashboard of the embedded cluster (default 127.0.0.1:8787: this machine only;"
+                        " 0.0.0.0:PORT opens it to the network; port 0: any free port)")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -247,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true",
                    help="also re-solve stored points that converged unverified or failed (not only crashed ones)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter (repeatable)")
-    p.add_argument("--dashboard-address", default=":8787", help="dashboard of the embedded cluster (':0': any port)")
+    _dashboard_option(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--dry-run", action="store_true", help="validate and say what would be solved and reused")
     p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
@@ -266,6 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out")
     p.add_argument("--spec", help="sweep to run (default configs/sweeps/quick.yaml)")
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    _dashboard_option(p)
     p.set_defaults(func=cmd_run)
     return parser
 

@@ -1,5 +1,6 @@
 """Where the graph runs: an embedded LocalCluster (one single-threaded worker process per core) or an
-existing dask.distributed scheduler."""
+existing dask.distributed scheduler. The embedded cluster listens on loopback only: its scheduler accepts
+tasks (code) from anyone who can connect, and the dashboard shows the run."""
 
 from __future__ import annotations
 
@@ -23,17 +24,38 @@ QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.system-
          "distributed.worker.memory.monitor-interval": "1s", "distributed.scheduler.work-stealing-interval": "500ms"}
 
 
+LOOPBACK = "127.0.0.1"
+# The dashboard is served to this machine only unless asked otherwise (dask's own default, ':8787', listens
+# on every interface).
+DEFAULT_DASHBOARD = f"{LOOPBACK}:8787"
+
+
+def dashboard_address(text: str) -> str:
+    """A dashboard address given as HOST:PORT, checked; ValueError says what is wrong. A bare ':PORT' is
+    refused rather than read as dask reads it (every interface): opening the dashboard must be explicit."""
+    host, sep, port = text.strip().rpartition(":")
+    if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"{text!r}: expected HOST:PORT, e.g. {DEFAULT_DASHBOARD} (port 0: any free port)")
+    if not host:
+        raise ValueError(f"{text!r}: name the host: {LOOPBACK}:{port} (this machine only) or 0.0.0.0:{port}"
+                         f" (every interface)")
+    return f"{host}:{int(port)}"
+
+
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
-            dashboard_address: str | None = ":8787") -> Iterator[Client]:
-    """A client on an existing scheduler (`scheduler`: 'tcp://host:8786') or on a fresh LocalCluster."""
+            dashboard_address: str | None = DEFAULT_DASHBOARD) -> Iterator[Client]:
+    """A client on an existing scheduler (`scheduler`: 'tcp://host:8786') or on a fresh LocalCluster whose
+    scheduler and workers listen on loopback only, and its dashboard at `dashboard_address` (None: none)."""
     if scheduler:
         with Client(scheduler, timeout="30s") as client:
             yield client
         return
     n = workers or os.cpu_count() or 1
+    # host: explicit, not left to distributed's default, so that no version of it can open the scheduler.
     with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
-                      dashboard_address=dashboard_address, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                                              host=LOOPBACK, dashboard_address=dashboard_address,
+                                              silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
 

@@ -36,7 +36,7 @@ def sweep(tmp_path_factory):
     spec_path = tmp / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(SPEC))
     store = tmp / "store.zarr"
-    with connect(workers=2, dashboard_address=":0") as client:
+    with connect(workers=2, dashboard_address="127.0.0.1:0") as client:
         assert len(client.nthreads()) == 2
         first = run_sweep(spec_path, store, client, progress=False)
         before = xr.open_zarr(store).load()
@@ -135,7 +135,7 @@ def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path)
 
 def test_cli_resumes_the_store_on_an_embedded_cluster(sweep):
     proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "sweep", str(sweep["spec_path"]), "--store",
-                           str(sweep["store"]), "--workers", "1", "--dashboard-address", ":0", "--json"],
+                           str(sweep["store"]), "--workers", "1", "--dashboard-address", "127.0.0.1:0", "--json"],
                           capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)

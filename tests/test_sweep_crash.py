@@ -50,7 +50,7 @@ def test_a_dead_worker_marks_its_point_crashed_and_the_chain_goes_on(spec_path, 
     grid.jobs[start] = dataclasses.replace(grid.jobs[start], vehicle=DyingVehicle(grid.jobs[start].vehicle))
     store = tmp_path / "crash.zarr"
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
-            connect(workers=2, dashboard_address=":0") as client:
+            connect(workers=2, dashboard_address="127.0.0.1:0") as client:
         summary = run_sweep(spec_path, store, client, progress=False, grid=grid)
     ds = xr.open_zarr(store).load().squeeze()
     status = dict(zip(ds.kappa_deg.values.tolist(), ds.status.values.tolist()))
