@@ -73,7 +73,11 @@ def cmd_point(args) -> int:
     """One boundary point of the H-V diagram (eqs. 41-47)."""
     from model.ocp.problem import Conditions, Structure
     from model.ocp.solve import PointOptions, solve_point
+    from pipeline.spec import MAX_NODES
 
+    for option, value in (("--nodes", args.nodes), ("--delay-nodes", args.delay_nodes)):
+        if value > MAX_NODES:
+            raise UsageError(f"{option} {value}: at most {MAX_NODES} nodes")
     vehicle = _vehicle(args)
     if args.omega_min is not None:
         vehicle = vehicle.with_overrides({"Omega_bar_min": args.omega_min}, origin="--omega-min")
@@ -236,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kappa", type=float, default=40.0, help="ray angle kappa, deg (0 = speed axis)")
     p.add_argument("--hc", type=float, default=40.0, help="reference height h_c, ft")
     p.add_argument("--vc", type=float, default=0.0, help="reference speed V_c, kn")
-    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of the free phase")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of the free phase (3 to 161)")
     p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s (controls held at trim)")
     p.add_argument("--delay-nodes", type=int, default=4, help="nodes of the delay phase")
     p.add_argument("--omega-min", type=float, help="minimum rotor speed Omega_bar_min")

@@ -13,6 +13,10 @@ from model.params import VEHICLE_CONFIG, ConfigError
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000
+# Most nodes a phase may have (the free phase; the delay phase too). The NLP, its exact Hessian, the solver
+# build and every stored warm start grow with the nodes; 161 is four refinements of 11 and far past what any
+# table needs (Table 2 goes to 41), so more is a typo or a runaway, refused before anything is built.
+MAX_NODES = 161
 
 
 class SpecError(ConfigError):
@@ -94,6 +98,8 @@ class Axes(_Strict):
     def _nodes(cls, v):
         if any(n < 3 for n in v):
             raise ValueError("at least 3 nodes")
+        if any(n > MAX_NODES for n in v):
+            raise ValueError(f"at most {MAX_NODES} nodes")
         return v
 
     def kappas(self) -> list[float]:
@@ -164,7 +170,7 @@ class MonteCarlo(_Strict):
 class Problem(_Strict):
     """Options of the boundary-point problem shared by every point of the sweep."""
 
-    delay_nodes: int = Field(default=4, ge=2)
+    delay_nodes: int = Field(default=4, ge=2, le=MAX_NODES)
     nacelle_at_failure_deg: Finite | Literal["free"] = 90.0
     constant_nacelle: bool = False
     rate_scale: Finite = Field(default=1.0, gt=0)

@@ -38,6 +38,8 @@ def test_trim_table_shows_table1_beside():
         (("trim", "--speeds", "a,b"), "--speeds"),
         (("trim", "--weight", "-3"), "weight_lb"),
         (("trim", "--config", "/nonexistent/x.yaml"), "/nonexistent/x.yaml: file not found"),
+        (("point", "--nodes", "1000"), "--nodes 1000: at most 161 nodes"),
+        (("point", "--delay", "0.5", "--delay-nodes", "500"), "--delay-nodes 500: at most 161 nodes"),
     ],
 )
 def test_errors_are_one_line_exit_2(args, expected):

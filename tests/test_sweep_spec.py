@@ -54,6 +54,8 @@ def test_shipped_specs_are_valid(spec_file):
     (["axes", "omega_min"], [1.5], "axes.omega_min"),
     (["axes", "case"], ["both"], "axes.case"),
     (["axes", "nodes"], [2], "axes.nodes"),
+    (["axes", "nodes"], [11, 162], "axes.nodes: at most 161 nodes"),
+    (["problem", "delay_nodes"], 1000, "problem.delay_nodes"),
     (["solver", "max_iter"], 0, "solver.max_iter"),
     (["perturbations"], {"K_ind": []}, "perturbations.K_ind"),
     (["perturbations"], {"no_such_param": [1.0]}, "no_such_param"),
