@@ -188,7 +188,7 @@ class Solver(_Strict):
     coarse_first: bool = True
     tf_guesses_s: list[Finite] = Field(default=[4.0, 8.0, 16.0], min_length=1)
     max_iter: int = Field(default=500, ge=1)
-    max_wall_time_s: Finite = Field(default=60.0, gt=0)
+    max_wall_time_s: Finite = Field(default=60.0, gt=0)  # a point's total over its attempts (and each IPOPT call's)
 
 
 

@@ -3,12 +3,13 @@ starts effective, verification able to fail."""
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
 
 from model.dynamics import model_functions
-from model.ocp.driver import SolverOptions, driver_for
+from model.ocp.driver import Driver, SolverOptions, driver_for
 from model.ocp.problem import Conditions, Structure
 from model.ocp.solve import PointOptions, solve_point
 from model.ocp.verify import DEFAULT_TOLERANCE, verify
@@ -127,6 +128,30 @@ def test_impossible_case_is_a_status_not_an_exception(vehicle):
     r = solve_point(vehicle.with_weight(30000), COND, N11, options)
     assert r.status in ("infeasible", "iteration_limit", "time_limit", "solver_error")
     assert r.trajectory is None and r.attempts
+
+
+def test_a_points_wall_time_budget_covers_all_its_attempts(vehicle):
+    # The ladder here is three cold starts; IPOPT's per-call cap alone would let each run for the whole budget.
+    options = PointOptions(solver=SolverOptions(max_iter=150, max_wall_time_s=0.02), refine=False)
+    r = solve_point(vehicle.with_weight(30000), COND, N11, options)
+    assert r.status == "time_limit" and len(r.attempts) == 1, r.attempts
+    assert r.trajectory is None and r.warm is None and r.solve_s < 1.0
+
+
+def test_a_verified_answer_stands_when_the_budget_ends_the_ladder(heavy, solved, monkeypatch):
+    real = Driver.solve
+
+    def slow(self, *args, **kwargs):  # every IPOPT call made 0.6 s slower, outside IPOPT's own clock
+        out = real(self, *args, **kwargs)
+        time.sleep(0.6)
+        return out
+
+    monkeypatch.setattr(Driver, "solve", slow)
+    options = dataclasses.replace(FAST, exhaustive=True, solver=SolverOptions(max_wall_time_s=1.0))
+    r = solve_point(heavy, COND, N11, options, warm=solved.warm)
+    # Exhaustive would go on to three cold starts; the budget lets one more attempt start after the warm one.
+    assert r.status == "verified" and [a["strategy"] for a in r.attempts] == ["warm", "cold"], r.attempts
+    assert r.h0_ft == pytest.approx(solved.h0_ft, abs=0.05)
 
 
 def test_pilot_delay_holds_trim_controls(heavy):

@@ -1,5 +1,6 @@
 """One boundary point, robustly: warm start -> cold constant guess -> coarse mesh first, then verification and
-mesh refinement until the interval check passes. Always returns a PointResult; never raises on a bad solve."""
+mesh refinement until the interval check passes, within the point's wall-time budget. Always returns a
+PointResult; never raises on a bad solve."""
 
 from __future__ import annotations
 
@@ -46,6 +47,19 @@ class PointOptions:
 
 
 @dataclass
+class _Deadline:
+    """A point's wall-time budget over all its attempts: SolverOptions.max_wall_time_s, which IPOPT also
+    applies to each call (the solver is built with it), so a point ends at most one call past its budget.
+    Solver builds (once per structure and process) do not count against it."""
+
+    budget_s: float
+    start: float = field(default_factory=time.perf_counter)
+
+    def spent(self, build_s: float) -> bool:
+        return time.perf_counter() - self.start - build_s >= self.budget_s
+
+
+@dataclass
 class _Candidate:
     structure: Structure
     outcome: SolverOutcome
@@ -70,9 +84,14 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     best: _Candidate | None = None
 
     build_s = 0.0
+    deadline = _Deadline(options.solver.max_wall_time_s)
+    out_of_time = False  # an attempt was not started because the budget was spent
 
     def attempt(struct: Structure, label: str, w0, lam_x=None, lam_g=None, eligible: bool = True) -> _Candidate:
-        nonlocal best, build_s
+        nonlocal best, build_s, out_of_time
+        if tried and deadline.spent(build_s):  # the first attempt always runs
+            out_of_time = True
+            return _Candidate(struct, _not_started(w0), q)  # not converged: no rung builds on it
         t0 = time.perf_counter()
         drv = driver_for(struct, options.solver)
         drv.solver(warm=lam_g is not None)  # built once per process; timed apart from the solve
@@ -97,7 +116,7 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     multistarting = False
 
     def done() -> bool:
-        return best is not None and not options.exhaustive and not multistarting
+        return out_of_time or (best is not None and not options.exhaustive and not multistarting)
 
     # Rung 1: warm start from a neighbour (same structure: primal and dual).
     if warm is not None and warm.structure == structure:
@@ -136,8 +155,13 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
             _refine(cand, attempt, options, done)
 
     chosen = best or _best_converged(tried) or tried[-1]
-    return _result(fns, vehicle, cond, structure, chosen, attempts, q, b, time.perf_counter() - start - build_s,
-                   build_s)
+    result = _result(fns, vehicle, cond, structure, chosen, attempts, q, b, time.perf_counter() - start - build_s,
+                     build_s)
+    if out_of_time and best is None:  # the ladder was cut short: its outcome says nothing about the point
+        result = PointResult(status="time_limit", ipopt_status=result.ipopt_status, iterations=result.iterations,
+                             solve_s=result.solve_s, build_s=result.build_s, attempts=result.attempts,
+                             nodes_requested=result.nodes_requested, conditions=result.conditions)
+    return result
 
 
 def prepare_solvers(structures, options: PointOptions = PointOptions()) -> float:
@@ -168,6 +192,12 @@ def _refine(cand: _Candidate, attempt, options: PointOptions, done) -> None:
         src = driver_for(cand.structure, options.solver).transcription
         dst = driver_for(finer, options.solver).transcription
         cand = attempt(finer, "refine", interpolate(src, cand.outcome.w, dst))
+
+
+def _not_started(w0) -> SolverOutcome:
+    """The outcome of an attempt the budget did not allow (never recorded as an attempt)."""
+    w = np.asarray(w0, float)
+    return SolverOutcome("time_limit", "", w, np.zeros_like(w), np.zeros(0), 0, 0.0, np.inf)
 
 
 def _best_converged(cands: list) -> _Candidate | None:
