@@ -66,6 +66,19 @@ class Start:
 
 
 @dataclass
+class _Deadline:
+    """A point's wall-time budget over all its attempts: SolverOptions.max_wall_time_s, which IPOPT also
+    applies to each call (the solver is built with it), so a point ends at most one call past its budget.
+    Solver builds (once per structure and process) do not count against it."""
+
+    budget_s: float
+    start: float = field(default_factory=time.perf_counter)
+
+    def spent(self, build_s: float) -> bool:
+        return time.perf_counter() - self.start - build_s >= self.budget_s
+
+
+@dataclass
 class _Candidate:
     structure: Structure
     outcome: SolverOutcome
@@ -87,12 +100,17 @@ class _Search:
         self.first_verified: _Candidate | None = None
         self.verified: list[_Candidate] = []
         self.build_s = 0.0
+        self.deadline = _Deadline(options.solver.max_wall_time_s)
+        self.out_of_time = False  # an attempt was not started because the budget was spent
 
     def transcription(self, struct: Structure):
         return driver_for(struct, self.options.solver).transcription
 
     def attempt(self, struct: Structure, label: str, w0, lam_x=None, lam_g=None, eligible: bool = True,
                 rho_fixed: float | None = None) -> _Candidate:
+        if self.tried and self.deadline.spent(self.build_s):  # the first attempt always runs
+            self.out_of_time = True
+            return _Candidate(struct, _not_started(w0), label)  # not converged: no rung builds on it
         t0 = time.perf_counter()
         drv = driver_for(struct, self.options.solver)
         drv.solver(warm=lam_g is not None)  # built once per process; timed apart from the solve
@@ -209,7 +227,7 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     keep_all = o.exhaustive or o.branch_search
 
     def done() -> bool:
-        return search.best is not None and not keep_all
+        return search.out_of_time or (search.best is not None and not keep_all)
 
     # Rung 1: the neighbours' solutions.
     for st in offered:
@@ -252,6 +270,10 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     chosen = search.chosen()
     result = _result(search.fns, vehicle, cond, structure, chosen, search.attempts, search.q, search.b, elapsed,
                      search.build_s)
+    if search.out_of_time and search.best is None:  # the ladder was cut short: its outcome says nothing
+        return PointResult(status="time_limit", ipopt_status=result.ipopt_status, iterations=result.iterations,
+                           solve_s=result.solve_s, build_s=result.build_s, attempts=result.attempts,
+                           nodes_requested=result.nodes_requested, conditions=result.conditions)
     result.start = chosen.label
     result.families = search.families() if o.branch_search else []
     first = search.first_verified
@@ -318,6 +340,12 @@ def prepare_solvers(structures, options: PointOptions = PointOptions()) -> float
                 driver_for(s, options.solver).solver(warm=warm)
     prepare_verification(model_functions())
     return time.perf_counter() - start
+
+
+def _not_started(w0) -> SolverOutcome:
+    """The outcome of an attempt the budget did not allow (never recorded as an attempt)."""
+    w = np.asarray(w0, float)
+    return SolverOutcome("time_limit", "", w, np.zeros_like(w), np.zeros(0), 0, 0.0, np.inf)
 
 
 def _same_family(a: _Candidate, b: _Candidate, transcription) -> bool:
