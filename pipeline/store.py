@@ -589,9 +589,9 @@ def _read_owner(fd: int) -> str:
 
 
 # What a journal record holds: every per-point variable the writer sets (trims are written directly).
-JOURNALLED = (*SCALARS, "status", "ipopt_status", *TRAJECTORY, *WARM)
+JOURNALLED = (*SCALARS, "status", "ipopt_status", "start", *TRAJECTORY, *WARM)
 # Codes a replayed flag variable may hold: anything else would be a value no flag_meanings entry explains.
-_FLAG_RANGE = {"status": len(FLAGS), "ipopt_status": len(IPOPT_FLAGS)}
+_FLAG_RANGE = {"status": len(FLAGS), "ipopt_status": len(IPOPT_FLAGS), "start": len(START_KINDS)}
 # A record: magic, header and payload lengths, the JSON header, the payload, CRC-32 of header and payload.
 # Raw bytes rather than JSON numbers or base64 text: a point with warm-start vectors of a few thousand floats
 # appends in about 0.1 ms this way, against 1-2 ms through json.dumps of base64 strings.

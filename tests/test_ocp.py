@@ -150,7 +150,7 @@ def test_a_verified_answer_stands_when_the_budget_ends_the_ladder(heavy, solved,
     options = dataclasses.replace(FAST, exhaustive=True, solver=SolverOptions(max_wall_time_s=1.0))
     r = solve_point(heavy, COND, N11, options, warm=solved.warm)
     # Exhaustive would go on to three cold starts; the budget lets one more attempt start after the warm one.
-    assert r.status == "verified" and [a["strategy"] for a in r.attempts] == ["warm", "cold"], r.attempts
+    assert r.status == "verified" and [a["strategy"].split(":")[0] for a in r.attempts] == ["warm", "cold"], r.attempts
     assert r.h0_ft == pytest.approx(solved.h0_ft, abs=0.05)
 
 
