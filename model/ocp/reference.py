@@ -119,3 +119,62 @@ def _bisect(safe, lo: float, hi: float, safe_at_lo: bool, tolerance_ft: float) -
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+DENSE_HEIGHTS_FT = tuple(float(round(4.0 * 2 ** (k / 2), 1)) for k in range(17))  # 4 ... 1024 ft, ratio sqrt 2
+
+
+@dataclass
+class SafeWeight:
+    """The weight at which the unsafe hover interval closes (the H-V diagram shrinks to a point): below it a
+    vertical operation survives the failure at every hover height. bracket_lb: [every hover height safe,
+    some hover height unsafe]; evidence: the hover checks at each end (and every weight tried)."""
+
+    weight_lb: float
+    bracket_lb: tuple[float, float]
+    status: str  # bracketed | safe_throughout (no unsafe hover up to the top weight) | unsafe_throughout
+    evidence: dict[float, list[Check]] = field(default_factory=dict)
+
+
+def has_unsafe_hover(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
+                     search: ReferenceSearch | None = None, delay_s: float = 0.0, **conditions) -> list[Check]:
+    """The hover checks of a middle-out scan up to the first unsafe height (all safe: the list's last is
+    safe)."""
+    options, search = options or PointOptions(), search or ReferenceSearch()
+    fixed = dataclasses.replace(options, branch_search=False, exhaustive=False,
+                                solver=dataclasses.replace(options.solver, max_iter=search.check_max_iter))
+    checks = []
+    for h in _middle_out(search.heights_ft):
+        checks.append(start_is_safe(vehicle, case, h, 0.0, structure, fixed, delay_s, **conditions))
+        if not checks[-1].safe:
+            break
+    return checks
+
+
+def safe_weight(vehicle: Vehicle, case: str, structure: Structure, low_lb: float, high_lb: float,
+                tolerance_lb: float = 25.0, options: PointOptions | None = None,
+                search: ReferenceSearch | None = None, delay_s: float = 0.0, **conditions) -> SafeWeight:
+    """Bisection on weight for the safe-VTOL weight: at `low_lb` every hover height should be safe, at
+    `high_lb` some should not; each weight is judged by hover checks (has_unsafe_hover). Near that weight the
+    unsafe interval is a few feet wide, so the default scan is twice as dense as the reference search's."""
+    search = search or ReferenceSearch(heights_ft=DENSE_HEIGHTS_FT)
+    evidence: dict[float, list[Check]] = {}
+
+    def unsafe(weight: float) -> bool:
+        checks = has_unsafe_hover(vehicle.with_weight(weight), case, structure, options, search, delay_s,
+                                  **conditions)
+        evidence[weight] = checks
+        return not checks[-1].safe
+
+    if unsafe(low_lb):
+        return SafeWeight(low_lb, (float("nan"), low_lb), "unsafe_throughout", evidence)
+    if not unsafe(high_lb):
+        return SafeWeight(high_lb, (high_lb, float("nan")), "safe_throughout", evidence)
+    lo, hi = low_lb, high_lb
+    while hi - lo > tolerance_lb:
+        mid = 0.5 * (lo + hi)
+        if unsafe(mid):
+            hi = mid
+        else:
+            lo = mid
+    return SafeWeight(0.5 * (lo + hi), (lo, hi), "bracketed", evidence)
