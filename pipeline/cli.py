@@ -209,6 +209,23 @@ def _dashboard_option(p: argparse.ArgumentParser) -> None:
                         " 0.0.0.0:PORT opens it to the network; port 0: any free port)")
 
 
+def cmd_calibration_study(args) -> int:
+    """Candidate nominal sets scored against Tables 1-3 and the paper's findings (pipeline/calibration_study.py)."""
+    from pipeline.calibration_study import load_study, markdown, run_study
+    from pipeline.engine import connect
+
+    study, base = load_study(args.study)
+    if args.out and Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out}: is a directory, expected a file")
+    with connect(args.scheduler, args.workers) as client:
+        rows = run_study(study, base, client)
+    text = json.dumps(rows, indent=2, default=float) if args.json else markdown(rows)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    print(text)
+    return 0
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     from model.paths import VEHICLE_CONFIG
 
@@ -274,6 +291,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dry-run", action="store_true", help="validate and say what would be solved and reused")
     p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("calibration-study", help="score candidate nominal parameter sets against Tables 1-3 "
+                                                 "and the paper's findings (configs/calibration/*.yaml)")
+    p.add_argument("study", help="study file (YAML)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded LocalCluster)")
+    p.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
+    p.add_argument("--out", help="also write the table (or the JSON) to this file")
+    p.add_argument("--json", action="store_true", help="every number of every candidate, as JSON")
+    p.set_defaults(func=cmd_calibration_study)
 
     p = sub.add_parser("fit-aero", help="refit the GTRS tables and rewrite configs/aero_fits.json")
     p.set_defaults(func=cmd_fit_aero)

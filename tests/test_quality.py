@@ -1,0 +1,73 @@
+"""Quality flags judged against the diagram, on a synthetic store-shaped Dataset (no solves)."""
+
+import numpy as np
+import xarray as xr
+
+from pipeline.quality import BIT, quality_counts, quality_flags
+from pipeline.store import CODE, FLAGS
+
+KAPPA = np.array([-60.0, -30.0, 0.0, 30.0, 60.0, 90.0])
+
+
+def diagram(V0, tf, status=None, h_last=None, u_last=None, rho=None):
+    n, nodes = len(KAPPA), 5
+    status = np.full(n, CODE["verified"], np.int8) if status is None else np.asarray(status, np.int8)
+    h = np.tile(np.linspace(50.0, 0.0, nodes), (n, 1))
+    u = np.full((n, nodes), 20.0)
+    if h_last is not None:
+        for k, hv in h_last.items():
+            h[k, 2] = hv
+    if u_last is not None:
+        for k, uv in u_last.items():
+            u[k, -1] = uv
+    dims = ("weight_lb", "kappa_deg")
+    data = {
+        "status": (dims, status[None], {"flag_values": np.arange(len(FLAGS), dtype=np.int8),
+                                        "flag_meanings": " ".join(FLAGS)}),
+        "V0_kn": (dims, np.asarray(V0, float)[None]), "tf_s": (dims, np.asarray(tf, float)[None]),
+        "rho": (dims, (np.ones(n) if rho is None else np.asarray(rho, float))[None]),
+        "tf_at_bound": (dims, np.zeros((1, n), np.int8)), "improved": (dims, np.zeros((1, n), np.int8)),
+        "fine_mesh_change": (dims, np.full((1, n), 0.01)),
+        "h_ft": (dims + ("node",), h[None]), "u_ft_s": (dims + ("node",), u[None]),
+    }
+    return xr.Dataset(data, coords={"weight_lb": [14000.0], "kappa_deg": KAPPA})
+
+
+def flags_at(q, k):
+    return {name for name, bit in BIT.items() if q[0, k] & bit}
+
+
+def test_a_clean_diagram_has_no_flags():
+    q = quality_flags(diagram([5, 10, 14, 12, 8, 2], [3, 4, 5, 6, 7, 8]))
+    assert not q.any()
+
+
+def test_spike_family_change_ground_contact_backward_and_reference_safe_are_flagged():
+    ds = diagram([5, 10, 30, 12, 8, 2], [3, 4, 5, 6, 15, 16], h_last={1: 0.2}, u_last={3: -5.0},
+                 rho=[1, 1, 1, 1, 1, 0])
+    q = quality_flags(ds)
+    assert "spike" in flags_at(q, 2)
+    assert "family_change" in flags_at(q, 3) and "family_change" in flags_at(q, 4)
+    assert "ground_contact" in flags_at(q, 1)
+    assert "backward" in flags_at(q, 3)
+    assert "reference_safe" in flags_at(q, 5)
+    counts = quality_counts(q)
+    assert counts["spike"] == 1 and counts["family_change"] == 2 and counts["backward"] == 1
+
+
+def test_failed_ground_and_no_region_points():
+    status = [CODE["ground"], CODE["infeasible"], CODE["verified"], CODE["verified"], CODE["verified"],
+              CODE["no_region"]]
+    q = quality_flags(diagram([40, np.nan, 14, 12, 8, np.nan], [1, 1, 5, 6, 7, 1], status=status))
+    assert flags_at(q, 0) == {"on_ground"}
+    assert flags_at(q, 1) == {"not_verified"}
+    assert flags_at(q, 5) == {"no_region"}
+    # Failed neighbours are not neighbours: the verified rays are judged among themselves.
+    assert not q[0, 2:5].any()
+
+
+def test_mesh_dependence_beyond_two_percent():
+    ds = diagram([5, 10, 14, 12, 8, 2], [3, 4, 5, 6, 7, 8])
+    ds["fine_mesh_change"][0, 2] = 0.05
+    q = quality_flags(ds)
+    assert flags_at(q, 2) == {"mesh_dependent"}
