@@ -6,23 +6,26 @@
 #   S_w 181 vs 169 ft^2   -> 181: the GTRS coefficients are referred to 181 ft^2 (GTRS B-31); 169 is Maisel's
 #                            differently defined planform area and would mis-scale every GTRS coefficient.
 #   I_y 21,360 vs 14,300   -> 21,360: GTRS value, consistent with the GTRS aerodynamics and c.g. used here.
-#   I_R unknown            -> 700 slug ft^2 for both rotors: the low end of the 700-900 estimate (ref. §3.6),
-#                            calibrated so that Table 2 (N = 11, 16) is reproduced within 2 % (README).
+#   I_R unknown            -> 310 slug ft^2: the three blades of ONE rotor (3 x I_b = 307.5); the paper's
+#                            eq. 5 divides both rotors' power by it, as if it used one rotor's inertia with both
+#                            rotors' power. Chosen by the calibration study (docs/measurements.md, "Calibration
+#                            study"; hv calibration-study configs/calibration/study.yaml) together with u_max.
 #   K_ind 1.15 vs 1.10     -> 1.15: the Appendix lists "parameters used in the optimizations"; Table 4's 1.10
 #                            is kept as a perturbation case in the Table 4 sweep spec.
-#   u_max 100 vs 40        -> 40 ft/s: Table 4 gives 40 as the nominal of the very case of Tables 2-4, and
-#                            with it the recomputed Tables 2-3 land within 10 % (h0) / 20 % (V0) of the
-#                            paper; with 100 the optimum lands at ~52 ft/s and V0 falls ~20 % short
-#                            (see README, "Calibration"). `--set u_f_max_ft_s=100` gives the Appendix value.
-
+#   u_max 100 vs 40        -> 100 ft/s, the Appendix value. Table 4's row "u_max, nominal 40, values 60 and 20"
+#                            is read as the slipstream speed u_cr of eq. 15 (40 ft/s in the Appendix): with
+#                            u_max = 100 the touchdown bound is inactive at the Table 4 point. With u_max = 100
+#                            and I_R = 310 Tables 2-3 stay within their targets and
+#                            the OEI diagram contracts to a point below Fig. 4's 12,000 lb (at 11,950 lb); the
+#                            earlier reading (u_max 40, I_R 700) is kept as configs/xv15_umax40.yaml.
 mass:
   weight_lb: {value: 13000.0, unit: lb, source: "TM X-62407 §3.1.1 design gross weight; per-run input (--weight)"}
   g_ft_s2: {value: 32.174, unit: ft/s^2, source: "standard gravity"}
   rho_slug_ft3: {value: 0.002377, unit: slug/ft^3, source: "standard sea level (paper §V: sea-level standard)"}
   I_y_slug_ft2: {value: 21360.0, unit: slug*ft^2, source: "GTRS / CR-166537 trim printouts (reference §1.1, C1)",
                  note: "TM X-62407 gives 14,300; GTRS chosen for consistency with the GTRS tables"}
-  I_R_slug_ft2: {value: 700.0, unit: slug*ft^2, source: "calibrated within the estimate 700-900 (reference §3.6) to Table 2",
-                 note: "both rotors + drive; 3 x I_b = 307.5 per rotor from the blades alone. 800 gives h0 ~5 % low"}
+  I_R_slug_ft2: {value: 310.0, unit: slug*ft^2, source: "calibrated: one rotor's blades (3 x I_b = 307.5, reference §3.6) by the calibration study",
+                 note: "the reference estimates 700-900 for both rotors and drive; see the header and docs/measurements.md"}
 
 rotor:
   R_ft: {value: 12.5, unit: ft, source: "paper Appendix; TM X-62407 §3.7"}
@@ -91,7 +94,7 @@ limits:
   theta_f_max_deg: {value: 10.0, unit: deg, source: "paper Appendix"}
   i_n_f_min_deg: {value: 60.0, unit: deg, source: "paper eq. 47"}
   w_f_max_ft_s: {value: 10.0, unit: ft/s, source: "paper Appendix"}
-  u_f_max_ft_s: {value: 40.0, unit: ft/s, source: "paper Table 4 nominal (the Appendix prints 100: see header)"}
+  u_f_max_ft_s: {value: 100.0, unit: ft/s, source: "paper Appendix (Table 4's 40 read as u_cr: see header)"}
   u_f_min_ft_s: {value: 0.0, unit: ft/s, source: "estimate: eq. 45 bounds u_f from above only; a landing moving backward is not a safe landing",
                  note: "0 admits a vertical touchdown (hover starts) and forbids the backward landings eq. 45 alone allows"}
   h_clear_ft: {value: 2.0, unit: ft, source: "estimate: height kept before touchdown, so the first ground contact is the landing",

@@ -37,7 +37,10 @@ def test_ground_skimming_landing_is_refused(vehicle):
     closed = _solve(vehicle, over, cond)
     assert closed.status == "verified"
     tr = closed.trajectory
-    assert np.min(tr.h_ft[1:-1]) >= 0.9 * vehicle["h_clear_ft"]
+    tau = tr.t_s / tr.t_s[-1]
+    margin = vehicle["h_clear_ft"] * tr.h_ft[0] / (tr.h_ft[0] + vehicle["h_clear_ft"]) * (1 - tau)
+    assert np.all(tr.h_ft[1:-1] >= margin[1:-1] - 1e-6)
+    assert np.min(tr.h_ft[1:-1][tau[1:-1] <= 0.8]) > 0.3  # well clear of the ground until the final approach
     assert ground_margin(np.vstack([tr.w_ft_s, tr.u_ft_s, np.radians(tr.theta_deg), tr.q_deg_s, tr.Omega_bar,
                                     tr.h_ft, tr.x_ft]), tr.t_s) > 0.0
 

@@ -11,8 +11,10 @@ axes:
   kappa_deg: [40]
   nodes: [11]
 reference: {V_c_kn: 0, h_c_ft: 40}
+# Table 4's first row, "u_max, nominal 40, values 60 and 20", is read as u_cr (eq. 15, 40 ft/s in the
+# Appendix): the touchdown bound u_max is 100 ft/s (Appendix) and inactive at this point (configs/xv15.yaml).
 perturbations:
-  u_f_max_ft_s: [60, 20]
+  u_cr_ft_s: [60, 20]
   K_ind: [1.20, 1.05]
   c_d: [0.03, 0.01]
   eta_p: [0.9, 1.0]

@@ -118,15 +118,17 @@ def initial_trim(fns, x0_bar, c0_bar, v0, P: SymParams, p):
     return level_flight_residual(xdot, x0, P), P_r0
 
 
-def ground_clearance(h0_bar, P: SymParams):
-    """The height (normalized) every node and midpoint before the last interval keeps above the ground.
+def ground_clearance(h0_bar, tau, P: SymParams):
+    """The height (normalized) a node or midpoint at normalized time tau in [0, 1] of the flight keeps above the
+    ground before touchdown.
 
     h >= 0 alone lets a landing touch the ground mid-flight at any speed and fly on ("bounce"): the first
-    ground contact must be the touchdown that eqs. 43-47 judge. h_clear h0 / (h0 + h_clear) is h_clear for
-    starts well above it and tends to h0 for starts near the ground, which could not keep a fixed margin.
+    ground contact must be the touchdown that eqs. 43-47 judge. The margin h_clear h0 / (h0 + h_clear) (h_clear
+    for high starts, tending to h0 for starts near the ground) shrinks linearly to 0 at touchdown, so a
+    landing from a few feet, which is all final approach, is not held off the ground.
     """
     c = P.h_clear_ft / P.R_ft
-    return c * h0_bar / (h0_bar + c + 1e-9)
+    return c * h0_bar / (h0_bar + c + 1e-9) * (1.0 - tau)
 
 
 def power_available(t_s, P_r0, P_case, P: SymParams):

@@ -7,7 +7,8 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from model.ocp.problem import Conditions, Structure
-from model.ocp.solve import PointOptions, solve_fixed_start, solve_point
+from model.ocp.result import WarmStart
+from model.ocp.solve import PointOptions, Start, solve_fixed_start, solve_point
 from model.params import Vehicle
 
 # Statuses of a reference search. hover: an unsafe hover interval exists; off_hover: hover is safe at every
@@ -35,6 +36,7 @@ class Check:
     safe: bool
     status: str
     tf_s: float
+    warm: WarmStart | None = field(default=None, repr=False)  # the safe landing's solution, if any
 
 
 @dataclass
@@ -52,8 +54,14 @@ def start_is_safe(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structu
                   options: PointOptions | None = None, delay_s: float = 0.0, **conditions) -> Check:
     """The hover check (V_kn = 0) or its small-speed twin: the ray problem with rho fixed at 0 from (V, h)."""
     cond = Conditions(case=case, kappa_deg=90.0, h_c_ft=h_ft, V_c_kn=V_kn, delay_s=delay_s, **conditions)
-    r = solve_fixed_start(vehicle, cond, structure, 0.0, options or PointOptions())
-    return Check(h_ft, V_kn, r.status == "verified", r.status, r.tf_s)
+    options = options or PointOptions()
+    # A high start descends for long (autorotation sinks at 25-50 ft/s): a flight-time guess of that order.
+    long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)
+    if options.tf_guesses_s and long_tf > max(options.tf_guesses_s):
+        options = dataclasses.replace(options, tf_guesses_s=(*options.tf_guesses_s, long_tf))
+    r = solve_fixed_start(vehicle, cond, structure, 0.0, options)
+    safe = r.status == "verified"
+    return Check(h_ft, V_kn, safe, r.status, r.tf_s, r.warm if safe else None)
 
 
 def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
@@ -61,9 +69,11 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     """h_c in the middle of the unsafe hover interval; where hover is safe at every height, the same along the
     first small-speed line that has an unsafe interval (V_c there); else no region.
 
-    A scan finds one unsafe height h_u (from the middle of the scan outward); the boundary-point problem on
-    the vertical rays from h_u (kappa = +-90 deg, lowest of every start) gives the interval's ends; each end is
-    then bracketed by a fixed start just inside it, which must be unsafe (else the end is found by bisection).
+    A scan finds one unsafe height h_u (from the middle of the scan outward); each end is bracketed by the
+    scan (the nearest safe height above and below h_u: unsafe at h_u, safe there), then found exactly by the
+    boundary-point problem on the vertical ray from h_u (kappa = +-90 deg) started from the safe end's landing,
+    which lies on that ray. Unsafe down to the lowest height scanned, a start 1 ft up decides: safe, it brackets
+    the low end; unsafe, the interval reaches the ground (h_low = 0). Unsafe up to the highest: open_top.
     """
     checks: list[Check] = []
     options, search = options or PointOptions(), search or ReferenceSearch()
@@ -72,31 +82,39 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     fixed = dataclasses.replace(options, branch_search=False, exhaustive=False,
                                 solver=dataclasses.replace(options.solver, max_iter=search.check_max_iter))
     ray = dataclasses.replace(options, branch_search=True)
+    heights = sorted(search.heights_ft)
     for V in (0.0, *search.speeds_kn):
-        def safe(h: float, V: float = V) -> bool:
-            c = start_is_safe(vehicle, case, h, V, structure, fixed, delay_s, **conditions)
-            checks.append(c)
-            return c.safe
+        verdicts: dict[float, Check] = {}
 
-        h_u = next((h for h in _middle_out(search.heights_ft) if not safe(h)), None)
+        def check(h: float, V: float = V, verdicts: dict = verdicts) -> Check:
+            if h not in verdicts:
+                verdicts[h] = start_is_safe(vehicle, case, h, V, structure, fixed, delay_s, **conditions)
+                checks.append(verdicts[h])
+            return verdicts[h]
+
+        h_u = next((h for h in _middle_out(search.heights_ft) if not check(h).safe), None)
         if h_u is None:
             continue
-        ends = []
-        for kappa in (-90.0, 90.0):
+        safe_above = next((check(h) for h in heights if h > h_u and check(h).safe), None)
+        below = [h for h in heights if h < h_u][::-1] + [1.0]
+        safe_below = next((check(h) for h in below if check(h).safe), None)
+
+        def end(bracket: Check | None, kappa: float, h_u: float = h_u, V: float = V) -> float:
+            if bracket is None:
+                return float("nan")
             cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=delay_s, **conditions)
-            r = solve_point(vehicle, cond, structure, ray)
-            ends.append(r.h0_ft if r.status in ("verified", "ground") else float("nan"))
-        h_low, h_high = ends
-        top = max(search.heights_ft)
-        open_top = not h_high <= top  # also NaN: no safe start found above
-        h_high = min(h_high, top) if not open_top else top
-        # Just inside an end a start is nearly feasible and slow to prove unsafe: check 5 % of the interval in.
-        delta = max(search.tolerance_ft, 0.05 * (h_high - h_low) if h_high > h_low else search.tolerance_ft)
-        # Bracket each end: just inside it must be unsafe.
-        if not (h_low >= 0) or (h_low > 0 and safe(h_low + delta)):
-            h_low = _bisect(safe, 0.0, h_u, True, search.tolerance_ft)
-        if not open_top and safe(h_high - delta):
-            h_high = _bisect(safe, h_u, h_high, False, search.tolerance_ft)
+            R = vehicle["R_ft"]
+            w = bracket.warm.w.copy()
+            w[-1] = abs(bracket.h_ft - h_u) / R  # the same landing, as a start on this ray
+            start = Start("bracket", dataclasses.replace(bracket.warm, w=w))
+            r = solve_point(vehicle, cond, structure, ray, starts=(start,))
+            return r.h0_ft if r.status == "verified" else bracket.h_ft
+
+        h_high = end(safe_above, 90.0)
+        h_low = end(safe_below, -90.0) if safe_below is not None else 0.0
+        open_top = safe_above is None
+        if open_top:
+            h_high = heights[-1]
         return ReferencePoint("hover" if V == 0.0 else "off_hover", 0.5 * (h_low + h_high), V, h_low, h_high,
                               open_top, checks)
     return ReferencePoint("no_region", checks=checks)
@@ -108,17 +126,6 @@ def _middle_out(heights: tuple[float, ...]) -> list[float]:
     mid = len(hs) // 2 - 1
     order = sorted(range(len(hs)), key=lambda i: (abs(i - mid), -i))
     return [hs[i] for i in order]
-
-
-def _bisect(safe, lo: float, hi: float, safe_at_lo: bool, tolerance_ft: float) -> float:
-    """The edge between lo (safe_at_lo) and hi (the other verdict), to tolerance."""
-    while hi - lo > tolerance_ft:
-        mid = 0.5 * (lo + hi)
-        if safe(mid) == safe_at_lo:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
 
 
 DENSE_HEIGHTS_FT = tuple(float(round(4.0 * 2 ** (k / 2), 1)) for k in range(17))  # 4 ... 1024 ft, ratio sqrt 2

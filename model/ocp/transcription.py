@@ -105,9 +105,11 @@ class HermiteSimpson:
         ]
         # Above the ground until touchdown (h >= 0 is a bound on every node; this keeps a margin before the
         # last interval, so the final node is the first ground contact).
-        clear = ground_clearance(X[5, 0], P)
-        groups.append(("ground_clearance", ca.vertcat(X[5, 1:M - 1].T, Xm[5, :M - 2].T) - clear, 0.0, np.inf))
-        groups.append(("ground_last_midpoint", Xm[5, M - 2], 0.0, np.inf))
+        tau_nodes = t / t[-1]
+        tau_mid = 0.5 * (tau_nodes[:, :-1] + tau_nodes[:, 1:])
+        clear = ca.horzcat(ground_clearance(X[5, 0], tau_nodes[:, 1:M - 1], P),
+                           ground_clearance(X[5, 0], tau_mid, P))
+        groups.append(("ground_clearance", (ca.horzcat(X[5, 1:M - 1], Xm[5, :]) - clear).T, 0.0, np.inf))
         if na > 1:  # pilot delay: the controls stay at their trim values
             groups.append(("delay_hold", ca.vec(C[:, 1:na] - ca.repmat(C[:, 0], 1, na - 1)), 0.0, 0.0))
         if structure.constant_nacelle:

@@ -1,0 +1,107 @@
+# VARIANT of configs/xv15.yaml: the earlier nominal reading, u_max = 40 ft/s (Table 4's nominal) and
+# I_R = 700 slug ft^2 (both rotors), kept for comparison (docs/measurements.md, "Calibration study").
+# Use: --config configs/xv15_umax40.yaml, or `vehicle: ../xv15_umax40.yaml` in a sweep spec.
+# XV-15 model parameters (Carlson & Zhao, J. Aircraft 40(5) 2003, Appendix; ../shared/reference/xv15_model_data.md).
+# Every entry: value, unit (checked against the schema in model/params.py), source, optional note.
+# "calibrated" = chosen inside the range the reference data allow so that trim matches the paper's Table 1
+# (see the README, "Calibration"); "estimate" = no published value, chosen from physics.
+# Reference resolutions (reference/README.md "known inconsistencies"):
+#   S_w 181 vs 169 ft^2   -> 181: the GTRS coefficients are referred to 181 ft^2 (GTRS B-31); 169 is Maisel's
+#                            differently defined planform area and would mis-scale every GTRS coefficient.
+#   I_y 21,360 vs 14,300   -> 21,360: GTRS value, consistent with the GTRS aerodynamics and c.g. used here.
+#   I_R unknown            -> 700 slug ft^2 for both rotors: the low end of the 700-900 estimate (ref. §3.6),
+#                            calibrated so that Table 2 (N = 11, 16) is reproduced within 2 % (README).
+#   K_ind 1.15 vs 1.10     -> 1.15: the Appendix lists "parameters used in the optimizations"; Table 4's 1.10
+#                            is kept as a perturbation case in the Table 4 sweep spec.
+#   u_max 100 vs 40        -> 40 ft/s: Table 4 gives 40 as the nominal of the very case of Tables 2-4, and
+#                            with it the recomputed Tables 2-3 land within 10 % (h0) / 20 % (V0) of the
+#                            paper; with 100 the optimum lands at ~52 ft/s and V0 falls ~20 % short
+#                            (see README, "Calibration"). `--set u_f_max_ft_s=100` gives the Appendix value.
+
+mass:
+  weight_lb: {value: 13000.0, unit: lb, source: "TM X-62407 §3.1.1 design gross weight; per-run input (--weight)"}
+  g_ft_s2: {value: 32.174, unit: ft/s^2, source: "standard gravity"}
+  rho_slug_ft3: {value: 0.002377, unit: slug/ft^3, source: "standard sea level (paper §V: sea-level standard)"}
+  I_y_slug_ft2: {value: 21360.0, unit: slug*ft^2, source: "GTRS / CR-166537 trim printouts (reference §1.1, C1)",
+                 note: "TM X-62407 gives 14,300; GTRS chosen for consistency with the GTRS tables"}
+  I_R_slug_ft2: {value: 700.0, unit: slug*ft^2, source: "calibrated within the estimate 700-900 (reference §3.6) to Table 2",
+                 note: "both rotors + drive; 3 x I_b = 307.5 per rotor from the blades alone. 800 gives h0 ~5 % low"}
+
+rotor:
+  R_ft: {value: 12.5, unit: ft, source: "paper Appendix; TM X-62407 §3.7"}
+  Omega0_rad_s: {value: 61.68, unit: rad/s, source: "paper Appendix (589 rpm, TM-81244)"}
+  sigma: {value: 0.089, unit: "-", source: "paper Appendix; TM X-62407 §3.7"}
+  K_ind: {value: 1.15, unit: "-", source: "paper Appendix (Table 4 lists 1.10: see header)"}
+  f_G: {value: 1.0, unit: "-", source: "paper eq. 20: ground effect neglected"}
+  c_d: {value: 0.015, unit: "-", source: "paper Appendix"}
+  eta_p: {value: 0.95, unit: "-", source: "paper Appendix (TM X-62407 §5.1 uses 0.93)"}
+  C_T_max_over_sigma: {value: 0.17, unit: "-", source: "paper Appendix (GTRS Table 1-I: 0.18 at mu = 0)"}
+  C_T_min_over_sigma: {value: 0.0001, unit: "-", source: "paper Appendix"}
+  Omega_bar_max: {value: 1.1, unit: "-", source: "paper Appendix"}
+
+power:
+  P_OEI_hp: {value: 1250.0, unit: hp, source: "paper Appendix (= one engine's normal rating, TM X-62407 §6.2)"}
+  t_p_s: {value: 0.2, unit: s, source: "paper Appendix"}
+
+wing:
+  S_w_ft2: {value: 181.0, unit: ft^2, source: "GTRS B-31 reference area of the wing coefficients (see header)"}
+  c_w_ft: {value: 5.225, unit: ft, source: "GTRS B-31 mean chord used with C_m (reference §1.4)"}
+  flap_deg: {value: 20.0, unit: deg, source: "paper Appendix delta_fl = 20 deg (GTRS pair 20/12.5)",
+             note: "fits exist at 0, 20, 40, 75; between them a cubic Lagrange blend"}
+  eta_ss: {value: 0.75, unit: "-", source: "paper Appendix"}
+  eta_i: {value: 1.5, unit: "-", source: "paper Appendix"}
+  u_cr_ft_s: {value: 40.0, unit: ft/s, source: "paper eq. 15"}
+  slip_a: {value: 1.386, unit: "-", source: "paper eq. 15"}
+  slip_b: {value: 3.114, unit: "-", source: "paper eq. 15"}
+  slip_u_smooth_ft_s: {value: 2.0, unit: ft/s, source: "estimate: width of the smoothed ramp in eq. 15 at u = u_cr",
+                       note: "eq. 15 has a kink there; the smoothed form differs from it by < 5 % of S_ss,max"}
+  slip_in_smooth: {value: 0.02, unit: "-", source: "estimate: width of the smoothed ramp of sin(a i_n)+cos(b i_n)",
+                   note: "that factor crosses zero at i_n = 60 deg, where eq. 15 switches the slipstream off"}
+
+tail:
+  S_hs_ft2: {value: 50.25, unit: ft^2, source: "TM X-62407 §3.3; GTRS B-56"}
+  eta_hs: {value: 0.9, unit: "-", source: "paper Appendix"}
+
+geometry:
+  cg_SL_in: {value: 296.3, unit: in, source: "calibrated to Table 1 by `hv calibrate` (296.28; pitch, stick, w)",
+             note: "reference c.g. is SL 301.2; TM X-62407 Fig. 3.2.1 allows FS 292-302 at 13,000 lb"}
+  cg_WL_in: {value: 81.65, unit: in, source: "CR-166537 printouts (reference §1.1)"}
+  pivot_SL_in: {value: 300.0, unit: in, source: "GTRS B-31/B-69 conversion spindle (reference §1.3, C1)"}
+  pivot_WL_in: {value: 100.0, unit: in, source: "reference §1.3 (C2)"}
+  d_ft: {value: 4.667, unit: ft, source: "GTRS l_m, pivot to hub along the mast (reference §1.3, C1)"}
+  wing_SL_in: {value: 291.7, unit: in, source: "GTRS B-31 wing-pylon reference (reference §1.4)"}
+  wing_WL_in: {value: 96.0, unit: in, source: "reference §1.4 (C3)"}
+  fus_SL_in: {value: 293.0, unit: in, source: "GTRS fuselage aerodynamic reference (reference §1.4)"}
+  fus_WL_in: {value: 84.0, unit: in, source: "GTRS fuselage aerodynamic reference (reference §1.4)"}
+  hs_SL_in: {value: 560.0, unit: in, source: "GTRS B-56 (reference §1.4)"}
+  hs_WL_in: {value: 103.0, unit: in, source: "GTRS B-56 (reference §1.4)"}
+
+controls:
+  s_max_in: {value: 4.8, unit: in, source: "TM X-62407 Table 8.3.1 longitudinal stick travel"}
+  beta_max_deg: {value: 12.0, unit: deg, source: "paper Appendix (printed 'theta_max = 12 deg'; it is beta_max, eq. 23)"}
+  de_max_deg: {value: 20.0, unit: deg, source: "paper Appendix; TM X-62407 §3.4"}
+  i_n_min_deg: {value: 0.0, unit: deg, source: "paper Appendix"}
+  i_n_max_deg: {value: 95.0, unit: deg, source: "paper Appendix"}
+  i_n_rate_max_deg_s: {value: 7.5, unit: deg/s, source: "paper Appendix (GTRS 7.83 mid-range)"}
+  C_T_bar_rate_max: {value: 5.0, unit: 1/tau, source: "paper Appendix, per unit normalized time (eq. 34)"}
+  s_bar_rate_max: {value: 0.5, unit: 1/tau, source: "paper Appendix, per unit normalized time (eq. 34)"}
+
+limits:
+  theta_min_deg: {value: -40.0, unit: deg, source: "paper Appendix"}
+  theta_max_deg: {value: 40.0, unit: deg, source: "paper Appendix"}
+  Omega_bar_min: {value: 0.78, unit: "-", source: "paper Appendix (OEI); the AEI diagrams use 0.6"}
+  theta_f_min_deg: {value: -5.0, unit: deg, source: "paper Appendix"}
+  theta_f_max_deg: {value: 10.0, unit: deg, source: "paper Appendix"}
+  i_n_f_min_deg: {value: 60.0, unit: deg, source: "paper eq. 47"}
+  w_f_max_ft_s: {value: 10.0, unit: ft/s, source: "paper Appendix"}
+  u_f_max_ft_s: {value: 40.0, unit: ft/s, source: "paper Table 4 nominal (the Appendix prints 100: see header)"}
+  u_f_min_ft_s: {value: 0.0, unit: ft/s, source: "estimate: eq. 45 bounds u_f from above only; a landing moving backward is not a safe landing",
+                 note: "0 admits a vertical touchdown (hover starts) and forbids the backward landings eq. 45 alone allows"}
+  h_clear_ft: {value: 2.0, unit: ft, source: "estimate: height kept before touchdown, so the first ground contact is the landing",
+               note: "interior nodes and midpoints keep h >= h_clear h0/(h0 + h_clear): 2 ft from high starts, tending to h0 for starts near the ground; the last midpoint keeps h >= 0"}
+
+numerics:
+  V_eps_ft_s: {value: 0.5, unit: ft/s, source: "estimate: regularizes the flow direction at zero airspeed",
+               note: "forces scale with V^2, so the direction's ambiguity at V = 0 carries no force"}
+  vrs_blend: {value: 0.05, unit: "-", source: "estimate: width of the smooth switch from eq. 21 to eq. 22 at the vortex-ring boundary",
+              note: "in 1 - (2 U_c + 3)^2 - U_t^2; eq. 22 meets the momentum root on that boundary within 0.06 of v_h, so the blend moves no root far"}
