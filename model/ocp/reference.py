@@ -36,7 +36,7 @@ class Check:
     safe: bool
     status: str
     tf_s: float
-    warm: WarmStart | None = field(default=None, repr=False)  # the safe landing's solution, if any
+    warm: WarmStart | None = field(default=None, repr=False)  # the landing's solution, if one converged
 
 
 @dataclass
@@ -61,7 +61,7 @@ def start_is_safe(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structu
         options = dataclasses.replace(options, tf_guesses_s=(*options.tf_guesses_s, long_tf))
     r = solve_fixed_start(vehicle, cond, structure, 0.0, options)
     safe = r.status == "verified"
-    return Check(h_ft, V_kn, safe, r.status, r.tf_s, r.warm if safe else None)
+    return Check(h_ft, V_kn, safe, r.status, r.tf_s, r.warm)
 
 
 def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
@@ -73,7 +73,8 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     scan (the nearest safe height above and below h_u: unsafe at h_u, safe there), then found exactly by the
     boundary-point problem on the vertical ray from h_u (kappa = +-90 deg) started from the safe end's landing,
     which lies on that ray. Unsafe down to the lowest height scanned, a start 1 ft up decides: safe, it brackets
-    the low end; unsafe, the interval reaches the ground (h_low = 0). Unsafe up to the highest: open_top.
+    the low end; unsafe, the interval reaches the ground (h_low = 0). With no safe height above h_u the ray
+    problem is solved cold, its rescue distances reaching every scanned height; none found: open_top.
     """
     checks: list[Check] = []
     options, search = options or PointOptions(), search or ReferenceSearch()
@@ -81,7 +82,7 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     # iterations; capped, an unproven check counts as unsafe (the interval errs on the large side).
     fixed = dataclasses.replace(options, branch_search=False, exhaustive=False,
                                 solver=dataclasses.replace(options.solver, max_iter=search.check_max_iter))
-    ray = dataclasses.replace(options, branch_search=True)
+    ray = dataclasses.replace(options, branch_search=True, exhaustive=True)  # an end is worth every start
     heights = sorted(search.heights_ft)
     for V in (0.0, *search.speeds_kn):
         verdicts: dict[float, Check] = {}
@@ -95,24 +96,44 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
         h_u = next((h for h in _middle_out(search.heights_ft) if not check(h).safe), None)
         if h_u is None:
             continue
-        safe_above = next((check(h) for h in heights if h > h_u and check(h).safe), None)
-        below = [h for h in heights if h < h_u][::-1] + [1.0]
-        safe_below = next((check(h) for h in below if check(h).safe), None)
+        # Walk out from h_u to the nearest safe height each way (a landing that converged but failed its check at
+        # this mesh also ends the walk: it starts the ray); the last unsafe height is where the ray starts.
+        base_hi, safe_above = h_u, None
+        for h in (h for h in heights if h > h_u):
+            c = check(h)
+            if c.safe or c.warm is not None:
+                safe_above = c
+                break
+            base_hi = h
+        base_lo, safe_below = h_u, None
+        for h in [h for h in heights if h < h_u][::-1] + [1.0]:
+            c = check(h)
+            if c.safe:
+                safe_below = c
+                break
+            base_lo = h
 
         def end(bracket: Check | None, kappa: float, h_u: float = h_u, V: float = V) -> float:
-            if bracket is None:
-                return float("nan")
             cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=delay_s, **conditions)
             R = vehicle["R_ft"]
+            if bracket is None:
+                # No height of the scan proved safe above h_u (a long descent from high up may fail its check
+                # at this mesh): the ray problem itself, cold, at distances reaching every scanned height.
+                rhos = tuple((h - h_u) / R for h in heights if h > h_u)
+                options = dataclasses.replace(ray, rescue_rho=rhos, rho_guess=rhos[0] if rhos else ray.rho_guess)
+                r = solve_point(vehicle, cond, structure, options)
+                return r.h0_ft if r.status == "verified" else float("nan")
             w = bracket.warm.w.copy()
             w[-1] = abs(bracket.h_ft - h_u) / R  # the same landing, as a start on this ray
             start = Start("bracket", dataclasses.replace(bracket.warm, w=w))
             r = solve_point(vehicle, cond, structure, ray, starts=(start,))
-            return r.h0_ft if r.status == "verified" else bracket.h_ft
+            if r.status == "verified":
+                return r.h0_ft
+            return bracket.h_ft if bracket.safe else float("nan")
 
-        h_high = end(safe_above, 90.0)
-        h_low = end(safe_below, -90.0) if safe_below is not None else 0.0
-        open_top = safe_above is None
+        h_high = end(safe_above, 89.0, base_hi)
+        h_low = end(safe_below, -89.0, base_lo) if safe_below is not None else 0.0
+        open_top = not h_high <= heights[-1]  # also NaN: no safe start found above
         if open_top:
             h_high = heights[-1]
         return ReferencePoint("hover" if V == 0.0 else "off_hover", 0.5 * (h_low + h_high), V, h_low, h_high,

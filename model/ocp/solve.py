@@ -205,10 +205,12 @@ class _Search:
         return self.cond.h_c_ft / P.R_ft / abs(np.sin(np.radians(self.cond.kappa_deg)))
 
     def rho_guesses(self, hint: float | None) -> list[float]:
-        """Cold starts' distances, scaled to the ray: the hint (a neighbour's answer) or the default, and never
-        at or below the ground."""
+        """Cold starts' distances, scaled to the ray: the default and the hint (a verified answer's, when it
+        differs), never at or below the ground."""
         cap = 0.8 * self.ground_rho()
-        return [min(hint if hint is not None else self.options.rho_guess, cap)]
+        guesses = [self.options.rho_guess] + ([hint] if hint is not None and abs(hint - self.options.rho_guess)
+                                               > 0.1 * self.options.rho_guess else [])
+        return [min(g, cap) for g in guesses]
 
 
 def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions = PointOptions(),
