@@ -1,0 +1,105 @@
+"""A sweep store opened for analysis (plain xarray, no Dask) and its `boundary` group: write, read, currency."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from pipeline.boundary import DEFAULT_OPTIONS, RAY, AnalysisError, BoundaryOptions, analyze
+
+GROUP = "boundary"
+
+
+def open_store(path: str | Path) -> xr.Dataset:
+    """The sweep store at `path`, lazily (chunks=None: nothing is read until a variable is used, and then only
+    that variable's chunks; no Dask graph)."""
+    p = Path(path)
+    if not p.exists():
+        raise AnalysisError(f"{path}: no such store")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ds = xr.open_zarr(p, chunks=None)
+    except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
+        raise AnalysisError(f"{path}: not a Zarr sweep store ({type(exc).__name__})") from None
+    if "status" not in ds or RAY not in ds["status"].dims:
+        raise AnalysisError(f"{path}: not a sweep store (no 'status' along {RAY})")
+    return ds
+
+
+def open_boundary(path: str | Path) -> xr.Dataset:
+    """The store's `boundary` group as written by write_boundary (AnalysisError naming the store if it has none)."""
+    p = Path(path)
+    if not p.exists():
+        raise AnalysisError(f"{path}: no such store")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return xr.open_zarr(p, group=GROUP, chunks=None)
+    except Exception:  # noqa: BLE001 - a missing group reads as several exception types
+        raise AnalysisError(f"{path}: has no '{GROUP}' group (run: hv boundary {path})") from None
+
+
+def is_current(bds: xr.Dataset, ds: xr.Dataset) -> bool:
+    """Whether a boundary group was computed from the store as it is now (same sweep, same runs)."""
+    try:
+        runs = json.loads(ds.attrs.get("runs", "[]"))
+    except (TypeError, ValueError):
+        runs = []
+    last = str(runs[-1].get("id", "")) if runs and isinstance(runs[-1], dict) else ""
+    return (bds.attrs.get("source_sweep_hash") == str(ds.attrs.get("sweep_hash", ""))
+            and int(bds.attrs.get("source_runs", -1)) == len(runs) and bds.attrs.get("source_last_run") == last)
+
+
+def boundary_for(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS) -> tuple[xr.Dataset, str]:
+    """The store's boundaries: its `boundary` group when current (and computed with these options), else computed
+    now; and which ('boundary group' or 'computed')."""
+    ds = open_store(path)
+    try:
+        bds = open_boundary(path)
+    except AnalysisError:
+        bds = None
+    if bds is not None and is_current(bds, ds) and bds.attrs.get("options") == _options_json(options):
+        return bds, "boundary group"
+    return analyze(ds, options), "computed"
+
+
+def _options_json(options: BoundaryOptions) -> str:
+    from dataclasses import asdict
+
+    return json.dumps(asdict(options), sort_keys=True)
+
+
+def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
+    """Write the analysis into the store as its `boundary` group (replacing an earlier one), under the store's
+    lock so that no sweep writes meanwhile, and refresh the consolidated metadata."""
+    import zarr
+
+    from pipeline.store import StoreLock  # imported here: it loads the model's solver layout
+
+    p = Path(path)
+    open_store(p)
+    out = bds
+    enc = {name: {"fill_value": None} for name in out.data_vars if out[name].dtype.kind == "f"}
+    with StoreLock(p), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out.to_zarr(p, group=GROUP, mode="w", zarr_format=3, consolidated=True, encoding=enc)
+        zarr.consolidate_metadata(p)
+    return p / GROUP
+
+
+def analyze_store(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS, write: bool = True) -> xr.Dataset:
+    """Analyse a store and (by default) write the result back as its `boundary` group."""
+    bds = analyze(open_store(path), options)
+    if write:
+        write_boundary(path, bds)
+    return bds
+
+
+def finite(values) -> list[float]:
+    a = np.asarray(values, float)
+    return [float(v) for v in a[np.isfinite(a)]]
