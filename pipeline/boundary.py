@@ -202,6 +202,22 @@ def diagram_boundary(rays: Rays, options: BoundaryOptions = DEFAULT_OPTIONS,
     return out
 
 
+def smooth_curve(phi_deg: np.ndarray, r: np.ndarray, ground: np.ndarray, V_c_kn: float, h_c_ft: float,
+                 scale_ft_per_kn: float, step_deg: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The curve through boundary points given as ray angles and distances (feet-per-knot scaled) about
+    (V_c, h_c), between the outermost of them, in the same interpolation as a diagram's boundary; ordered from
+    the largest angle down."""
+    order = np.argsort(phi_deg)
+    phi, r, ground = np.asarray(phi_deg, float)[order], np.asarray(r, float)[order], np.asarray(ground, bool)[order]
+    if phi.size < 2:
+        return np.zeros(0), np.zeros(0)
+    radius = _radius_function(phi, r, ground, h_c_ft, scale_ft_per_kn)
+    n = int(np.ceil((phi[-1] - phi[0]) / step_deg)) + 1
+    grid = np.unique(np.r_[np.linspace(phi[0], phi[-1], n), phi])[::-1]
+    rg = radius(grid)
+    return V_c_kn + rg * np.cos(np.radians(grid)), np.maximum(h_c_ft + scale_ft_per_kn * rg * np.sin(np.radians(grid)), 0.0)
+
+
 def _radius_function(phi: np.ndarray, r: np.ndarray, ground: np.ndarray, h_c: float, c: float):
     """r(phi): the spline through the points, never below the ground, on the ground between ground points and
     below the lowest one when it is on the ground."""

@@ -1,0 +1,296 @@
+"""Figures of sweep stores (matplotlib, PNG and PDF): H-V diagrams, optimal landings, Table 4 tornado, Monte Carlo band.
+
+Every figure has axes with units, a legend and a caption line naming the case, Omega_min and the spec. Figures
+are drawn on matplotlib's object API (no pyplot state) and saved without timestamps, so the same store gives
+the same files.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from matplotlib import colormaps
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from pipeline.boundary import RAY, AnalysisError, boundary_of, flag_name
+from pipeline.quality import BIT
+
+# Quality flags that keep a point in the boundary but are worth seeing on the figure.
+MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent")
+LANDING_VARS = ("t_s", "h_ft", "x_ft", "u_ft_s", "w_ft_s", "theta_deg", "Omega_bar", "C_T", "i_n_deg", "stick",
+                "power_required_hp", "power_available_hp")
+ROLES = ("high hover", "knee", "low hover")
+
+
+def save(fig: Figure, stem: Path) -> list[Path]:
+    """The figure as stem.png (150 dpi) and stem.pdf, without creation dates."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    png, pdf = stem.with_suffix(".png"), stem.with_suffix(".pdf")
+    fig.savefig(png, dpi=150, metadata={"Software": None})
+    fig.savefig(pdf, metadata={"CreationDate": None, "ModDate": None, "Producer": None})
+    return [png, pdf]
+
+
+def spec_label(ds: xr.Dataset) -> str:
+    """'spec NAME: DESCRIPTION' from the store's attributes."""
+    try:
+        spec = json.loads(ds.attrs.get("spec", "{}"))
+    except (TypeError, ValueError):
+        spec = {}
+    name = spec.get("name") or ds.attrs.get("title", "store")
+    desc = spec.get("description") or ds.attrs.get("description", "")
+    return f"spec {name}" + (f": {desc}" if desc else "")
+
+
+def caption(ds: xr.Dataset, at: Mapping) -> str:
+    """The caption line: case, Omega_min, nodes, delay, the other fixed coordinates, and the spec."""
+    parts = []
+    if "case" in at:
+        parts.append(str(at["case"]).upper())
+    if "omega_min" in at:
+        parts.append(rf"$\bar{{\Omega}}_{{min}}$ = {float(at['omega_min']):g}")
+    if "weight_lb" in at:
+        parts.append(f"W = {float(at['weight_lb']):,.0f} lb")
+    if "nodes" in at:
+        parts.append(f"{int(at['nodes'])} nodes")
+    if "delay_s" in at:
+        parts.append(f"pilot delay {float(at['delay_s']):g} s")
+    for k, v in at.items():
+        if k not in ("case", "omega_min", "weight_lb", "nodes", "delay_s"):
+            parts.append(f"{k} {v}")
+    return ", ".join(parts) + "; " + spec_label(ds)
+
+
+def _caption(fig: Figure, text: str) -> None:
+    """The caption line under the axes (room for two lines of it is kept free of the layout)."""
+    fig.text(0.01, 0.005, text, fontsize=6.5, ha="left", va="bottom", wrap=True)
+    bottom = 0.3 / fig.get_figheight()
+    fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
+
+
+def _codes(var: xr.DataArray) -> dict[str, int]:
+    return dict(zip(var.attrs["flag_meanings"].split(), (int(v) for v in np.atleast_1d(var.attrs["flag_values"]))))
+
+
+def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, title: str | None = None) -> list[Path]:
+    """The H-V diagrams of every weight of `fixed` (the other non-kappa coordinates) on one axes, as the paper's
+    Figs. 4 and 7: the boundary curves, the rays' points, the knee, ground rays, flagged and left-out points."""
+    fig = Figure(figsize=(7.5, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    weights = [float(w) for w in bds["weight_lb"].values]
+    colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
+    s_codes = _codes(ds["status"])
+    pts = ds[["V0_kn", "h0_ft", "status", "quality"]].sel(dict(fixed)).load()
+    any_flagged = any_left = any_ground = False
+    for w, color in zip(weights, colors):
+        sel = {**fixed, "weight_lb": w}
+        b = boundary_of(bds, **sel)
+        p = pts.sel(weight_lb=w)
+        V, h, st, q = (p[n].values for n in ("V0_kn", "h0_ft", "status", "quality"))
+        reason = bds["ray_reason"].sel(sel).values
+        ground = st == s_codes.get("ground", -1)
+        h = np.where(ground, 0.0, h)
+        used = reason == 0
+        label = f"{w:,.0f} lb" + ("" if b.status == "closed" else f" ({b.status.replace('_', ' ')})")
+        if b.V_kn.size:
+            ax.plot(b.V_kn, b.h_ft, "-", color=color, lw=1.6, label=label)
+        else:
+            ax.plot([], [], "-", color=color, label=label)
+        ax.plot(V[used & ~ground], h[used & ~ground], "o", color=color, ms=3.5)
+        ax.plot(V[used & ground], h[used & ground], "v", color=color, ms=5)
+        marked = used & ((q & sum(BIT[f] for f in MARKED_FLAGS)) != 0)
+        ax.plot(V[marked], h[marked], "s", mfc="none", mec="tab:orange", ms=8, mew=1.2)
+        left = ~used & np.isfinite(V) & np.isfinite(h)
+        ax.plot(V[left], h[left], "x", color="tab:red", ms=6, mew=1.4)
+        if np.isfinite(b.knee_speed_kn):
+            ax.plot([b.knee_speed_kn], [b.knee_height_ft], "*", color=color, ms=11, mec="k", mew=0.5)
+        any_flagged |= bool(marked.any())
+        any_left |= bool(left.any())
+        any_ground |= bool((used & ground).any())
+    handles, labels = ax.get_legend_handles_labels()
+    keys = [(Line2D([], [], ls="none", marker="o", color="0.3", ms=4), "boundary point (one ray)"),
+            (Line2D([], [], ls="none", marker="*", color="0.5", mec="k", ms=10), "knee (largest speed)")]
+    if any_ground:
+        keys.append((Line2D([], [], ls="none", marker="v", color="0.3", ms=5), "ray unsafe to the ground"))
+    if any_flagged:
+        keys.append((Line2D([], [], ls="none", marker="s", mfc="none", mec="tab:orange", ms=8),
+                     "flagged, kept (" + ", ".join(f.replace("_", " ") for f in MARKED_FLAGS) + ")"))
+    if any_left:
+        keys.append((Line2D([], [], ls="none", marker="x", color="tab:red", ms=6), "left out (failed or flagged)"))
+    ax.legend(handles + [k[0] for k in keys], labels + [k[1] for k in keys], fontsize=8, loc="upper right")
+    ax.set_xlabel("speed at engine failure V₀, kn")
+    ax.set_ylabel("height at engine failure h₀, ft")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.set_title(title or "H–V diagrams")
+    _caption(fig, caption(ds, fixed))
+    return save(fig, stem)
+
+
+def landing_rays(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping) -> dict[str, int]:
+    """The rays whose stored landings represent the diagram's three characteristic points: the usable ray with
+    a trajectory nearest kappa = +90 (high hover), the one nearest the knee's angle, the one nearest -90 (low
+    hover). Reads only the first node's time of each ray."""
+    reason = bds["ray_reason"].sel(dict(sel)).values
+    has = np.isfinite(ds["t_s"].sel(dict(sel)).isel(node=0).values)
+    ok = np.flatnonzero((reason == 0) & has)
+    if ok.size == 0:
+        return {}
+    kappa = ds[RAY].values.astype(float)
+    knee = float(bds["knee_kappa_deg"].sel(dict(sel)))
+    out = {"high hover": int(ok[np.argmax(kappa[ok])])}
+    if np.isfinite(knee):
+        out["knee"] = int(ok[np.argmin(np.abs(kappa[ok] - knee))])
+    out["low hover"] = int(ok[np.argmin(kappa[ok])])
+    return out
+
+
+def _landings(ds: xr.Dataset, sel: Mapping, rays: Mapping[str, int]) -> dict[str, dict]:
+    picked = ds[list(LANDING_VARS) + ["V0_kn", "h0_ft"]].sel(dict(sel)).isel({RAY: list(rays.values())}).load()
+    out = {}
+    for j, (role, k) in enumerate(rays.items()):
+        one = picked.isel({RAY: j})
+        n = np.isfinite(one["t_s"].values)
+        out[role] = {"kappa": float(ds[RAY].values[k]), "V0": float(one["V0_kn"]), "h0": float(one["h0_ft"]),
+                     **{v: one[v].values[n] for v in LANDING_VARS}}
+    return out
+
+
+def landing_figures(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, stem_path: Path, stem_states: Path) -> list[Path]:
+    """The optimal landings from the high-hover point, the knee and the low-hover point (the stored trajectories
+    of the rays nearest them), as the paper's Figs. 5/6 (OEI) and 8/9 (AEI): height vs distance; states,
+    controls and power vs time."""
+    rays = landing_rays(ds, bds, sel)
+    if not rays:
+        raise AnalysisError(f"no usable ray with a stored trajectory at {dict(sel)}")
+    data = _landings(ds, sel, rays)
+    styles = dict(zip(ROLES, ("tab:blue", "tab:green", "tab:red")))
+    label = {r: f"{r}: κ = {d['kappa']:g}°, V₀ = {d['V0']:.1f} kn, h₀ = {d['h0']:.0f} ft" for r, d in data.items()}
+    cap = caption(ds, sel)
+
+    fig = Figure(figsize=(7.0, 4.6), layout="constrained")
+    ax = fig.add_subplot()
+    for role, d in data.items():
+        ax.plot(d["x_ft"], d["h_ft"], "-o", ms=3, color=styles[role], label=label[role])
+    ax.set_xlabel("horizontal distance x, ft")
+    ax.set_ylabel("height h, ft")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Optimal landings after the failure: height vs distance")
+    _caption(fig, cap)
+    paths = save(fig, stem_path)
+
+    panels = [("u_ft_s", "u, ft/s"), ("w_ft_s", "w, ft/s"), ("theta_deg", "θ, deg"), ("Omega_bar", r"$\bar{\Omega}$"),
+              ("C_T", "C_T"), ("i_n_deg", "nacelle i_n, deg"), ("stick", r"stick $\bar{s}$"), ("power", "power, hp"),
+              ("h_ft", "h, ft")]
+    fig = Figure(figsize=(10.0, 8.0), layout="constrained")
+    axes = fig.subplots(3, 3, sharex=True)
+    for ax, (name, ylabel) in zip(axes.ravel(), panels):
+        for role, d in data.items():
+            if name == "power":
+                ax.plot(d["t_s"], d["power_required_hp"], "-", color=styles[role])
+                ax.plot(d["t_s"], d["power_available_hp"], "--", color=styles[role])
+            else:
+                ax.plot(d["t_s"], d[name], "-", color=styles[role], marker=".", ms=3)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time after failure t, s")
+    fig.legend([Line2D([], [], color=styles[r]) for r in data], [label[r] for r in data], fontsize=8,
+               loc="outside upper center", ncols=len(data))
+    axes[2, 1].legend([Line2D([], [], color="0.3"), Line2D([], [], color="0.3", ls="--")],
+                      ["required", "available"], fontsize=7)
+    fig.suptitle("Optimal landings after the failure: states, controls and power")
+    _caption(fig, cap)
+    return paths + save(fig, stem_states)
+
+
+def tornado_figure(rows: Sequence, ds: xr.Dataset, stem: Path) -> list[Path]:
+    """Table 4 as a tornado: per parameter the change of h0 (and V0) from the nominal point for each value
+    used, largest effect on top (rows: pipeline.sensitivity.perturbation_table for one diagram)."""
+    pert = [r for r in rows if r.label != "nominal"]
+    params = sorted({r.parameter for r in pert},
+                    key=lambda p: max((abs(r.dh0_ft) for r in pert if r.parameter == p and r.dh0_ft is not None),
+                                      default=-1.0))
+    fig = Figure(figsize=(9.0, 0.55 * len(params) + 2.2), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    nominal = next((r for r in rows if r.label == "nominal"), None)
+    for ax, (key, unit, title) in zip(axes, (("dh0_ft", "ft", "Δh₀"), ("dV0_kn", "kn", "ΔV₀"))):
+        for y, p in enumerate(params):
+            mine = sorted((r for r in pert if r.parameter == p), key=lambda r: (r.value is None, r.value))
+            for r in mine:
+                d = getattr(r, key)
+                up = r.value is not None and r.nominal_value is not None and r.value > r.nominal_value
+                if d is None:
+                    ax.text(0, y, "left out", fontsize=7, ha="center", va="center", color="tab:red")
+                    continue
+                ax.barh(y, d, height=0.6, color="tab:red" if up else "tab:blue", alpha=0.75)
+                ax.text(d, y, f" {r.value:g}" if r.value is not None else "", fontsize=7, va="center",
+                        ha="left" if d >= 0 else "right")
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlabel(f"{title} from the nominal point, {unit}")
+        ax.grid(axis="x", alpha=0.3)
+    names = []
+    for p in params:
+        nom = next((r.nominal_value for r in pert if r.parameter == p), None)
+        names.append(f"{p} (nominal {nom:g})" if nom is not None else p)
+    axes[0].set_yticks(range(len(params)), names, fontsize=8)
+    axes[1].legend([Line2D([], [], color="tab:red", lw=6, alpha=0.75), Line2D([], [], color="tab:blue", lw=6, alpha=0.75)],
+                   ["value above nominal", "value below nominal"], fontsize=7, loc="lower right")
+    head = "Table 4: effects of model parameter uncertainty"
+    if nominal is not None and nominal.h0_ft is not None:
+        head += f" (nominal h₀ = {nominal.h0_ft:.1f} ft, V₀ = {nominal.V0_kn:.2f} kn, κ = {nominal.kappa_deg:g}°)"
+    fig.suptitle(head, fontsize=10)
+    _caption(fig, caption(ds, rows[0].diagram if rows else {}))
+    return save(fig, stem)
+
+
+def monte_carlo_figure(band: xr.Dataset, ds: xr.Dataset, at: Mapping, stem: Path,
+                       nominal: tuple[np.ndarray, np.ndarray, str] | None = None) -> list[Path]:
+    """The Monte Carlo band on the boundary: the 5-95 % envelope of the samples' boundary points along each ray
+    (and between rays), with the nominal curve (or the samples' median where no nominal store is given)."""
+    one = band.sel(dict(at))
+    qs = [float(q) for q in one["quantile"].values]
+    lo, hi = qs.index(min(qs)), qs.index(max(qs))
+    fig = Figure(figsize=(7.0, 5.2), layout="constrained")
+    ax = fig.add_subplot()
+
+    def curve(q):
+        V, h = one["curve_V_kn"].values[q], one["curve_h_ft"].values[q]
+        keep = np.isfinite(V)
+        return V[keep], h[keep]
+
+    (V_lo, h_lo), (V_hi, h_hi) = curve(lo), curve(hi)
+    if V_lo.size and V_hi.size:
+        ax.fill(np.r_[V_lo, V_hi[::-1]], np.r_[h_lo, h_hi[::-1]], color="tab:blue", alpha=0.25, lw=0,
+                label=f"{100 * qs[lo]:g}–{100 * qs[hi]:g} % of {band.attrs.get('samples', '?')} samples")
+    for j, k in enumerate(one[RAY].values):
+        ax.plot(one["V_kn"].values[[lo, hi], j], one["h_ft"].values[[lo, hi], j], "-", color="tab:blue", lw=3,
+                alpha=0.6, label="envelope on each ray" if j == 0 else None)
+    if nominal is not None:
+        ax.plot(nominal[0], nominal[1], "k-", lw=1.6, label=nominal[2])
+    elif 0.5 in qs:
+        V, h = curve(qs.index(0.5))
+        ax.plot(V, h, "k--", lw=1.4, label="median of the samples (no nominal store given)")
+    ax.set_xlabel("speed at engine failure V₀, kn")
+    ax.set_ylabel("height at engine failure h₀, ft")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Monte Carlo band on the H–V boundary")
+    _caption(fig, caption(ds, at))
+    return save(fig, stem)
+
+
+def diagram_status_text(bds: xr.Dataset, sel: Mapping) -> str:
+    one = bds.sel(dict(sel))
+    return flag_name(one["boundary_status"], int(one["boundary_status"]))
