@@ -27,6 +27,8 @@ def open_store(path: str | Path) -> xr.Dataset:
     except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
         raise AnalysisError(f"{path}: not a Zarr sweep store ({type(exc).__name__})") from None
     if "status" not in ds or RAY not in ds["status"].dims:
+        if p.name == GROUP and (p.parent / "zarr.json").exists():
+            raise AnalysisError(f"{path}: is the '{GROUP}' group of a store, not a store: give {p.parent}")
         raise AnalysisError(f"{path}: not a sweep store (no 'status' along {RAY})")
     return ds
 

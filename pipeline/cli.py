@@ -159,8 +159,19 @@ def cmd_run(args) -> int:
     (out / "sweep_summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
     print()
     print(summary.text())
-    print(f"\nwrote {out / 'trim.json'}, {out / 'trim.txt'}, {figure}, {store}, {out / 'sweep_summary.json'}")
+    products = _run_products(store, out)
+    print(f"\nwrote {out / 'trim.json'}, {out / 'trim.txt'}, {figure}, {store}, {out / 'sweep_summary.json'}"
+          + "".join(f", {p}" for p in products))
     return 1 if summary.counts.get("crashed") else 0
+
+
+def _run_products(store: Path, out: Path) -> list[Path]:
+    """The main job's last step: the sweep's H-V figure and characteristic points (pipeline/hv_report.py)."""
+    from pipeline.hv_report import run_products
+
+    files = run_products(store, out)
+    print("\n" + (out / "characteristic_points.md").read_text().rstrip())
+    return files
 
 
 def cmd_sweep(args) -> int:
@@ -191,6 +202,63 @@ def cmd_sweep(args) -> int:
         return 130
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.text())
     return 1 if summary.counts.get("crashed") else 0
+
+
+def cmd_boundary(args) -> int:
+    """Boundaries and characteristic points of stores, written back as each store's `boundary` group."""
+    from pipeline.boundary import characteristic_rows
+    from pipeline.boundary_store import analyze_store, open_boundary
+    from pipeline.hv_report import characteristic_markdown
+
+    out = {}
+    for path in args.stores:
+        bds = open_boundary(path) if args.read else analyze_store(path, write=not args.no_write)
+        out[path] = characteristic_rows(bds)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print("\n\n".join(f"{path}\n{characteristic_markdown(rows)}" for path, rows in out.items()))
+    return 0
+
+
+def cmd_inside(args) -> int:
+    """Is an engine failure at (--speed, --height) inside the store's H-V diagram for --weight (and --case ...)?"""
+    from pipeline.membership import inside
+
+    m = inside(args.store, args.weight, args.speed, args.height, args.case, args.omega_min, args.delay, args.nodes,
+               args.variant)
+    if args.json:
+        print(json.dumps(m.to_dict(), indent=2))
+    else:
+        where = ", ".join(f"{k} {v}" for k, v in m.diagram.items())
+        print(f"V0 = {m.speed_kn:g} kn, h0 = {m.height_ft:g} ft is {'INSIDE' if m.inside else 'outside'} the unsafe"
+              f" region ({where}; boundary from the {m.source})")
+    return 0
+
+
+def cmd_safe_weight(args) -> int:
+    """The safe-VTOL weight: bisection on weight with hover checks (the weight where the diagram is a point)."""
+    from pipeline.safe_vtol import search
+
+    if not args.low < args.high:
+        raise UsageError(f"--low {args.low:g} --high {args.high:g}: --low must be below --high")
+    if args.tolerance <= 0:
+        raise UsageError(f"--tolerance {args.tolerance:g}: must be positive")
+    rec = search(_vehicle(args), args.case, args.omega_min, args.nodes, args.low, args.high, args.tolerance,
+                 args.delay)
+    print(json.dumps(rec.to_dict(), indent=2) if args.json else rec.text())
+    return 0
+
+
+def cmd_report(args) -> int:
+    """Figures, Tables 1-4, characteristic points and what was left out, for stores, into --out (Markdown)."""
+    from pipeline.hv_report import ReportOptions, build_report
+
+    options = ReportOptions(solve_tables=args.solve_tables, safe_weight=args.safe_weight,
+                            write_back=not args.no_write)
+    report = build_report(args.stores, args.out, _vehicle(args), options)
+    print(f"wrote {report} and its figures and tables in {report.parent}")
+    return 0
 
 
 def _dashboard(text: str | None) -> str:
@@ -290,6 +358,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     _dashboard_option(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("boundary", help="boundaries and characteristic points of stores (written back as a group)")
+    p.add_argument("stores", nargs="+", metavar="STORE", help="sweep store(s)")
+    p.add_argument("--no-write", action="store_true", help="do not write the store's 'boundary' group")
+    p.add_argument("--read", action="store_true", help="print the store's 'boundary' group as written (no analysis)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_boundary)
+
+    p = sub.add_parser("inside", help="is a failure at (speed, height) inside a store's H-V diagram?")
+    p.add_argument("store", metavar="STORE", help="sweep store")
+    p.add_argument("--weight", type=float, required=True, help="gross weight, lb (one of the store's)")
+    p.add_argument("--speed", type=float, required=True, help="speed at the failure, kn")
+    p.add_argument("--height", type=float, required=True, help="height at the failure, ft")
+    p.add_argument("--case", help="oei or aei (needed when the store has both)")
+    p.add_argument("--omega-min", type=float, help="Omega_bar_min (needed when the store has several)")
+    p.add_argument("--delay", type=float, help="pilot delay, s (needed when the store has several)")
+    p.add_argument("--nodes", type=int, help="nodes (needed when the store has several)")
+    p.add_argument("--variant", help="perturbation label (default nominal) or Monte Carlo sample index")
+    p.add_argument("--json", action="store_true", help="print a JSON object (its 'inside' is the answer)")
+    p.set_defaults(func=cmd_inside)
+
+    p = sub.add_parser("safe-weight", help="the safe-VTOL weight: where the H-V diagram shrinks to a point")
+    _common(p)
+    p.add_argument("--case", default="oei", choices=["oei", "aei"])
+    p.add_argument("--omega-min", type=float,
+                   help="minimum rotor speed Omega_bar_min (default: the config's, 0.78; the paper's AEI uses 0.6)")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
+    p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s")
+    p.add_argument("--low", type=float, default=11000.0, help="low end of the weight search, lb")
+    p.add_argument("--high", type=float, default=15000.0, help="high end of the weight search, lb")
+    p.add_argument("--tolerance", type=float, default=25.0, help="width of the final bracket, lb")
+    p.add_argument("--json", action="store_true", help="print a JSON object with weight_lb and bracket_lb")
+    p.set_defaults(func=cmd_safe_weight)
+
+    p = sub.add_parser("report", help="figures, tables and characteristic points of stores as a Markdown report")
+    _common(p)
+    p.add_argument("stores", nargs="+", metavar="STORE", help="sweep store(s): diagrams, Table 4, Monte Carlo")
+    p.add_argument("--out", required=True, help="directory of the report")
+    p.add_argument("--safe-weight", action="store_true", help="also search the safe-VTOL weight of each case")
+    p.add_argument("--solve-tables", action="store_true",
+                   help="solve the rows of Tables 2-3 that no store holds (slow)")
+    p.add_argument("--no-write", action="store_true", help="do not write the stores' 'boundary' groups")
+    p.set_defaults(func=cmd_report)
     return parser
 
 

@@ -1,0 +1,360 @@
+"""The `hv report` job: figures, Tables 1-4, characteristic points and what was left out, for stores, as Markdown.
+
+Every store is judged by its dimensions: a plain sweep gives H-V diagram figures (all weights on one axes),
+the landings from its characteristic points and rows of Tables 2-3 where it holds the sensitivity case; a
+perturbation store gives Table 4 and its tornado; a Monte Carlo store the band on the boundary (the nominal
+curve from a plain store of the same diagram, when one is given). The same stores give the same report:
+nothing in it depends on the time or the order of the machine's files.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from pipeline import figures, paper_tables
+from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, characteristic_rows
+from pipeline.boundary_store import open_store, write_boundary
+from pipeline.paper_tables import markdown
+from pipeline.sensitivity import monte_carlo_band, perturbation_table
+
+# The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
+LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
+BASE = ("case", "weight_lb", "omega_min", "delay_s", "nodes")
+
+
+@dataclass
+class ReportOptions:
+    """solve_tables: solve the rows of Tables 2/3 no store holds (slow: multi-start solves); safe_weight: run the
+    safe-VTOL search per case and Omega_min of the diagram stores; write_back: write each store's boundary group."""
+
+    solve_tables: bool = False
+    safe_weight: bool = False
+    safe_weight_range_lb: tuple[float, float] = (11000.0, 15000.0)
+    safe_weight_tolerance_lb: float = 25.0
+    write_back: bool = True
+    boundary: BoundaryOptions = field(default_factory=BoundaryOptions)
+
+
+@dataclass
+class StoreInfo:
+    name: str
+    path: Path
+    ds: xr.Dataset
+    kind: str  # diagram | perturbation | monte_carlo
+    bds: xr.Dataset | None = None
+
+
+def _kind(ds: xr.Dataset) -> str:
+    return "perturbation" if "perturbation" in ds.dims else "monte_carlo" if "sample" in ds.dims else "diagram"
+
+
+def _names(paths: Sequence[Path]) -> list[str]:
+    stems = [Path(p).name.removesuffix(".zarr") for p in paths]
+    return [s if stems.count(s) == 1 else f"{s}-{i + 1}" for i, s in enumerate(stems)]
+
+
+def _plain(v):
+    v = v.item() if hasattr(v, "item") else v
+    return str(v) if isinstance(v, str | np.str_) else v
+
+
+def _slug(at: Mapping) -> str:
+    return "_".join(f"{k.split('_')[0]}{_plain(v)}".replace(".", "p") for k, v in at.items())
+
+
+def _fmt(v, spec: str = ".1f") -> str:
+    return "–" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, spec)
+
+
+def _combos(bds: xr.Dataset, dims: Sequence[str]) -> list[dict]:
+    """Every combination of the given dimensions' values (dims absent from bds are skipped)."""
+    dims = [d for d in dims if d in bds.dims]
+    out = [{}]
+    for d in dims:
+        out = [{**o, d: _plain(v)} for o in out for v in bds[d].values]
+    return out
+
+
+def characteristic_markdown(rows: Sequence[dict], store: str | None = None) -> str:
+    """The characteristic points of diagrams (boundary.characteristic_rows) as a Markdown table."""
+    head = ["store"] if store is not None else []
+    head += ["case", "W lb", "Ω̄_min", "nodes", "delay s", "variant", "boundary", "knee V₀ kn", "knee h₀ ft",
+             "high hover ft", "low hover ft", "area ft·kn", "rays used", "left out"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for r in rows:
+        variant = r.get("perturbation", r.get("sample", ""))
+        src = {"hover_check": "h", "extrapolated": "e", "ray": "r", "none": ""}
+        cells = ([store] if store is not None else []) + [
+            str(r["case"]).upper(), f"{r['weight_lb']:,.0f}", f"{r['omega_min']:g}", str(r["nodes"]),
+            f"{r['delay_s']:g}", str(variant), r["boundary_status"].replace("_", " "),
+            _fmt(r["knee_speed_kn"], ".2f"), _fmt(r["knee_height_ft"]),
+            _fmt(r["high_hover_ft"]) + (f" ({src[r['high_hover_source']]})" if src[r["high_hover_source"]] else ""),
+            _fmt(r["low_hover_ft"]) + (f" ({src[r['low_hover_source']]})" if src[r["low_hover_source"]] else ""),
+            _fmt(r["area_ft_kn"], ",.0f"), str(r["rays_used"]),
+            ", ".join(f"{k} {n}" for k, n in r["left_out"].items()) or "none"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_points(bds: xr.Dataset, out: Path, stem: str = "characteristic_points") -> list[Path]:
+    """The characteristic points as JSON, CSV and a Markdown table."""
+    rows = characteristic_rows(bds)
+    out.mkdir(parents=True, exist_ok=True)
+    j = out / f"{stem}.json"
+    j.write_text(json.dumps(rows, indent=2) + "\n")
+    c = paper_tables.write_csv([{k: v for k, v in r.items()} for r in rows], out / f"{stem}.csv")
+    m = out / f"{stem}.md"
+    m.write_text(characteristic_markdown(rows) + "\n")
+    return [j, c, m]
+
+
+def diagram_products(info: StoreInfo, out: Path) -> tuple[list[Path], list[str]]:
+    """The H-V figure per combination of the non-weight axes, and the landings at the paper's weight (or the
+    middle one); returns the files and Markdown lines listing them."""
+    ds, bds = info.ds, info.bds
+    files, lines = [], []
+    varying = [d for d in BASE if d != "weight_lb" and d in bds.dims and bds.sizes[d] > 1]
+    for fixed in _combos(bds, [d for d in BASE if d != "weight_lb"] + (["perturbation"] if "perturbation" in bds.dims else [])):
+        if fixed.get("perturbation", "nominal") != "nominal":
+            continue
+        tag = _slug({k: fixed[k] for k in varying})
+        stem = out / f"{info.name}_hv{'_' + tag if tag else ''}"
+        paths = figures.diagram_figure(ds, bds, fixed, stem, f"H–V diagrams ({info.name})")
+        files += paths
+        alt = f"{info.name} {tag}".strip()
+        lines.append(f"![H–V diagrams, {alt}]({paths[0].name}) ([PDF]({paths[1].name}))")
+        weights = [float(w) for w in bds["weight_lb"].values]
+        want = LANDING_WEIGHT_LB.get(str(fixed.get("case")), weights[len(weights) // 2])
+        order = sorted(weights, key=lambda w: (abs(w - want), w))
+        for w in order:
+            sel = {**fixed, "weight_lb": w}
+            if figures.diagram_status_text(bds, sel) != "closed":
+                continue
+            stem5 = out / f"{info.name}_landings_path{'_' + tag if tag else ''}"
+            stem6 = out / f"{info.name}_landings_states{'_' + tag if tag else ''}"
+            try:
+                paths = figures.landing_figures(ds, bds, sel, stem5, stem6)
+            except AnalysisError:
+                continue
+            files += paths
+            lines.append(f"Landings from the characteristic points at {w:,.0f} lb:")
+            lines.append(f"![landings: height vs distance]({paths[0].name}) ([PDF]({paths[1].name}))")
+            lines.append(f"![landings: states and controls]({paths[2].name}) ([PDF]({paths[3].name}))")
+            break
+    return files, lines
+
+
+def left_out_markdown(infos: Sequence[StoreInfo]) -> str:
+    """Per store: the points left out of the boundaries by reason, then each of them."""
+    lines = []
+    for info in infos:
+        bds = info.bds
+        counts = bds["left_out"].sum(dim=[d for d in bds["left_out"].dims if d != "reason"]).values
+        total = int(info.ds["status"].size)
+        kept = total - int(counts.sum())
+        summary = ", ".join(f"{r} {int(n)}" for r, n in zip(bds["reason"].values, counts) if n) or "nothing"
+        lines.append(f"- **{info.name}**: {kept} of {total} points entered a boundary; left out: {summary}.")
+        reason = bds["ray_reason"]
+        names = ["used", *[str(r) for r in bds["reason"].values]]
+        idx = np.argwhere(reason.values > 0)
+        shown = [i for i in idx if names[reason.values[tuple(i)]] != "no_region"]
+        for i in shown[:40]:
+            at = {d: _plain(bds[d].values[k]) for d, k in zip(reason.dims, i)}
+            where = ", ".join(f"{d} {v}" for d, v in at.items() if d == RAY or bds.sizes[d] > 1)
+            lines.append(f"  - {where or 'the one diagram'}: {names[reason.values[tuple(i)]]}")
+        if len(shown) > 40:
+            lines.append(f"  - … and {len(shown) - 40} more (ray_reason in the store's boundary group)")
+    lines.append("")
+    lines.append("Reasons: a status other than verified/ground (not_run, unverified, infeasible, iteration_limit, "
+                 "time_limit, solver_error, crashed; no_region: the diagram has no unsafe region at all), then the "
+                 "quality flags backward, ground_contact, spike, and reference_safe (the reference point itself is "
+                 "safe: the ray says nothing of the boundary). Flagged points that were kept (tf_at_bound, "
+                 "family_change, mesh_dependent) are marked on the figures.")
+    return "\n".join(lines)
+
+
+def flag_counts(ds: xr.Dataset) -> dict[str, int]:
+    q = ds["quality"].values
+    names = ds["quality"].attrs["flag_meanings"].split()
+    masks = [int(m) for m in np.atleast_1d(ds["quality"].attrs["flag_masks"])]
+    return {n: int(np.count_nonzero(q & m)) for n, m in zip(names, masks) if np.count_nonzero(q & m)}
+
+
+def status_counts(ds: xr.Dataset) -> dict[str, int]:
+    codes = dict(zip((int(v) for v in np.atleast_1d(ds["status"].attrs["flag_values"])),
+                     ds["status"].attrs["flag_meanings"].split()))
+    values, counts = np.unique(ds["status"].values, return_counts=True)
+    return {codes.get(int(v), str(v)): int(n) for v, n in zip(values, counts)}
+
+
+def run_products(store: str | Path, out: str | Path, options: BoundaryOptions | None = None) -> list[Path]:
+    """What the main job leaves beside its sweep: the store's boundary group, its H-V figure(s) and its
+    characteristic points (JSON, CSV, Markdown) in `out`."""
+    from pipeline.boundary_store import analyze_store
+
+    out = Path(out)
+    bds = analyze_store(store, options or BoundaryOptions())
+    info = StoreInfo(Path(store).name.removesuffix(".zarr"), Path(store), open_store(store), "diagram", bds)
+    files = []
+    varying = [d for d in BASE if d != "weight_lb" and d in bds.dims and bds.sizes[d] > 1]
+    for fixed in _combos(bds, [d for d in BASE if d != "weight_lb"]):
+        tag = _slug({k: fixed[k] for k in varying})
+        files += figures.diagram_figure(info.ds, bds, fixed, out / f"hv_diagram{'_' + tag if tag else ''}",
+                                        f"H–V diagram ({info.name})")
+    return files + write_points(bds, out)
+
+
+def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
+                 options: ReportOptions | None = None) -> Path:
+    """Write the figures, the tables (Markdown and CSV) and report.md for the stores into `out`."""
+    options = options or ReportOptions()
+    out = Path(out)
+    infos = []
+    for name, p in zip(_names(paths), paths):
+        ds = open_store(p)
+        infos.append(StoreInfo(name, Path(p), ds, _kind(ds)))
+    out.mkdir(parents=True, exist_ok=True)
+    for info in infos:
+        info.bds = analyze(info.ds, options.boundary)
+        if options.write_back:
+            write_boundary(info.path, info.bds)
+
+    md = ["# H–V diagrams of the XV-15 tiltrotor: report", ""]
+    md += ["## Stores", "", "| store | spec | kind | points | statuses | quality flags |", "|---|---|---|---|---|---|"]
+    for info in infos:
+        spec = figures.spec_label(info.ds).removeprefix("spec ")
+        st = ", ".join(f"{k} {n}" for k, n in status_counts(info.ds).items())
+        fl = ", ".join(f"{k} {n}" for k, n in flag_counts(info.ds).items()) or "none"
+        md.append(f"| {info.name} | {spec} | {info.kind.replace('_', ' ')} | {info.ds['status'].size} | {st} | {fl} |")
+    md.append("")
+
+    # Tables.
+    stores = [(i.name, i.ds) for i in infos]
+    md += ["## Tables", "", "The paper's values beside ours; Δ is ours − paper (relative where shown in %).", ""]
+    if vehicle is not None:
+        t1 = paper_tables.table1(vehicle)
+        paper_tables.write_csv(t1, out / "table1.csv")
+        md += [f"### {paper_tables.TITLES['table1']}", "", markdown(t1, paper_tables.TABLE1_COLUMNS), "",
+               "CSV: [table1.csv](table1.csv)", ""]
+    else:
+        md += [f"### {paper_tables.TITLES['table1']}", "", "Not computed (no vehicle given).", ""]
+    solver_vehicle = vehicle if options.solve_tables else None
+    for key, fn, col, head in (("table2", paper_tables.table2, "nodes", "N"),
+                               ("table3", paper_tables.table3, "delay_s", "delay s")):
+        rows = fn(stores, solver_vehicle)
+        paper_tables.write_csv(rows, out / f"{key}.csv")
+        md += [f"### {paper_tables.TITLES[key]}", "", markdown(rows, paper_tables.point_columns(col, head)), "",
+               f"CSV: [{key}.csv]({key}.csv)"]
+        if any(r["h0_ft"] is None for r in rows):
+            spec = "table2_nodes" if key == "table2" else "table3_delay"
+            md.append(f"Rows marked 'not in the stores': run `hv sweep configs/sweeps/{spec}.yaml` and add its store,"
+                      " or pass --solve-tables.")
+        md.append("")
+    files: list[Path] = []
+    figure_lines: list[str] = []
+    pert = [i for i in infos if i.kind == "perturbation"]
+    md += [f"### {paper_tables.TITLES['table4']}", ""]
+    if not pert:
+        md += ["No perturbation store given (configs/sweeps/table4_parameters.yaml makes one).", ""]
+    for info in pert:
+        rows = perturbation_table(info.ds)
+        flat = [{**r.diagram, **{k: v for k, v in r.to_dict().items() if k != "diagram"}} for r in rows]
+        paper_tables.write_csv(flat, out / f"table4_{info.name}.csv")
+        cols = [("label", "parameter set", ""), ("nominal_value", "nominal", "g"), ("value", "value used", "g"),
+                ("h0_ft", "h₀ ft", ".1f"), ("V0_kn", "V₀ kn", ".2f"), ("dh0_ft", "Δh₀ ft", "+.1f"),
+                ("dV0_kn", "ΔV₀ kn", "+.2f"), ("status", "status", "")]
+        md += [f"From {info.name} (κ = {rows[0].kappa_deg:g}°; the paper's values are withheld):", "",
+               markdown([r.to_dict() for r in rows], cols), "", f"CSV: [table4_{info.name}.csv](table4_{info.name}.csv)", ""]
+        heads = [d for d in BASE if d in info.ds.dims]
+        for at in _combos(info.bds, heads):
+            mine = [r for r in rows if all(r.diagram.get(k) == v for k, v in at.items())]
+            tag = _slug({k: at[k] for k in heads if info.ds.sizes[k] > 1})
+            paths = figures.tornado_figure(mine, info.ds, out / f"{info.name}_tornado{'_' + tag if tag else ''}")
+            files += paths
+            figure_lines.append(f"![Table 4 tornado ({info.name})]({paths[0].name}) ([PDF]({paths[1].name}))")
+
+    # Characteristic points.
+    md += ["## Characteristic points", "",
+           ("Knee: the largest speed on the interpolated boundary; hovers at V = 0 (h: from the hover checks of the "
+           "reference search, e: extrapolated from the rays, r: a vertical ray). Area of the unsafe region in ft·kn."), ""]
+    all_rows = []
+    for info in infos:
+        if info.kind == "monte_carlo":
+            continue
+        rows = characteristic_rows(info.bds)
+        all_rows += [{"store": info.name, **r} for r in rows]
+        md += [f"**{info.name}**", "", characteristic_markdown(rows), ""]
+    if all_rows:
+        paper_tables.write_csv(all_rows, out / "characteristic_points.csv")
+        (out / "characteristic_points.json").write_text(json.dumps(all_rows, indent=2) + "\n")
+        md += [("CSV: [characteristic_points.csv](characteristic_points.csv), JSON: "
+               "[characteristic_points.json](characteristic_points.json)"), ""]
+
+    # Safe-VTOL weight.
+    md += ["## Safe-VTOL weight", ""]
+    if options.safe_weight and vehicle is not None:
+        from pipeline.safe_vtol import search
+
+        cases = sorted({(str(c), float(o), int(n)) for i in infos if i.kind == "diagram"
+                        for c in i.ds["case"].values for o in i.ds["omega_min"].values for n in i.ds["nodes"].values})
+        records = []
+        lo, hi = options.safe_weight_range_lb
+        for case, omega, nodes in cases:
+            rec = search(vehicle, case, omega, nodes, lo, hi, options.safe_weight_tolerance_lb)
+            records.append(rec.to_dict() | {"wall_s": None})
+            md += ["```", rec.text(timing=False), "```", ""]
+        (out / "safe_weight.json").write_text(json.dumps(records, indent=2) + "\n")
+        md += ["JSON: [safe_weight.json](safe_weight.json)", ""]
+    else:
+        md += ["Not asked (`hv report ... --safe-weight`, or `hv safe-weight --case oei`).", ""]
+
+    # Figures.
+    for info in infos:
+        if info.kind == "diagram":
+            f, lines = diagram_products(info, out)
+            files += f
+            figure_lines += lines
+        elif info.kind == "monte_carlo":
+            band = monte_carlo_band(info.ds, (0.05, 0.5, 0.95))
+            heads = [d for d in BASE if d in band.dims]
+            for at in _combos(band, heads):
+                nominal = _nominal_curve(infos, at)
+                tag = _slug({k: at[k] for k in heads if band.sizes[k] > 1})
+                paths = figures.monte_carlo_figure(band, info.ds, at, out / f"{info.name}_band{'_' + tag if tag else ''}",
+                                                   nominal)
+                files += paths
+                figure_lines.append(f"![Monte Carlo band ({info.name})]({paths[0].name}) ([PDF]({paths[1].name}))")
+    md += ["## What was left out and why", "", left_out_markdown([i for i in infos]), ""]
+    md += ["## Figures", ""] + [line + "\n" for line in figure_lines]
+    report = out / "report.md"
+    report.write_text("\n".join(md).rstrip() + "\n")
+    return report
+
+
+def _nominal_curve(infos: Sequence[StoreInfo], at: Mapping) -> tuple[np.ndarray, np.ndarray, str] | None:
+    """The boundary of the same diagram from a plain store, if one of the report's stores has it."""
+    for info in infos:
+        if info.kind != "diagram":
+            continue
+        sel = {}
+        for d in info.bds["boundary_status"].dims:
+            values = [_plain(v) for v in info.bds[d].values]
+            want = at.get(d)
+            match = [v for v in values if (want is None and len(values) == 1) or
+                     (want is not None and (v == want or (isinstance(v, float) and np.isclose(v, float(want)))))]
+            if not match:
+                break
+            sel[d] = match[0]
+        else:
+            one = info.bds.sel(sel)
+            V, h = one["curve_V_kn"].values, one["curve_h_ft"].values
+            keep = np.isfinite(V)
+            if keep.any():
+                return V[keep], h[keep], f"nominal boundary ({info.name})"
+    return None
