@@ -8,6 +8,7 @@ the same files.
 from __future__ import annotations
 
 import json
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -69,9 +70,12 @@ def caption(ds: xr.Dataset, at: Mapping) -> str:
 
 def _caption(fig: Figure, text: str) -> None:
     """The caption line under the axes (room for two lines of it is kept free of the layout)."""
-    fig.text(0.01, 0.005, text, fontsize=6.5, ha="left", va="bottom", wrap=True)
+    # Wrapped here, not by matplotlib (wrap=True re-measures the mathtext word by word: seconds per figure).
+    width = int(fig.get_figwidth() * 24)
+    fig.text(0.01, 0.005, textwrap.fill(text, width, break_on_hyphens=False), fontsize=6.5, ha="left", va="bottom")
     bottom = 0.3 / fig.get_figheight()
-    fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
+    if fig.get_layout_engine() is not None:
+        fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
 
 
 def _codes(var: xr.DataArray) -> dict[str, int]:
@@ -191,8 +195,10 @@ def landing_figures(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, stem_path: Pa
     panels = [("u_ft_s", "u, ft/s"), ("w_ft_s", "w, ft/s"), ("theta_deg", "θ, deg"), ("Omega_bar", r"$\bar{\Omega}$"),
               ("C_T", "C_T"), ("i_n_deg", "nacelle i_n, deg"), ("stick", r"stick $\bar{s}$"), ("power", "power, hp"),
               ("h_ft", "h, ft")]
-    fig = Figure(figsize=(10.0, 8.0), layout="constrained")
-    axes = fig.subplots(3, 3, sharex=True)
+    # Fixed margins: a constrained layout of nine axes costs seconds per figure.
+    fig = Figure(figsize=(10.0, 8.0))
+    axes = fig.subplots(3, 3, sharex=True, gridspec_kw={"left": 0.07, "right": 0.985, "bottom": 0.09, "top": 0.885,
+                                                        "wspace": 0.28, "hspace": 0.12})
     for ax, (name, ylabel) in zip(axes.ravel(), panels):
         for role, d in data.items():
             if name == "power":
@@ -205,10 +211,10 @@ def landing_figures(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, stem_path: Pa
     for ax in axes[-1]:
         ax.set_xlabel("time after failure t, s")
     fig.legend([Line2D([], [], color=styles[r]) for r in data], [label[r] for r in data], fontsize=8,
-               loc="outside upper center", ncols=len(data))
+               loc="upper center", bbox_to_anchor=(0.5, 0.955), ncols=len(data), frameon=False)
     axes[2, 1].legend([Line2D([], [], color="0.3"), Line2D([], [], color="0.3", ls="--")],
                       ["required", "available"], fontsize=7)
-    fig.suptitle("Optimal landings after the failure: states, controls and power")
+    fig.suptitle("Optimal landings after the failure: states, controls and power", y=0.99)
     _caption(fig, cap)
     return paths + save(fig, stem_states)
 

@@ -120,11 +120,13 @@ def synthetic_store(curve: Callable[[Mapping], Curve | None], axes: Mapping[str,
                     h_c_ft: float | Callable[[Mapping], float], *, V_c_kn: float = 0.0,
                     scale_ft_per_kn: float = SCALE_FT_PER_KN, n_node: int = 11, node_size: int | None = None,
                     hover_checks: bool = False, variant: tuple[str, Sequence[str]] | None = None,
-                    name: str = "synthetic", trajectories: Sequence[str] = TRAJECTORY) -> xr.Dataset:
+                    name: str = "synthetic", trajectories: Sequence[str] = TRAJECTORY,
+                    vehicle: Mapping[str, float] | None = None) -> xr.Dataset:
     """A store of every diagram of `axes` (case, weight_lb, omega_min, delay_s, nodes; missing ones get one
     default value) x `variant` (name, labels), every ray verified (or ground). curve(coords) gives each
     diagram's curve (None: no unsafe region, status no_region); h_c_ft a number or a function of coords.
-    hover_checks: store the curve's hover heights as the reference search's interval (h_low_ft, h_high_ft)."""
+    hover_checks: store the curve's hover heights as the reference search's interval (h_low_ft, h_high_ft);
+    vehicle: the nominal parameter values (the store's `vehicle` attribute)."""
     defaults = {"case": ["oei"], "weight_lb": [14000.0], "omega_min": [0.78], "delay_s": [0.0], "nodes": [11]}
     coords = {d: list(axes.get(d, defaults[d])) for d in BASE_DIMS}
     dims = list(BASE_DIMS)
@@ -195,8 +197,9 @@ def synthetic_store(curve: Callable[[Mapping], Curve | None], axes: Mapping[str,
         cs["perturbation_value"] = ("perturbation", np.array(
             [float(lab.split("=")[1]) if "=" in lab else np.nan for lab in labels]))
     spec = {"name": name, "description": f"synthetic store {name}", "axes": {}}
-    return xr.Dataset(data, coords=cs, attrs={"title": f"H-V boundary points: {name}", "spec": json.dumps(spec),
-                                               "runs": "[]", "sweep_hash": "synthetic"})
+    attrs = {"title": f"H-V boundary points: {name}", "spec": json.dumps(spec), "runs": "[]", "sweep_hash": "synthetic",
+             "vehicle": json.dumps(dict(vehicle or {}), sort_keys=True)}
+    return xr.Dataset(data, coords=cs, attrs=attrs)
 
 
 def write_store(ds: xr.Dataset, path: Path, chains_per_chunk: int = 64) -> Path:

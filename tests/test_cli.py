@@ -60,3 +60,8 @@ def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tm
     ds = xr.open_zarr(out / "quick.zarr")
     assert ds.sizes["kappa_deg"] == 9 and int((ds.status == 1).sum()) == 9  # every ray verified
     assert json.loads((out / "sweep_summary.json").read_text())["computed"] == 9
+    # It ends with the H-V figure and the characteristic points (pipeline/hv_report.py run_products).
+    assert (out / "hv_diagram.png").stat().st_size > 20_000 and (out / "hv_diagram.pdf").exists()
+    points = json.loads((out / "characteristic_points.json").read_text())
+    assert points[0]["boundary_status"] == "closed" and points[0]["low_hover_ft"] < points[0]["high_hover_ft"]
+    assert xr.open_zarr(out / "quick.zarr", group="boundary").knee_speed_kn.size == 1

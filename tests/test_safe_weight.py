@@ -1,0 +1,34 @@
+"""The safe-VTOL weight by bisection on weight (hover checks at 11 nodes), through `hv safe-weight --json`.
+
+Kept fast: two weights either side of the OEI vanishing weight (about 12,617 lb at a 25 lb tolerance) with a
+250 lb tolerance, so the search judges exactly those two; AEI with Omega_min 0.6 is unsafe at the lowest weight
+searched (the paper: no VTOL in AEI), which one hover check shows.
+"""
+
+import json
+
+from pipeline.cli import main
+
+
+def run(capsys, *args) -> dict:
+    assert main(["safe-weight", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_oei_safe_weight_is_bracketed_by_hover_checks(capsys):
+    r = run(capsys, "--case", "oei", "--low", "12500", "--high", "12750", "--tolerance", "250")
+    assert r["status"] == "bracketed" and r["omega_min"] == 0.78
+    assert r["bracket_lb"] == [12500.0, 12750.0] and r["weight_lb"] == 12625.0
+    assert r["bracket_lb"][0] <= 12617 <= r["bracket_lb"][1]
+    assert r["weights_tried"] == [12500.0, 12750.0]
+    low, high = r["evidence"]["low"], r["evidence"]["high"]
+    assert low["weight_lb"] == 12500.0 and all(c["safe"] for c in low["checks"]) and len(low["checks"]) == 17
+    assert high["weight_lb"] == 12750.0 and not high["checks"][-1]["safe"]
+    assert low["verdict"].startswith("safe") and high["verdict"].startswith("unsafe")
+
+
+def test_aei_has_no_safe_weight_in_the_range(capsys):
+    r = run(capsys, "--case", "aei", "--omega-min", "0.6", "--low", "11000", "--high", "15000")
+    assert r["status"] == "unsafe_throughout" and r["weight_lb"] is None
+    assert r["bracket_lb"] == [None, 11000.0] and r["weights_tried"] == [11000.0]
+    assert not r["evidence"]["high"]["checks"][-1]["safe"]
