@@ -12,7 +12,7 @@ import pytest
 import xarray as xr
 
 from pipeline.boundary import BoundaryOptions, analyze, boundary_of, characteristic_rows
-from pipeline.boundary_store import analyze_store, boundary_for, open_boundary
+from pipeline.boundary_store import analyze_store, boundary_for, open_boundary, open_store
 from pipeline.membership import covers, inside
 from pipeline.quality import BIT
 from pipeline.synthetic import CODE, bell, ellipse, synthetic_store, truth, write_store
@@ -169,3 +169,23 @@ def test_boundary_group_round_trip_and_query(tmp_path):
         inside(path, 14500, 10, 100)
     with pytest.raises(ValueError, match="no such store"):
         open_boundary(tmp_path / "missing.zarr")
+
+
+def test_analysis_reads_no_trajectories(tmp_path):
+    """Every chunk of the trajectory variables is replaced by garbage: the analysis still runs (it never reads
+    them), while reading one of them fails."""
+    path = write_store(synthetic_store(lambda at: ellipse(30.0, 100.0, 80.0), {}, KAPPA, 90.0), tmp_path / "s.zarr")
+    from pipeline.synthetic import TRAJECTORY
+
+    broken = 0
+    for name in TRAJECTORY:
+        for chunk in (path / name / "c").rglob("*"):
+            if chunk.is_file():
+                chunk.write_bytes(b"not a chunk")
+                broken += 1
+    assert broken >= len(TRAJECTORY)
+    ds = open_store(path)
+    r = characteristic_rows(analyze(ds))[0]
+    close(r["knee_speed_kn"], 30.0, 0.005)
+    with pytest.raises(Exception):  # noqa: B017 - whatever zarr's codec raises on garbage
+        ds["h_ft"].load()
