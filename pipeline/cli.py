@@ -109,6 +109,12 @@ def cmd_tables(args) -> int:
         out["table2"] = table2(vehicle)
     if args.which in ("3", "all"):
         out["table3"] = table3(vehicle)
+    if args.csv:
+        from pipeline.paper_tables import solved_rows, write_csv
+
+        for k, rows in out.items():
+            print(write_csv(solved_rows(rows, "nodes" if k == "table2" else "delay_s"), Path(args.csv) / f"{k}.csv"),
+                  file=sys.stderr)
     if args.json:
         print(json.dumps({k: [dataclasses.asdict(r) for r in v] for k, v in out.items()}, indent=2))
         return 0
@@ -326,6 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--which", default="all", choices=["2", "3", "all"])
     p.add_argument("--json", action="store_true")
+    p.add_argument("--csv", metavar="DIR", help="also write table2.csv / table3.csv (paper beside ours) into DIR")
     p.set_defaults(func=cmd_tables)
 
     p = sub.add_parser("sweep", help="run a sweep spec (configs/sweeps/*.yaml) into a resumable Zarr store")

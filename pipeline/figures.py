@@ -239,8 +239,9 @@ def tornado_figure(rows: Sequence, ds: xr.Dataset, stem: Path) -> list[Path]:
                     ax.text(0, y, "left out", fontsize=7, ha="center", va="center", color="tab:red")
                     continue
                 ax.barh(y, d, height=0.6, color="tab:red" if up else "tab:blue", alpha=0.75)
-                ax.text(d, y, f" {r.value:g}" if r.value is not None else "", fontsize=7, va="center",
-                        ha="left" if d >= 0 else "right")
+                # The value used, inside the bar's end (outside, it would run into the tick labels).
+                ax.text(d, y, f" {r.value:g} " if r.value is not None else "", fontsize=7, va="center",
+                        ha="right" if d >= 0 else "left", color="white", fontweight="bold")
         ax.axvline(0, color="k", lw=0.8)
         ax.set_xlabel(f"{title} from the nominal point, {unit}")
         ax.grid(axis="x", alpha=0.3)
@@ -249,8 +250,8 @@ def tornado_figure(rows: Sequence, ds: xr.Dataset, stem: Path) -> list[Path]:
         nom = next((r.nominal_value for r in pert if r.parameter == p), None)
         names.append(f"{p} (nominal {nom:g})" if nom is not None else p)
     axes[0].set_yticks(range(len(params)), names, fontsize=8)
-    axes[1].legend([Line2D([], [], color="tab:red", lw=6, alpha=0.75), Line2D([], [], color="tab:blue", lw=6, alpha=0.75)],
-                   ["value above nominal", "value below nominal"], fontsize=7, loc="lower right")
+    axes[0].legend([Line2D([], [], color="tab:red", lw=6, alpha=0.75), Line2D([], [], color="tab:blue", lw=6, alpha=0.75)],
+                   ["value above nominal", "value below nominal"], fontsize=7, loc="best", framealpha=0.9)
     head = "Table 4: effects of model parameter uncertainty"
     if nominal is not None and nominal.h0_ft is not None:
         head += f" (nominal h₀ = {nominal.h0_ft:.1f} ft, V₀ = {nominal.V0_kn:.2f} kn, κ = {nominal.kappa_deg:g}°)"

@@ -140,6 +140,13 @@ def table3(stores: Sequence[tuple[str, xr.Dataset]], vehicle=None) -> list[dict]
     return rows
 
 
+def solved_rows(solved, key: str) -> list[dict]:
+    """Rows of pipeline.tables (a solve of Table 2 or 3) in this module's row format."""
+    return [_row(key, r.key, {"h0_ft": r.h0_ft, "V0_kn": r.V0_kn, "status": r.status, "used": r.status == "verified",
+                              "source": "solved (hv tables)"}, {"h0_ft": r.paper_h0_ft, "V0_kn": r.paper_V0_kn})
+            for r in solved]
+
+
 def _fill(rows: list[dict], solved, key: str) -> list[dict]:
     by_key = {float(r.key): r for r in solved}
     out = []

@@ -159,3 +159,25 @@ def test_bad_input_is_one_line_exit_2(synthetic, tmp_path, capsys, args, expecte
     assert main([a.format(**fill) for a in args]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("hv: error: ") and expected in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_table4_and_monte_carlo_from_small_real_stores(store, tmp_path_factory, tmp_path):
+    """Real perturbation and Monte Carlo stores (tests/specs/table4_small.yaml, monte_carlo_small.yaml): Table 4
+    rows beside the nominal, the tornado, the band with the nominal curve of the diagram store."""
+    from pipeline.engine import connect
+    from pipeline.sweep import run_sweep
+
+    tmp = tmp_path_factory.mktemp("variants")
+    paths = {name: tmp / f"{name}.zarr" for name in ("table4_small", "monte_carlo_small")}
+    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
+        for name, path in paths.items():
+            run_sweep(SPEC.parent / f"{name}.yaml", path, client, progress=False)
+    out = tmp_path / "report"
+    assert main(["report", str(store), *(str(p) for p in paths.values()), "--out", str(out), "--no-write"]) == 0
+    md = (out / "report.md").read_text()
+    assert "From table4_small" in md and "| K_ind=1.2 | 1.15 | 1.2 |" in md
+    rows = list((out / "table4_table4_small.csv").read_text().splitlines())
+    assert len(rows) == 1 + 5 and all(",True" in r for r in rows[1:])  # every perturbed point kept
+    for png in ("table4_small_tornado.png", "monte_carlo_small_band.png"):
+        assert f"({png})" in md and not_blank(out / png)
