@@ -6,7 +6,6 @@ import json
 import warnings
 from pathlib import Path
 
-import numpy as np
 import xarray as xr
 
 from pipeline.boundary import DEFAULT_OPTIONS, RAY, AnalysisError, BoundaryOptions, analyze
@@ -87,10 +86,13 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
     open_store(p)
     out = bds
     enc = {name: {"fill_value": None} for name in out.data_vars if out[name].dtype.kind == "f"}
-    with StoreLock(p), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        out.to_zarr(p, group=GROUP, mode="w", zarr_format=3, consolidated=True, encoding=enc)
-        zarr.consolidate_metadata(p)
+    try:
+        with StoreLock(p), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.to_zarr(p, group=GROUP, mode="w", zarr_format=3, consolidated=True, encoding=enc)
+            zarr.consolidate_metadata(p)
+    except OSError as exc:
+        raise AnalysisError(f"{path}: cannot write its '{GROUP}' group ({exc.strerror or exc}); use --no-write") from None
     return p / GROUP
 
 
@@ -101,7 +103,3 @@ def analyze_store(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS, 
         write_boundary(path, bds)
     return bds
 
-
-def finite(values) -> list[float]:
-    a = np.asarray(values, float)
-    return [float(v) for v in a[np.isfinite(a)]]

@@ -330,7 +330,7 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
                                                    nominal)
                 files += paths
                 figure_lines.append(f"![Monte Carlo band ({info.name})]({paths[0].name}) ([PDF]({paths[1].name}))")
-    md += ["## What was left out and why", "", left_out_markdown([i for i in infos]), ""]
+    md += ["## What was left out and why", "", left_out_markdown(infos), ""]
     md += ["## Figures", ""] + [line + "\n" for line in figure_lines]
     report = out / "report.md"
     report.write_text("\n".join(md).rstrip() + "\n")
