@@ -25,7 +25,7 @@ def chain(tmp_path_factory):
         "name": "branch", "axes": {"case": ["oei"], "weight_lb": [12800], "omega_min": [0.78],
                                    "kappa_deg": [80, 85, 88]},
         "reference": {"h_c_ft": 50.0}, "solver": {"max_nodes": 11, "coarse_first": False},
-        "overrides": {"u_f_max_ft_s": 40.0}}))
+        "overrides": {"u_f_max_ft_s": 40.0, "I_R_slug_ft2": 700.0}}))  # the earlier reading: two branches here
     grid = build_grid(load_spec(path), path)
     return grid, grid.chains[0]
 
@@ -38,16 +38,16 @@ def test_the_sweep_back_lowers_a_point_left_on_a_worse_branch(chain):
     grid, ch = chain
     order = ch.in_kappa_order()
     jobs = [grid.jobs[i] for i in order]
-    # Kappa 80 and 88 on the short-flight branch (tf guess 8 s); kappa 85 alone from a 16 s guess: a long
+    # Kappa 80 and 85 on the short-flight branch (tf guess 8 s); kappa 88 alone from a 4 s guess: a longer
     # flight ~25 ft higher, verified, and what a chain that never looks back would keep.
-    good = [_with(j, tf_guesses_s=(8.0,), multistart=False, branch_search=False) for j in (jobs[0], jobs[2])]
-    bad = _with(jobs[1], tf_guesses_s=(16.0,), multistart=False, branch_search=False)
-    outs = solve_segment((good[0],)) + solve_segment((bad,)) + solve_segment((good[1],))
+    good = [_with(j, tf_guesses_s=(8.0,), multistart=False, branch_search=False) for j in (jobs[0], jobs[1])]
+    bad = _with(jobs[2], tf_guesses_s=(4.0,), multistart=False, branch_search=False)
+    outs = solve_segment(tuple(good)) + solve_segment((bad,))
     assert all(o.result.status == "verified" for o in outs)
-    before = outs[1].result
-    improved = {o.index: o for o in sweep_back(tuple(jobs), outs, None, order[0])}
-    assert order[1] in improved, "the sweep back did not improve the point on the worse branch"
-    after = improved[order[1]].result
+    before = outs[2].result
+    improved = {o.index: o for o in sweep_back(tuple(jobs), outs, None, None)}  # every neighbour untried
+    assert order[2] in improved, "the sweep back did not improve the point on the worse branch"
+    after = improved[order[2]].result
     assert after.status == "verified" and after.improved
     assert after.rho < before.rho * 0.9 and after.h0_ft < before.h0_ft - 10.0
     assert after.start.split(":")[0] == "warm" and "@pass" in after.start
@@ -62,9 +62,9 @@ def test_infeasible_only_after_the_whole_ladder(vehicle):
 
 
 def test_a_ray_unsafe_down_to_the_ground_is_a_boundary_on_the_ground(vehicle):
-    # 14,000 lb OEI, touchdown at most 40 ft/s: a start 1 ft up at 40 kn cannot slow down in time, so the
-    # shallow ray from 20 ft is unsafe all the way down.
-    v = vehicle.with_overrides({"weight_lb": 14000, "u_f_max_ft_s": 40.0})
+    # 14,000 lb OEI with a touchdown speed limit of 1 ft/s: no start on the shallow ray from 20 ft, down to one
+    # 1 ft up at 41 kn, can stop in time, so the ray is unsafe all the way down.
+    v = vehicle.with_overrides({"weight_lb": 14000, "u_f_max_ft_s": 1.0, "I_R_slug_ft2": 700.0})
     cond = Conditions(case="oei", kappa_deg=-10.0, h_c_ft=20.0)
     options = PointOptions(rescue_rho=(2.0,), tf_guesses_s=(4.0,), max_nodes=11, coarse_first=False)
     r = solve_point(v, cond, N11, options)

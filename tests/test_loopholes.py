@@ -14,8 +14,13 @@ N11 = Structure(nodes=11)
 ONE_COLD = PointOptions(tf_guesses_s=(4.0,), multistart=False, max_nodes=11, coarse_first=False)
 
 
+# The loopholes were found (and are shown open here) with the earlier nominal reading of the calibration,
+# u_max = 40 ft/s and I_R = 700 slug ft^2 (configs/xv15_umax40.yaml).
+EARLIER = {"u_f_max_ft_s": 40.0, "I_R_slug_ft2": 700.0}
+
+
 def _solve(vehicle, over, cond):
-    return solve_point(vehicle.with_overrides(over), cond, N11, ONE_COLD)
+    return solve_point(vehicle.with_overrides(EARLIER | over), cond, N11, ONE_COLD)
 
 
 def test_backward_landing_is_refused(vehicle):

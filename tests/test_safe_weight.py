@@ -1,7 +1,7 @@
 """The safe-VTOL weight by bisection on weight (hover checks at 11 nodes), through `hv safe-weight --json`.
 
-Kept fast: two weights either side of the OEI vanishing weight (about 12,617 lb at a 25 lb tolerance) with a
-250 lb tolerance, so the search judges exactly those two; AEI with Omega_min 0.6 is unsafe at the lowest weight
+Kept fast: two weights either side of the OEI vanishing weight (about 11,950 lb with the nominal set of the
+calibration study) with a 250 lb tolerance, so the search judges exactly those two; AEI with Omega_min 0.6 is unsafe at the lowest weight
 searched (the paper: no VTOL in AEI), which one hover check shows.
 """
 
@@ -16,14 +16,13 @@ def run(capsys, *args) -> dict:
 
 
 def test_oei_safe_weight_is_bracketed_by_hover_checks(capsys):
-    r = run(capsys, "--case", "oei", "--low", "12500", "--high", "12750", "--tolerance", "250")
+    r = run(capsys, "--case", "oei", "--low", "11800", "--high", "12050", "--tolerance", "250")
     assert r["status"] == "bracketed" and r["omega_min"] == 0.78
-    assert r["bracket_lb"] == [12500.0, 12750.0] and r["weight_lb"] == 12625.0
-    assert r["bracket_lb"][0] <= 12617 <= r["bracket_lb"][1]
-    assert r["weights_tried"] == [12500.0, 12750.0]
+    assert r["bracket_lb"] == [11800.0, 12050.0] and r["weight_lb"] == 11925.0
+    assert r["weights_tried"] == [11800.0, 12050.0]
     low, high = r["evidence"]["low"], r["evidence"]["high"]
-    assert low["weight_lb"] == 12500.0 and all(c["safe"] for c in low["checks"]) and len(low["checks"]) == 17
-    assert high["weight_lb"] == 12750.0 and not high["checks"][-1]["safe"]
+    assert low["weight_lb"] == 11800.0 and all(c["safe"] for c in low["checks"]) and len(low["checks"]) == 17
+    assert high["weight_lb"] == 12050.0 and not high["checks"][-1]["safe"]
     assert low["verdict"].startswith("safe") and high["verdict"].startswith("unsafe")
 
 

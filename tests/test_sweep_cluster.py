@@ -16,7 +16,7 @@ from pipeline.grid import build_grid
 from pipeline.spec import SpecError, load_spec
 from pipeline.store import CODE, FLAGS
 from pipeline.sweep import plan_sweep, run_sweep
-from pipeline.tasks import solve_task
+from pipeline.tasks import solve_task, sweep_back
 
 # One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb).
 SPEC = {
@@ -97,6 +97,10 @@ def test_store_matches_serial_solves_point_for_point(sweep):
         for idx in branch:
             outputs[idx] = solve_task(grid.jobs[idx], outputs[prev])
             prev = idx
+    # Then the chain swept back to its fixed point, as the sweep does once all its points have arrived.
+    order = chain.in_kappa_order()
+    for out in sweep_back(tuple(grid.jobs[i] for i in order), list(outputs.values()), None, chain.start):
+        outputs[out.index] = out
     for idx, out in outputs.items():
         assert CODE[out.result.status] == ds.status.values[idx]
         for name in ("h0_ft", "V0_kn", "rho", "tf_s"):
