@@ -13,16 +13,23 @@ from pipeline.boundary import DEFAULT_OPTIONS, RAY, AnalysisError, BoundaryOptio
 GROUP = "boundary"
 
 
+def _open(p: Path, group: str | None = None) -> xr.Dataset:
+    """A store (or one of its groups), lazily and quietly; AnalysisError if the path does not exist."""
+    if not p.exists():
+        raise AnalysisError(f"{p}: no such store")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return xr.open_zarr(p, group=group, chunks=None)
+
+
 def open_store(path: str | Path) -> xr.Dataset:
     """The sweep store at `path`, lazily (chunks=None: nothing is read until a variable is used, and then only
     that variable's chunks; no Dask graph)."""
     p = Path(path)
-    if not p.exists():
-        raise AnalysisError(f"{path}: no such store")
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            ds = xr.open_zarr(p, chunks=None)
+        ds = _open(p)
+    except AnalysisError:
+        raise
     except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
         raise AnalysisError(f"{path}: not a Zarr sweep store ({type(exc).__name__})") from None
     if "status" not in ds or RAY not in ds["status"].dims:
@@ -34,13 +41,10 @@ def open_store(path: str | Path) -> xr.Dataset:
 
 def open_boundary(path: str | Path) -> xr.Dataset:
     """The store's `boundary` group as written by write_boundary (AnalysisError naming the store if it has none)."""
-    p = Path(path)
-    if not p.exists():
-        raise AnalysisError(f"{path}: no such store")
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return xr.open_zarr(p, group=GROUP, chunks=None)
+        return _open(Path(path), GROUP)
+    except AnalysisError:
+        raise
     except Exception:  # noqa: BLE001 - a missing group reads as several exception types
         raise AnalysisError(f"{path}: has no '{GROUP}' group (run: hv boundary {path})") from None
 
