@@ -267,6 +267,34 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    """Every paper spec (configs/reproduce.yaml) swept into --out/stores, reusing what they hold, then the report."""
+    from model.params import load_vehicle
+    from pipeline.engine import connect
+    from pipeline.reproduce import DEFAULT_PLAN, load_plan, plan_all, reproduce
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers: at least 1")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a directory")
+    dashboard = _dashboard(args.dashboard_address)
+    plan_path = Path(args.plan) if args.plan else DEFAULT_PLAN
+    plan = load_plan(plan_path)
+    plan_all(plan, plan_path, out)  # every spec and store checked before the cluster starts
+    vehicle = load_vehicle()
+    try:
+        with connect(args.scheduler, args.workers, dashboard) as client:
+            print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+            result = reproduce(plan, out, client, vehicle, plan_path, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"hv: interrupted; the points already written stay in {out / 'stores'}: run again to resume",
+              file=sys.stderr)
+        return 130
+    print(json.dumps(result.to_dict(), indent=2, default=float) if args.json else result.text())
+    return 1 if result.crashed else 0
+
+
 def _dashboard(text: str | None) -> str:
     from pipeline.engine import DEFAULT_DASHBOARD, dashboard_address
 
@@ -434,6 +462,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="solve the rows of Tables 2-3 that no store holds (slow)")
     p.add_argument("--no-write", action="store_true", help="do not write the stores' 'boundary' groups")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("reproduce", help="the paper reproduced: every paper spec swept (reusing the stores), "
+                                         "the safe-VTOL searches, then the whole report")
+    p.add_argument("--out", required=True, help="directory: stores/ (one Zarr store per spec) and the report")
+    p.add_argument("--plan", help="what to reproduce (default configs/reproduce.yaml)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded cluster)")
+    p.add_argument("--workers", type=int, help="workers of the embedded cluster (default: one per core)")
+    _dashboard_option(p)
+    p.add_argument("--no-progress", action="store_true", help="no progress line per sweep")
+    p.add_argument("--json", action="store_true", help="print what was done as JSON")
+    p.set_defaults(func=cmd_reproduce)
     return parser
 
 

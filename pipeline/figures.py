@@ -18,7 +18,7 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from pipeline.boundary import RAY, AnalysisError, boundary_of, flag_name
+from pipeline.boundary import RAY, AnalysisError, Boundary, boundary_of, flag_name
 from pipeline.quality import BIT
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
@@ -301,3 +301,27 @@ def monte_carlo_figure(band: xr.Dataset, ds: xr.Dataset, at: Mapping, stem: Path
 def diagram_status_text(bds: xr.Dataset, sel: Mapping) -> str:
     one = bds.sel(dict(sel))
     return flag_name(one["boundary_status"], int(one["boundary_status"]))
+
+
+def study_figure(curves: Sequence[tuple[str, Boundary]], title: str, caption_text: str, stem: Path) -> list[Path]:
+    """One study of the paper's Section VIII: the boundaries of the same diagram under each setting on one axes
+    (label, Boundary), each with its knee; a diagram that did not close is named so in the legend."""
+    fig = Figure(figsize=(7.5, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    colors = colormaps["plasma"](np.linspace(0.0, 0.8, max(len(curves), 2)))
+    styles = ("-", "--", "-.", ":")
+    for i, ((label, b), color) in enumerate(zip(curves, colors)):
+        text = label + ("" if b.status == "closed" else f" ({b.status.replace('_', ' ')})")
+        ax.plot(b.V_kn, b.h_ft, styles[i % len(styles)], color=color, lw=1.6, label=text)
+        if np.isfinite(b.knee_speed_kn):
+            ax.plot([b.knee_speed_kn], [b.knee_height_ft], "*", color=color, ms=11, mec="k", mew=0.5)
+    ax.plot([], [], ls="none", marker="*", color="0.5", mec="k", ms=10, label="knee (largest speed)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_xlabel("speed at engine failure V₀, kn")
+    ax.set_ylabel("height at engine failure h₀, ft")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.set_title(title)
+    _caption(fig, caption_text)
+    return save(fig, stem)

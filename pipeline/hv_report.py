@@ -18,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from pipeline import figures, paper_tables
-from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, characteristic_rows
+from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.boundary_store import open_store, write_boundary
 from pipeline.paper_tables import markdown
 from pipeline.sensitivity import monte_carlo_band, perturbation_table
@@ -26,6 +26,24 @@ from pipeline.sensitivity import monte_carlo_band, perturbation_table
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
 LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
 BASE = ("case", "weight_lb", "omega_min", "delay_s", "nodes")
+
+
+@dataclass(frozen=True)
+class StudyCurve:
+    """One curve of a study figure: the diagram of store `store` (a report store's name) picked by `at`."""
+
+    label: str
+    store: str
+    at: Mapping[str, float | str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A Section VIII study: the same diagram under several settings, drawn on one axes beside the paper's claim."""
+
+    title: str
+    curves: Sequence[StudyCurve]
+    paper: str = ""
 
 
 @dataclass
@@ -39,6 +57,9 @@ class ReportOptions:
     safe_weight_tolerance_lb: float = 25.0
     write_back: bool = True
     boundary: BoundaryOptions = field(default_factory=BoundaryOptions)
+    # Records computed elsewhere (hv reproduce runs the searches on the cluster): used instead of searching.
+    safe_weight_records: Sequence[Mapping] | None = None
+    studies: Mapping[str, StudySpec] = field(default_factory=dict)
 
 
 @dataclass
@@ -298,7 +319,15 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
 
     # Safe-VTOL weight.
     md += ["## Safe-VTOL weight", ""]
-    if options.safe_weight and vehicle is not None:
+    if options.safe_weight_records is not None:
+        from pipeline.safe_vtol import SafeWeightRecord
+
+        records = [dict(r) for r in options.safe_weight_records]
+        for r in records:
+            md += ["```", SafeWeightRecord(**r).text(timing=False), "```", ""]
+        (out / "safe_weight.json").write_text(json.dumps([r | {"wall_s": None} for r in records], indent=2) + "\n")
+        md += ["JSON: [safe_weight.json](safe_weight.json)", ""]
+    elif options.safe_weight and vehicle is not None:
         from pipeline.safe_vtol import search
 
         cases = sorted({(str(c), float(o), int(n)) for i in infos if i.kind == "diagram"
@@ -330,6 +359,10 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
                                                    nominal)
                 files += paths
                 figure_lines.append(f"![Monte Carlo band ({info.name})]({paths[0].name}) ([PDF]({paths[1].name}))")
+    if options.studies:
+        study_md, study_files = study_products(options.studies, infos, out)
+        md += study_md
+        files += study_files
     md += ["## What was left out and why", "", left_out_markdown(infos), ""]
     md += ["## Figures", ""] + [line + "\n" for line in figure_lines]
     report = out / "report.md"
@@ -337,24 +370,77 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     return report
 
 
+def _match(bds: xr.Dataset, at: Mapping) -> dict | None:
+    """The selection of one diagram of `bds` by `at` (floats matched to within rounding; a dimension `at` does not
+    name must have one value); None when `at` names a value the store does not hold or leaves a choice open."""
+    sel = {}
+    for d in bds["boundary_status"].dims:
+        values = [_plain(v) for v in bds[d].values]
+        want = at.get(d)
+        match = [v for v in values if (want is None and len(values) == 1) or
+                 (want is not None and (v == want or (isinstance(v, float) and not isinstance(want, str)
+                                                      and np.isclose(v, float(want)))))]
+        if len(match) != 1:
+            return None
+        sel[d] = match[0]
+    return sel
+
+
 def _nominal_curve(infos: Sequence[StoreInfo], at: Mapping) -> tuple[np.ndarray, np.ndarray, str] | None:
     """The boundary of the same diagram from a plain store, if one of the report's stores has it."""
     for info in infos:
         if info.kind != "diagram":
             continue
-        sel = {}
-        for d in info.bds["boundary_status"].dims:
-            values = [_plain(v) for v in info.bds[d].values]
-            want = at.get(d)
-            match = [v for v in values if (want is None and len(values) == 1) or
-                     (want is not None and (v == want or (isinstance(v, float) and np.isclose(v, float(want)))))]
-            if not match:
-                break
-            sel[d] = match[0]
-        else:
-            one = info.bds.sel(sel)
-            V, h = one["curve_V_kn"].values, one["curve_h_ft"].values
-            keep = np.isfinite(V)
-            if keep.any():
-                return V[keep], h[keep], f"nominal boundary ({info.name})"
+        sel = _match(info.bds, at)
+        if sel is None:
+            continue
+        one = info.bds.sel(sel)
+        V, h = one["curve_V_kn"].values, one["curve_h_ft"].values
+        keep = np.isfinite(V)
+        if keep.any():
+            return V[keep], h[keep], f"nominal boundary ({info.name})"
     return None
+
+
+STUDY_COLUMNS = [("label", "setting", ""), ("store", "store", ""), ("boundary_status", "boundary", ""),
+                 ("knee_speed_kn", "knee V₀ kn", ".2f"), ("knee_height_ft", "knee h₀ ft", ".1f"),
+                 ("high_hover_ft", "high hover ft", ".1f"), ("low_hover_ft", "low hover ft", ".1f"),
+                 ("area_ft_kn", "area ft·kn", ",.0f")]
+
+
+def study_products(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo], out: Path) -> tuple[list[str], list[Path]]:
+    """The Section VIII studies: per study a figure of its diagrams on one axes, a table of their characteristic
+    points (CSV too) and the paper's claim beside them. A curve whose store or diagram is missing is listed as
+    such, not drawn."""
+    by_name = {i.name: i for i in infos}
+    md = ["## Section VIII studies", "",
+          "Each study draws one diagram under several settings; the paper's statement is quoted under its title.", ""]
+    files: list[Path] = []
+    for name, study in studies.items():
+        md += [f"### {study.title}", ""]
+        if study.paper:
+            md += [f"> Paper: “{study.paper}”", ""]
+        curves, rows, missing = [], [], []
+        for c in study.curves:
+            info = by_name.get(c.store)
+            sel = _match(info.bds, c.at) if info is not None and info.kind == "diagram" else None
+            if sel is None:
+                missing.append(f"{c.label} ({c.store}" + (f", {dict(c.at)}" if c.at else "") + ")")
+                continue
+            b = boundary_of(info.bds, **sel)
+            curves.append((c.label, b))
+            rows.append({"label": c.label, "store": c.store, "boundary_status": b.status.replace("_", " "),
+                         "knee_speed_kn": b.knee_speed_kn, "knee_height_ft": b.knee_height_ft,
+                         "high_hover_ft": b.high_hover_ft, "low_hover_ft": b.low_hover_ft,
+                         "area_ft_kn": b.area_ft_kn})
+        if rows:
+            paper_tables.write_csv(rows, out / f"study_{name}.csv")
+            md += [markdown(rows, STUDY_COLUMNS), "", f"CSV: [study_{name}.csv](study_{name}.csv)", ""]
+            text = "; ".join(f"{c.label}: {figures.spec_label(by_name[c.store].ds)}" for c in study.curves
+                             if c.store in by_name and c.label in {r['label'] for r in rows})
+            paths = figures.study_figure(curves, study.title, text, out / f"study_{name}")
+            files += paths
+            md += [f"![{study.title}]({paths[0].name}) ([PDF]({paths[1].name}))", ""]
+        if missing:
+            md += ["Not in the stores: " + "; ".join(missing) + ".", ""]
+    return md, files

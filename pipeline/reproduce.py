@@ -1,0 +1,214 @@
+"""The `hv reproduce` job: every paper spec swept on one cluster (reusing what its store holds), the safe-VTOL
+searches run beside them, then one report over all the stores (configs/reproduce.yaml says what)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import yaml
+from distributed import Client
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from model.paths import CONFIG_DIR
+from model.version import code_fingerprint
+from pipeline.hv_report import ReportOptions, StudyCurve, StudySpec, build_report
+from pipeline.spec import SpecError
+from pipeline.sweep import plan_sweep, run_sweep
+
+DEFAULT_PLAN = CONFIG_DIR / "reproduce.yaml"
+SAFE_WEIGHT_CACHE = "safe_weight.json"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Curve(_Strict):
+    label: str = Field(min_length=1)
+    store: str = Field(min_length=1)
+    at: dict[str, float | str] = Field(default_factory=dict)
+
+
+class Study(_Strict):
+    title: str = Field(min_length=1)
+    paper: str = ""
+    curves: list[Curve] = Field(min_length=1)
+
+
+class SafeWeightCase(_Strict):
+    case: str = Field(pattern="^(oei|aei)$")
+    omega_min: float = Field(gt=0.0, lt=1.0)
+    nodes: int = Field(default=11, ge=3, le=41)
+
+
+class SafeWeightPlan(_Strict):
+    range_lb: tuple[float, float] = (11000.0, 15000.0)
+    tolerance_lb: float = Field(default=25.0, gt=0.0)
+    cases: list[SafeWeightCase] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _range(self):
+        lo, hi = self.range_lb
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi <= 1.0e5):
+            raise ValueError("range_lb: expected [low, high] with 0 < low < high <= 100000")
+        return self
+
+
+class Plan(_Strict):
+    """What to reproduce: spec names of the specs folder, the Section VIII studies drawn from their stores, the
+    safe-VTOL searches."""
+
+    specs: list[str] = Field(min_length=1)
+    spec_dir: str = "sweeps"  # where the spec files NAME.yaml are, relative to the plan file
+    studies: dict[str, Study] = Field(default_factory=dict)
+    safe_weight: SafeWeightPlan = SafeWeightPlan()
+
+    @model_validator(mode="after")
+    def _stores_named(self):
+        if len(set(self.specs)) != len(self.specs):
+            raise ValueError("specs: a spec is named twice")
+        for name, study in self.studies.items():
+            for curve in study.curves:
+                if curve.store not in self.specs:
+                    raise ValueError(f"studies.{name}: store '{curve.store}' is not one of specs")
+        return self
+
+
+def load_plan(path: Path | str = DEFAULT_PLAN) -> Plan:
+    """The reproduce plan, validated; a bad file raises SpecError naming the file and the key."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise SpecError(f"{path}: file not found") from None
+    except (IsADirectoryError, UnicodeDecodeError):
+        raise SpecError(f"{path}: not a reproduce plan (expected a YAML file)") from None
+    except yaml.YAMLError as exc:
+        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(raw, dict):
+        raise SpecError(f"{path}: expected a mapping with 'specs'")
+    try:
+        return Plan.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err["loc"]) or "plan"
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
+        raise SpecError(f"{path}: {where}: {msg}") from None
+
+
+def spec_paths(plan: Plan, plan_path: Path) -> dict[str, Path]:
+    """name -> spec file in the plan's spec_dir; a missing one raises SpecError naming it."""
+    spec_dir = (Path(plan_path).parent / plan.spec_dir).resolve()
+    paths = {name: spec_dir / f"{name}.yaml" for name in plan.specs}
+    for name, path in paths.items():
+        if not path.is_file():
+            raise SpecError(f"specs: {name}: no spec file {path}")
+    return paths
+
+
+@dataclass
+class Reproduction:
+    """What a reproduce run did: per spec its sweep summary, the safe-VTOL records (and which were reused)."""
+
+    out: str
+    report: str
+    sweeps: dict[str, dict] = field(default_factory=dict)
+    safe_weight: list[dict] = field(default_factory=list)
+    safe_weight_reused: int = 0
+    wall_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def crashed(self) -> int:
+        return sum(s["counts"].get("crashed", 0) for s in self.sweeps.values())
+
+    def text(self) -> str:
+        lines = [f"{'spec':24s} {'points':>6s} {'solved':>6s} {'reused':>6s} {'wall s':>7s}  statuses"]
+        for name, s in self.sweeps.items():
+            counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items() if v)
+            lines.append(f"{name:24s} {s['points']:6d} {s['computed']:6d} {s['reused']:6d} {s['wall_s']:7.1f}  {counts}")
+        solved = len(self.safe_weight) - self.safe_weight_reused
+        lines.append(f"safe-VTOL searches: {len(self.safe_weight)} ({solved} run, {self.safe_weight_reused} reused)")
+        lines.append(f"report: {self.report}; total wall {self.wall_s:.1f} s")
+        return "\n".join(lines)
+
+
+def plan_all(plan: Plan, plan_path: Path | str, out: Path | str):
+    """Every spec validated against its store under out/stores (name -> Grid); touches nothing, so a bad spec
+    or an incompatible store stops the job before any cluster starts or anything is written."""
+    stores = Path(out) / "stores"
+    return {name: plan_sweep(path, stores / f"{name}.zarr") for name, path in spec_paths(plan, Path(plan_path)).items()}
+
+
+def _safe_weight_key(vehicle, case: SafeWeightCase, plan: SafeWeightPlan) -> str:
+    # What decides a search's answer: the vehicle's values, the model code, the case and the search settings.
+    payload = {"vehicle": dict(sorted(vehicle.values.items())), "code": code_fingerprint(),
+               "case": case.model_dump(), "range_lb": list(plan.range_lb), "tolerance_lb": plan.tolerance_lb}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=float).encode()).hexdigest()
+
+
+def _read_cache(path: Path) -> dict[str, dict]:
+    """key -> record of earlier searches (JSON only; an unreadable file is ignored and rewritten)."""
+    try:
+        data = json.loads(path.read_text())
+        return {str(e["key"]): dict(e["record"]) for e in data if isinstance(e, dict)}
+    except (OSError, ValueError, TypeError, KeyError):
+        return {}
+
+
+def _write_cache(path: Path, entries: dict[str, dict]) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps([{"key": k, "record": r} for k, r in entries.items()], indent=2) + "\n")
+    tmp.replace(path)  # atomic: a crash leaves the old cache or the new one, never half of it
+
+
+def _safe_weight_task(vehicle, case: str, omega_min: float, nodes: int, low: float, high: float,
+                      tolerance: float) -> dict:
+    from pipeline.safe_vtol import search
+
+    return search(vehicle, case, omega_min, nodes, low, high, tolerance).to_dict()
+
+
+def reproduce(plan: Plan, out: Path | str, client: Client, vehicle, plan_path: Path | str = DEFAULT_PLAN,
+              progress: bool = True, stream=None) -> Reproduction:
+    """Sweep every spec of the plan into out/stores/NAME.zarr and write out/report.md. Every spec and store is
+    checked before anything runs; the safe-VTOL searches run on the cluster beside the sweeps and are kept in
+    out/stores/safe_weight.json, keyed by what decides them, so a warm rerun repeats none."""
+    start = time.perf_counter()
+    out = Path(out)
+    stores = out / "stores"
+    paths = spec_paths(plan, Path(plan_path))
+    grids = plan_all(plan, plan_path, out)
+    stores.mkdir(parents=True, exist_ok=True)
+
+    cache_path = stores / SAFE_WEIGHT_CACHE
+    cache = _read_cache(cache_path)
+    sw = plan.safe_weight
+    keys = [_safe_weight_key(vehicle, c, sw) for c in sw.cases]
+    futures = {k: client.submit(_safe_weight_task, vehicle, c.case, c.omega_min, c.nodes, *sw.range_lb,
+                                sw.tolerance_lb, pure=False, key=f"hv-safe-weight-{k[:16]}")
+               for k, c in zip(keys, sw.cases) if k not in cache}
+    result = Reproduction(str(out), str(out / "report.md"), safe_weight_reused=len(keys) - len(futures))
+    for name, path in paths.items():
+        summary = run_sweep(path, stores / f"{name}.zarr", client, progress=progress, stream=stream,
+                            grid=grids[name])
+        result.sweeps[name] = summary.to_dict()
+    for k, fut in futures.items():
+        cache[k] = fut.result()
+    _write_cache(cache_path, cache)
+    result.safe_weight = [cache[k] for k in keys]
+
+    studies = {name: StudySpec(s.title, tuple(StudyCurve(c.label, c.store, dict(c.at)) for c in s.curves), s.paper)
+               for name, s in plan.studies.items()}
+    options = ReportOptions(safe_weight_records=result.safe_weight, studies=studies)
+    build_report([stores / f"{name}.zarr" for name in paths], out, vehicle, options)
+    result.wall_s = time.perf_counter() - start
+    (out / "reproduce.json").write_text(json.dumps(result.to_dict(), indent=2, default=float) + "\n")
+    return result
