@@ -36,8 +36,8 @@ def _plan(tmp: Path, **extra) -> Path:
 
 def _hv(*args: str) -> subprocess.CompletedProcess:
     env = os.environ | {"PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True, env=env,
-                          cwd=ROOT, timeout=900)
+    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], check=False, capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=900)
 
 
 def test_reproduce_cold_then_warm(tmp_path):
