@@ -87,3 +87,20 @@ def test_the_reference_point_lies_inside_the_unsafe_hover_interval(vehicle):
     assert not start_is_safe(v, "oei", ref.h_c_ft, 0.0, N11).safe
     assert start_is_safe(v, "oei", ref.h_high_ft + 3.0, 0.0, N11).safe
     assert start_is_safe(v, "oei", max(ref.h_low_ft - 3.0, 1.0), 0.0, N11).safe
+
+
+def test_the_aei_high_hover_is_continued_in_kappa_where_no_high_check_verifies(vehicle):
+    """AEI, 13,000 lb: no hover check above 256 ft verifies on 11 nodes (long descents), so the high end comes
+    from the ray problem continued in kappa from a height proven unsafe; it reaches 89 deg on one family."""
+    from model.ocp.reference import ReferenceSearch, _continued_end
+
+    v = vehicle.with_overrides({"weight_lb": 13000, "Omega_bar_min": 0.6})
+    ray = PointOptions(branch_search=True, tf_guesses_s=(2.0, 4.0, 8.0, 16.0))
+    assert start_is_safe(v, "aei", 256.0, 0.0, N11).status == "infeasible"  # the base is unsafe, proven
+    h_high, exact = _continued_end(v, "aei", N11, ray, ReferenceSearch(), 256.0, 0.0, 0.0, {})
+    assert exact
+    assert 500.0 < h_high < 900.0  # 663.6 ft when written
+    # A chain that jumps to another family (flight time x1.5) stops before it: the answer is a lower bound.
+    strict = ReferenceSearch(family_tf_ratio=1.01)
+    h_low_bound, exact = _continued_end(v, "aei", N11, ray, strict, 256.0, 0.0, 0.0, {})
+    assert not exact and 256.0 < h_low_bound < h_high

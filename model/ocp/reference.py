@@ -25,6 +25,9 @@ class ReferenceSearch:
     tolerance_ft: float = 1.0
     speeds_kn: tuple[float, ...] = (5.0, 10.0, 20.0)
     check_max_iter: int = 150  # IPOPT iterations per attempt of a fixed-start check
+    # Where no scanned height proves safe above the unsafe ones: the rays of the continuation to the high end.
+    continuation_kappas_deg: tuple[float, ...] = (45.0, 65.0, 80.0, 85.0, 89.0)
+    family_tf_ratio: float = 1.5
 
 
 @dataclass
@@ -73,8 +76,9 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     scan (the nearest safe height above and below h_u: unsafe at h_u, safe there), then found exactly by the
     boundary-point problem on the vertical ray from h_u (kappa = +-90 deg) started from the safe end's landing,
     which lies on that ray. Unsafe down to the lowest height scanned, a start 1 ft up decides: safe, it brackets
-    the low end; unsafe, the interval reaches the ground (h_low = 0). With no safe height above h_u the ray
-    problem is solved cold, its rescue distances reaching every scanned height; none found: open_top.
+    the low end; unsafe, the interval reaches the ground (h_low = 0). With no safe height above h_u (AEI: long
+    descents from high up do not verify on a coarse mesh) the high end is found by continuation in kappa up to
+    89 deg; where that chain breaks, its last verified point is a lower bound of h_high (open_top).
     """
     checks: list[Check] = []
     options, search = options or PointOptions(), search or ReferenceSearch()
@@ -113,32 +117,51 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
                 break
             base_lo = h
 
-        def end(bracket: Check | None, kappa: float, h_u: float = h_u, V: float = V) -> float:
-            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=delay_s, **conditions)
-            R = vehicle["R_ft"]
-            if bracket is None:
-                # No height of the scan proved safe above h_u (a long descent from high up may fail its check
-                # at this mesh): the ray problem itself, cold, at distances reaching every scanned height.
-                rhos = tuple((h - h_u) / R for h in heights if h > h_u)
-                options = dataclasses.replace(ray, rescue_rho=rhos, rho_guess=rhos[0] if rhos else ray.rho_guess)
-                r = solve_point(vehicle, cond, structure, options)
-                return r.h0_ft if r.status == "verified" else float("nan")
+        def end(bracket: Check, kappa: float, h_u: float = h_u, V: float = V) -> float:
+            """The end bracketed by a verified safe start: the ray from the last unsafe height, warm from it."""
             w = bracket.warm.w.copy()
-            w[-1] = abs(bracket.h_ft - h_u) / R  # the same landing, as a start on this ray
+            w[-1] = abs(bracket.h_ft - h_u) / vehicle["R_ft"]  # the same landing, as a start on this ray
             start = Start("bracket", dataclasses.replace(bracket.warm, w=w))
+            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=delay_s, **conditions)
             r = solve_point(vehicle, cond, structure, ray, starts=(start,))
-            if r.status == "verified":
-                return r.h0_ft
-            return bracket.h_ft if bracket.safe else float("nan")
+            return r.h0_ft if r.status == "verified" else bracket.h_ft
 
-        h_high = end(safe_above, 89.0, base_hi)
+        if safe_above is not None and safe_above.safe:
+            h_high, exact = end(safe_above, 89.0, base_hi), True
+        else:
+            # No height of the scan proved safe above h_u: a long descent from high up fails its check on this
+            # mesh (a check capped unproven only counts as unsafe). The ray problem itself then, by continuation
+            # in kappa from the highest height proven unsafe.
+            base = max((h for h, c in verdicts.items() if h <= base_hi and c.status == "infeasible"), default=h_u)
+            h_high, exact = _continued_end(vehicle, case, structure, ray, search, base, V, delay_s, conditions)
         h_low = end(safe_below, -89.0, base_lo) if safe_below is not None else 0.0
-        open_top = not h_high <= heights[-1]  # also NaN: no safe start found above
-        if open_top:
+        open_top = not (exact and h_high <= heights[-1])  # also NaN: no safe start found above
+        if not h_high <= heights[-1]:
             h_high = heights[-1]
         return ReferencePoint("hover" if V == 0.0 else "off_hover", 0.5 * (h_low + h_high), V, h_low, h_high,
                               open_top, checks)
     return ReferencePoint("no_region", checks=checks)
+
+
+def _continued_end(vehicle: Vehicle, case: str, structure: Structure, ray: PointOptions, search: ReferenceSearch,
+                   base_ft: float, V: float, delay_s: float, conditions: dict) -> tuple[float, bool]:
+    """The high end by continuation in kappa from (V, base_ft): each ray warm from the one before, up to 89 deg.
+    Returns (h_high, exact): exact when the 89 deg ray verified on the same family; else the highest verified
+    point before the chain broke, a lower bound of the high hover (the upper boundary falls as the speed grows).
+    A flight time that jumps by more than `family_tf_ratio` between steps is another family of landings (a long
+    descent that flies on), not the continuation of this one: the chain stops there."""
+    prev = None
+    for kappa in search.continuation_kappas_deg:
+        cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=base_ft, V_c_kn=V, delay_s=delay_s, **conditions)
+        starts = (Start("prev", prev.warm),) if prev is not None else ()
+        options = dataclasses.replace(ray, exhaustive=False, neighbours_only=bool(starts))
+        r = solve_point(vehicle, cond, structure, options, starts=starts)
+        if r.status != "verified" or (prev is not None and r.tf_s > search.family_tf_ratio * prev.tf_s):
+            break
+        prev = r
+    else:
+        return prev.h0_ft, True
+    return (prev.h0_ft, False) if prev is not None else (float("nan"), False)
 
 
 def _middle_out(heights: tuple[float, ...]) -> list[float]:
