@@ -15,6 +15,10 @@ from model.units import DEG, FT_S_TO_KN, HP_TO_FT_LB_S, KN_TO_FT_S
 
 TRIM_STATUSES = ("trimmed", "out_of_limits", "not_converged")
 RESIDUAL_TOL = 1e-9
+# Module-level so that the code fingerprint (model/version.py) covers them.
+NEWTON_OPTIONS = {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False}
+IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-12, "ipopt.max_iter": 300,
+                 "ipopt.sb": "yes"}
 
 
 def level_flight_residual(xdot, x, P: SymParams):
@@ -61,22 +65,25 @@ def _unknowns_to_state(z, u, i_n, P: SymParams):
     return x, c, z[4]
 
 
-@lru_cache(maxsize=4)
-def _trim_solvers(fns: ModelFunctions):
-    """Newton rootfinder on the five trim equations, plus an IPOPT fallback; built once per model."""
+def trim_residual(fns: ModelFunctions) -> ca.Function:
+    """(z, (u, i_n, p)) -> the five trim equations: level flight (eqs. 27-30) and the inflow law."""
     z = ca.SX.sym("z", 5)
     u, i_n, p = ca.SX.sym("u"), ca.SX.sym("i_n"), ca.SX.sym("p", fns.n_p)
     P = SymParams(p)
     x, c, vbar = _unknowns_to_state(z, u, i_n, P)
     xdot, res = fns.f(x, c, vbar, 0.0, p)
-    g = ca.vertcat(level_flight_residual(xdot, x, P), res)
-    theta_par = ca.vertcat(u, i_n, p)
-    G = ca.Function("trim_residual", [z, theta_par], [g])
-    newton = ca.rootfinder("trim_newton", "newton", G, {"abstol": 1e-12, "max_iter": 50, "error_on_fail": False})
-    nlp = {"x": z, "p": theta_par, "f": 0.5 * ca.sumsqr(g), "g": g}
-    ipopt = ca.nlpsol("trim_ipopt", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
-                                                  "ipopt.tol": 1e-12, "ipopt.max_iter": 300,
-                                                  "ipopt.sb": "yes"})
+    return ca.Function("trim_residual", [z, ca.vertcat(u, i_n, p)], [ca.vertcat(level_flight_residual(xdot, x, P),
+                                                                              res)])
+
+
+@lru_cache(maxsize=4)
+def _trim_solvers(fns: ModelFunctions):
+    """Newton rootfinder on the five trim equations, plus an IPOPT fallback; built once per model."""
+    G = trim_residual(fns)
+    newton = ca.rootfinder("trim_newton", "newton", G, NEWTON_OPTIONS)
+    z, par = ca.SX.sym("z", G.size1_in(0)), ca.SX.sym("par", G.size1_in(1))
+    g = G(z, par)
+    ipopt = ca.nlpsol("trim_ipopt", "ipopt", {"x": z, "p": par, "f": 0.5 * ca.sumsqr(g), "g": g}, IPOPT_OPTIONS)
     return G, newton, ipopt
 
 

@@ -46,9 +46,9 @@ class Verification:
     inflow_error: float = float("nan")  # worst |vbar_NLP - vbar_Newton| at the nodes, over INFLOW_TOLERANCE
 
 
-@lru_cache(maxsize=8)
-def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
-    """x(t_k) -> x(t_k+1) by classical RK4 with `substeps` steps, controls linear in time."""
+def rk4_step(fns: ModelFunctions, substeps: int) -> ca.Function:
+    """One classical RK4 step of `substeps` on the unit interval, controls linear in time (symbolic, uncompiled:
+    the code fingerprint hashes it)."""
     x, s = ca.SX.sym("x", NX), ca.SX.sym("s")
     c0, c1 = ca.SX.sym("c0", NU), ca.SX.sym("c1", NU)
     t0, dt, P_r0, P_case = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("P_r0"), ca.SX.sym("P_case")
@@ -65,11 +65,16 @@ def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
     k3 = rhs(x + h / 2 * k2, s + h / 2)
     k4 = rhs(x + h * k3, s + h)
     aux = ca.vertcat(c0, c1, t0, dt, P_r0, P_case)
-    step = ca.Function(f"hv_rk4_step_{substeps}", [ca.vertcat(x, s), aux, p],
+    return ca.Function(f"hv_rk4_step_{substeps}", [ca.vertcat(x, s), aux, p],
                        [ca.vertcat(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), s + h)])
-    (step,) = compiled_or_interpreted((step,))  # the check runs after every solve: worth compiling
+
+
+@lru_cache(maxsize=8)
+def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
+    """x(t_k) -> x(t_k+1) by classical RK4 with `substeps` steps, controls linear in time."""
+    (step,) = compiled_or_interpreted((rk4_step(fns, substeps),))  # the check runs after every solve: compiled
     many = step.mapaccum("rk4_steps", substeps)
-    xs0, aux_in, p_in = ca.MX.sym("xs0", NX + 1), ca.MX.sym("aux", aux.numel()), ca.MX.sym("p", fns.n_p)
+    xs0, aux_in, p_in = ca.MX.sym("xs0", NX + 1), ca.MX.sym("aux", step.size1_in(1)), ca.MX.sym("p", fns.n_p)
     out = many(xs0, ca.repmat(aux_in, 1, substeps), ca.repmat(p_in, 1, substeps))
     return ca.Function("interval_flow", [xs0, aux_in, p_in], [out[:NX, -1]])
 
