@@ -19,6 +19,14 @@ from model.ocp.verify import DEFAULT_TOLERANCE, prepare_verification, verify
 from model.params import SymParams, Vehicle
 from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 
+# The solve strategy's version: part of the code fingerprint (model/version.py), so of every stored point's hash.
+# Bump it by hand when a change to the Python logic of a solve can change what it returns: the rungs and their
+# order here, the reference search (reference.py), the acceptance (verify.py), the starts (guess.py), the trim
+# solve (trim.py), the numeric bounds (problem.py), the outcome's reading (driver.py, result.py). Symbolic
+# functions, the fits, solver options and module-level constants are hashed as they are and need no bump.
+# tests/test_version.py fails when those modules' code (not comments) changes until the change is recorded.
+STRATEGY_VERSION = 1
+
 
 @dataclass(frozen=True)
 class PointOptions:

@@ -1,0 +1,119 @@
+"""The code fingerprint follows what determines a solve: comments, docstrings, names and the vehicle file leave it
+alone, a changed coefficient or tolerance moves it, and a changed search is a recorded decision."""
+
+import ast
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from model.ocp.solve import STRATEGY_VERSION
+from model.version import code_fingerprint, combine, fingerprint_parts
+
+ROOT = Path(__file__).resolve().parents[1]
+PRINT_PARTS = ("import json, model, model.version as v; p = v.fingerprint_parts(); "
+               "print(json.dumps({'file': model.__file__, 'parts': p, 'fingerprint': v.combine(p)}))")
+
+
+def _tree(tmp_path: Path, name: str) -> Path:
+    """A copy of the model package and its configs (where model/paths.py looks for them)."""
+    dst = tmp_path / name
+    shutil.copytree(ROOT / "model", dst / "model", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "configs", dst / "configs")
+    return dst
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert text.count(old) == 1, (path, old)
+    path.write_text(text.replace(old, new))
+
+
+def _start(tree: Path, tmp_path: Path) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(tree), HV_CACHE_DIR=str(tmp_path / f"cache_{tree.name}"),
+               PYTHONHASHSEED="12345")
+    return subprocess.Popen([sys.executable, "-c", PRINT_PARTS], cwd=tree, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _result(proc: subprocess.Popen, tree: Path) -> dict:
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    result = json.loads(out)
+    assert Path(result["file"]).is_relative_to(tree)  # the copy ran, not the installed package
+    return result
+
+
+def test_comments_docstrings_names_and_the_vehicle_file_keep_the_fingerprint_a_coefficient_moves_it(tmp_path):
+    cosmetic, changed = _tree(tmp_path, "cosmetic"), _tree(tmp_path, "changed")
+    # (a) what does not determine a solve: a comment, a docstring, the names of a function's inputs, a vehicle
+    # parameter in the configuration (vehicle values are hashed per point, pipeline/grid.py)
+    _edit(cosmetic / "model" / "dynamics.py", "    P = SymParams(p)\n    w, u, theta, q, Omega",
+          "    P = SymParams(p)\n    # a comment added by the fingerprint test\n    w, u, theta, q, Omega")
+    _edit(cosmetic / "model" / "rotor.py", '"""Proprotor thrust', '"""Edited docstring. Proprotor thrust')
+    _edit(cosmetic / "model" / "dynamics.py", '["x", "c", "vbar", "P_a", "p"], ["xdot", "res"]',
+          '["state", "control", "inflow", "power", "params"], ["rate", "residual"]')
+    _edit(cosmetic / "configs" / "xv15.yaml", "K_ind: {value: 1.15", "K_ind: {value: 1.2")
+    # (b) what does: one coefficient of a model formula, and one tolerance of the verification
+    _edit(changed / "model" / "dynamics.py", "mu = U_t * ca.sqrt(C_T / 2.0)", "mu = U_t * ca.sqrt(C_T / 2.01)")
+    _edit(changed / "model" / "ocp" / "verify.py", "INFLOW_TOLERANCE = 0.05", "INFLOW_TOLERANCE = 0.06")
+    procs = {tree: _start(tree, tmp_path) for tree in (cosmetic, changed)}
+    here = fingerprint_parts()  # the real tree, meanwhile
+    a, b = (_result(procs[t], t) for t in (cosmetic, changed))
+
+    assert combine(here) == code_fingerprint()  # the cached value is the computed one
+    assert a["parts"] == here and a["fingerprint"] == code_fingerprint()  # same in another place and process
+    moved = {name for name in here if b["parts"][name] != here[name]}
+    assert b["fingerprint"] != code_fingerprint()
+    assert {"graph:f", "graph:f_bar", "graph:f_sim", "graph:nlp_plain", "constants"} <= moved
+    assert not moved & {"fits", "solver", "strategy", "probe"}
+
+
+def test_the_vehicle_file_is_not_read():
+    """The fingerprint covers code and fits; parameters are per point (a changed config is a changed point)."""
+    from model import version
+
+    assert "VEHICLE_CONFIG" not in vars(version)
+    assert len(code_fingerprint()) == 64
+
+
+# The modules whose Python logic (not their graphs) decides what a solve returns; see STRATEGY_VERSION.
+STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/verify.py", "model/ocp/guess.py",
+                    "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py")
+# (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
+RECORDED = (1, "93dcf1cf0e869793eb31914f5a4ffbe4120472fbf3ca0c3e04bb6b828770df75")
+
+
+def strategy_code_hash(root: Path = ROOT) -> str:
+    """sha256 of the strategy modules' syntax trees without docstrings: comments and layout do not count."""
+    digest = hashlib.sha256()
+    for rel in STRATEGY_MODULES:
+        tree = ast.parse((root / rel).read_text())
+        for node in ast.walk(tree):
+            body = getattr(node, "body", None)
+            if (isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef) and body
+                    and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                    and isinstance(body[0].value.value, str)):
+                node.body = body[1:] or [ast.Pass()]
+        digest.update(rel.encode() + ast.dump(tree).encode())
+    return digest.hexdigest()
+
+
+@pytest.mark.skipif(sys.version_info[:2] != (3, 11), reason="ast.dump's output differs between Python versions")
+def test_a_change_to_the_search_logic_is_a_recorded_decision(tmp_path):
+    digest = strategy_code_hash()
+    tree = _tree(tmp_path, "strategy")
+    _edit(tree / "model" / "ocp" / "solve.py", "    def spent(self, build_s: float) -> bool:\n",
+          "    def spent(self, build_s: float) -> bool:\n        \"\"\"A docstring.\"\"\"\n        # and a comment\n")
+    assert strategy_code_hash(tree) == digest
+    _edit(tree / "model" / "ocp" / "solve.py", "cap = 0.8 * self.ground_rho()", "cap = 0.9 * self.ground_rho()")
+    assert strategy_code_hash(tree) != digest
+    assert (STRATEGY_VERSION, digest) == RECORDED, (
+        "the code of the solve strategy changed (not only comments or docstrings). If stored results can "
+        "change, bump STRATEGY_VERSION in model/ocp/solve.py (every stored point becomes stale); either way "
+        f"record RECORDED = ({STRATEGY_VERSION}, {digest!r}) in tests/test_version.py")
