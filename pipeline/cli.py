@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -197,16 +198,20 @@ def cmd_sweep(args) -> int:
               f"{plan['store']}: {plan['points']} points ({' x '.join(f'{d} {n}' for d, n in plan['dims'].items())}),"
               f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
         return 0
+    started = time.perf_counter()
     try:
         with connect(args.scheduler, args.workers, dashboard) as client:
-            print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+            if not args.one_line:  # a log gets one line per run
+                print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
             summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
                                 grid=grid, retry_failed=args.retry_failed)
+            summary.startup_s = time.perf_counter() - started - summary.wall_s
     except KeyboardInterrupt:
         print(f"hv: interrupted; the points already written stay in {args.store}: run again to resume",
               file=sys.stderr)
         return 130
-    print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.text())
+    print(summary.line() if args.one_line else json.dumps(summary.to_dict(), indent=2) if args.json else
+          summary.text())
     return 1 if summary.counts.get("crashed") else 0
 
 
@@ -365,6 +370,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--dry-run", action="store_true", help="validate and say what would be solved and reused")
     p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
+    p.add_argument("--one-line", action="store_true",
+                   help="print the run as one line: time, store, stale, reused, solved, failed, wall time (for logs)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("calibration-study", help="score candidate nominal parameter sets against Tables 1-3 "

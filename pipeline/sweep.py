@@ -73,9 +73,18 @@ class SweepSummary:
     improved: int = 0  # points the sweep back improved
     rescued: int = 0  # failed points solved from a neighbour in weight
     references: int = 0  # reference searches run
+    stale: int = 0  # stored results whose hash no longer matched (solved again)
+    finished: str = ""  # UTC, ISO 8601
+    startup_s: float = 0.0  # starting the cluster before the run (set by `hv sweep`; not in wall_s)
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def line(self) -> str:
+        """The run in one line, for logs (`hv sweep --one-line`, the store's `runs` record)."""
+        startup = f" (+{self.startup_s:.1f} s starting the cluster)" if self.startup_s > 0 else ""
+        return (f"{self.finished} {self.store}: {self.stale} stale, {self.reused} reused, {self.computed} solved, "
+                f"{len(self.failures)} failed in {self.wall_s:.1f} s{startup}")
 
     def text(self) -> str:
         counts = ", ".join(f"{k} {v}" for k, v in self.counts.items() if v)
@@ -144,6 +153,15 @@ def reusable_points(grid: Grid, state, force: bool = False, retry_failed: bool =
             and not (retry_failed and state.status[idx] != CODE["verified"])}
 
 
+def stale_points(grid: Grid, state) -> set:
+    """Indices of stored results (any outcome) whose content hash differs from the grid's: code, parameters or
+    options changed since they were solved."""
+    if state is None:
+        return set()
+    return {idx for idx, job in grid.jobs.items()
+            if state.status[idx] != CODE["not_run"] and state.point_hash[idx] != np.uint64(job.point_hash)}
+
+
 def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_failed: bool = False) -> dict:
     """What a run would do, without running: grid shape, points to solve and to reuse."""
     store_path = Path(store_path)
@@ -151,7 +169,7 @@ def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_faile
     reused = len(reusable_points(grid, state, force, retry_failed))
     return {"store": str(store_path), "exists": state is not None, "dims": dict(zip(grid.dims, grid.shape)),
             "points": len(grid.jobs), "chains": len(grid.chains), "to_solve": len(grid.jobs) - reused,
-            "to_reuse": reused, "trims": len(grid.trims)}
+            "to_reuse": reused, "stale": len(stale_points(grid, state)), "trims": len(grid.trims)}
 
 
 def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, force: bool = False,
@@ -209,10 +227,12 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         parallel_efficiency=run.solve_s / (wall * threads) if wall > 0 and run.solve_s > 0 else 0.0,
         dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
         failures=run.failure_list(), quality=quality, improved=run.improved, rescued=run.rescued,
-        references=run.references_done)
-    record = {"id": run.run_id, "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "force": force,
-              **{k: getattr(summary, k) for k in ("points", "reused", "computed", "wall_s", "solve_s", "workers",
-                                                   "improved", "rescued", "references")},
+        references=run.references_done, stale=len(stale_points(grid, state)),
+        finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+    record = {"id": run.run_id, "finished": summary.finished, "force": force,
+              **{k: getattr(summary, k) for k in ("points", "stale", "reused", "computed", "wall_s", "solve_s",
+                                                   "workers", "improved", "rescued", "references")},
+              "failed": len(summary.failures), "summary": summary.line(),
               "counts": counts, "quality": quality, "failures": summary.failures[:200]}
     writer.finish(record, attrs)
     return summary
