@@ -30,6 +30,7 @@ def test_trim_table_shows_table1_beside():
     assert "T1" in r.stdout and "13870" in r.stdout
 
 
+@pytest.mark.reliability
 @pytest.mark.parametrize(
     "args, expected",
     [

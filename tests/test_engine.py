@@ -9,6 +9,8 @@ import pytest
 
 from pipeline.engine import DEFAULT_DASHBOARD, connect, dashboard_address
 
+pytestmark = pytest.mark.reliability
+
 LOOPBACK = {"127.0.0.1", "::1"}
 
 

@@ -123,6 +123,7 @@ def test_overrides_need_no_rebuild_and_move_the_point(solved, heavy):
     assert more_power.h0_ft > solved.h0_ft + 1.0  # more induced power needed: a larger unsafe region
 
 
+@pytest.mark.reliability
 def test_impossible_case_is_a_status_not_an_exception(vehicle):
     options = PointOptions(solver=SolverOptions(max_iter=150, max_wall_time_s=30), refine=False)
     r = solve_point(vehicle.with_weight(30000), COND, N11, options)
@@ -130,6 +131,7 @@ def test_impossible_case_is_a_status_not_an_exception(vehicle):
     assert r.trajectory is None and r.attempts
 
 
+@pytest.mark.reliability
 def test_a_points_wall_time_budget_covers_all_its_attempts(vehicle):
     # The ladder here is three cold starts; IPOPT's per-call cap alone would let each run for the whole budget.
     options = PointOptions(solver=SolverOptions(max_iter=150, max_wall_time_s=0.02), refine=False)
@@ -138,6 +140,7 @@ def test_a_points_wall_time_budget_covers_all_its_attempts(vehicle):
     assert r.trajectory is None and r.warm is None and r.solve_s < 1.0
 
 
+@pytest.mark.reliability
 def test_a_verified_answer_stands_when_the_budget_ends_the_ladder(heavy, solved, monkeypatch):
     real = Driver.solve
 

@@ -30,6 +30,7 @@ def test_moving_the_cg_moves_every_arm_together(vehicle):
         assert moved.derived()[arm] == pytest.approx(vehicle.derived()[arm] - 1.0)
 
 
+@pytest.mark.reliability
 @pytest.mark.parametrize(
     "edit, expected",
     [
@@ -54,6 +55,7 @@ def test_invalid_config_names_file_and_key(broken_config, edit, expected):
     assert "\n" not in message
 
 
+@pytest.mark.reliability
 def test_missing_file_and_bad_yaml(tmp_path):
     with pytest.raises(ConfigError, match="file not found"):
         load_vehicle(tmp_path / "nope.yaml")
@@ -71,6 +73,7 @@ def test_overrides(vehicle):
     assert "override" in over.sources["K_ind"]
 
 
+@pytest.mark.reliability
 @pytest.mark.parametrize(
     "item, expected",
     [("K_indd=1", "unknown parameter 'K_indd'"), ("K_ind", "expected NAME=VALUE"), ("K_ind=abc", "not a number")],
@@ -80,6 +83,7 @@ def test_bad_overrides(item, expected):
         parse_overrides([item])
 
 
+@pytest.mark.reliability
 def test_override_is_range_checked(vehicle):
     with pytest.raises(ConfigError, match="eta_p: must be <= 1"):
         vehicle.with_overrides({"eta_p": 1.5})

@@ -140,6 +140,7 @@ def test_inside_and_boundary_commands(synthetic, capsys):
         assert answer["inside"] is want and answer["source"] == "boundary group"
 
 
+@pytest.mark.reliability
 @pytest.mark.parametrize("args, expected", [
     (["inside", "{store}", "--weight", "14500", "--speed", "10", "--height", "50"], "--weight 14500: not in the store"),
     (["inside", "{store}", "--weight", "14000", "--speed", "10", "--height", "50", "--case", "aei"], "--case aei"),
@@ -156,6 +157,9 @@ def test_bad_input_is_one_line_exit_2(synthetic, tmp_path, capsys, args, expecte
                                                                   "flag_meanings": "not_run verified"})},
                coords={"kappa_deg": [0.0, 10.0]}).to_zarr(bare, zarr_format=3, consolidated=False)
     fill = {"store": str(store), "missing": str(tmp_path / "missing.zarr"), "bare": str(bare), "tmp": str(tmp_path)}
+    if not (store / "boundary").exists():  # written by the report test above, unless this test runs without it
+        assert main(["boundary", str(store)]) == 0
+        capsys.readouterr()
     assert main([a.format(**fill) for a in args]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("hv: error: ") and expected in err and len(err.splitlines()) == 1

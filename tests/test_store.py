@@ -112,6 +112,7 @@ def test_writing_into_an_existing_store_never_recreates_it(tmp_path):
     assert xr.open_zarr(store).attrs["code_fingerprint"] == "f" * 64  # attributes change only when a run finishes
 
 
+@pytest.mark.reliability
 def test_results_journalled_before_a_crash_are_replayed_by_the_next_writer(tmp_path):
     grid = grid_for(tmp_path)
     store = tmp_path / "j.zarr"
@@ -132,6 +133,7 @@ def test_results_journalled_before_a_crash_are_replayed_by_the_next_writer(tmp_p
     assert xr.open_zarr(store).h0_ft.values[1, 1, 0, 0, 0, 2] == 80.0
 
 
+@pytest.mark.reliability
 def test_one_sweep_at_a_time_per_store_and_stale_locks_are_taken_over(tmp_path):
     store = tmp_path / "s.zarr"
     with StoreLock(store) as lock:
@@ -155,6 +157,7 @@ def _hold_then_die(store: str, held, die) -> None:
     os._exit(0)  # no release, no cleanup: as a killed sweep leaves its lock
 
 
+@pytest.mark.reliability
 def test_a_lock_held_by_another_live_process_is_refused_and_free_once_it_dies(tmp_path):
     ctx = multiprocessing.get_context("fork")
     store = tmp_path / "s.zarr"
@@ -188,6 +191,7 @@ def _contend(rank: int, trials: list[tuple[str, int]], barrier, results) -> None
             lock.__exit__(None, None, None)
 
 
+@pytest.mark.reliability
 def test_processes_racing_for_a_stale_lock_never_both_win(tmp_path):
     ctx = multiprocessing.get_context("fork")  # forked: the racers need no second import of the pipeline
     trials = [(str(tmp_path / f"s{t}.zarr"), 2 + t % 3) for t in range(300)]  # 2, 3 or 4 contenders
@@ -210,6 +214,7 @@ def test_processes_racing_for_a_stale_lock_never_both_win(tmp_path):
         assert not Path(f"{store}.lock").exists()  # the winner's exit removed it
 
 
+@pytest.mark.reliability
 def test_a_store_from_another_layout_is_refused_untouched(tmp_path):
     grid = grid_for(tmp_path)
     store = tmp_path / "old.zarr"
@@ -246,6 +251,7 @@ class RunsCode:
         return os.system, (self.command,)
 
 
+@pytest.mark.reliability
 def test_a_hostile_pickle_journal_of_an_earlier_version_is_never_run(tmp_path, caplog):
     _, store = fresh_store(tmp_path)
     marker = tmp_path / "pwned"
@@ -329,6 +335,7 @@ TAMPERED = ["unknown name", "missing name", "wrong shape", "non-numeric dtype", 
             "index not integers", "status not a flag", "header not JSON", "extra key", "bad checksum", "no magic"]
 
 
+@pytest.mark.reliability
 @pytest.mark.parametrize("kind", TAMPERED)
 def test_a_malformed_journal_is_refused_whole_naming_the_file_and_the_store_is_untouched(tmp_path, kind):
     grid, store = fresh_store(tmp_path)
@@ -348,6 +355,7 @@ def test_a_malformed_journal_is_refused_whole_naming_the_file_and_the_store_is_u
     assert snapshot(store) == before and read_state(store).status.max() == 0  # not even record 1 was applied
 
 
+@pytest.mark.reliability
 def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path):
     _, store = fresh_store(tmp_path)
     _, header, payload = _valid_record(store)
@@ -358,6 +366,7 @@ def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path):
     assert proc.stderr.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in proc.stderr
 
 
+@pytest.mark.reliability
 def test_a_record_cut_short_is_dropped_and_later_results_win(tmp_path):
     _, store = fresh_store(tmp_path)
     writer = StoreWriter(store, flush_interval_s=1e9)

@@ -53,6 +53,7 @@ def sweep(tmp_path_factory):
             "before": before, "after_rerun": after_rerun, "after_stale": after_stale, "stale": stale}
 
 
+@pytest.mark.reliability
 def test_first_run_solves_every_point_and_records_failures(sweep):
     s = sweep["first"]
     assert s.created_store and s.points == 6 and s.computed == 6 and s.reused == 0 and s.trims == 2
@@ -108,6 +109,7 @@ def test_store_matches_serial_solves_point_for_point(sweep):
         assert out.result.iterations == ds.iterations.values[idx]
 
 
+@pytest.mark.reliability
 def test_rerun_computes_nothing_and_failed_points_keep_their_status(sweep):
     s = sweep["second"]
     assert s.computed == 0 and s.reused == 6 and s.trims == 0
@@ -117,6 +119,7 @@ def test_rerun_computes_nothing_and_failed_points_keep_their_status(sweep):
     assert np.allclose(a.h0_ft.values, b.h0_ft.values, equal_nan=True)
 
 
+@pytest.mark.reliability
 def test_stale_points_and_only_those_are_recomputed(sweep):
     s = sweep["third"]
     assert s.computed == 2 and s.reused == 4
@@ -127,6 +130,7 @@ def test_stale_points_and_only_those_are_recomputed(sweep):
     assert np.all(c.point_hash.values != 12345)
 
 
+@pytest.mark.reliability
 def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path):
     other = dict(SPEC, axes=dict(SPEC["axes"], kappa_deg=[30, 45]))
     path = tmp_path / "other.yaml"
@@ -137,6 +141,7 @@ def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path)
     assert (sweep["store"] / "zarr.json").stat().st_mtime_ns == mtime
 
 
+@pytest.mark.reliability
 def test_cli_resumes_the_store_on_an_embedded_cluster(sweep):
     proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "sweep", str(sweep["spec_path"]), "--store",
                            str(sweep["store"]), "--workers", "1", "--dashboard-address", "127.0.0.1:0", "--json"],
@@ -147,6 +152,7 @@ def test_cli_resumes_the_store_on_an_embedded_cluster(sweep):
     assert "dashboard: http" in proc.stderr
 
 
+@pytest.mark.reliability
 def test_a_crashing_task_is_a_status_not_a_lost_chain(sweep):
     grid = build_grid(load_spec(sweep["spec_path"]), sweep["spec_path"])
     job = grid.jobs[(0, 0, 0, 0, 0, 1)]
@@ -154,6 +160,7 @@ def test_a_crashing_task_is_a_status_not_a_lost_chain(sweep):
     assert out.result.status == "crashed" and "AttributeError" in out.message
 
 
+@pytest.mark.reliability
 def test_dry_run_says_what_would_be_solved_without_touching_anything(sweep):
     mtime = (sweep["store"] / "zarr.json").stat().st_mtime_ns
     args = [sys.executable, "-m", "pipeline.cli", "sweep", str(sweep["spec_path"]), "--store", str(sweep["store"]),

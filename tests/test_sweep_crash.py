@@ -14,6 +14,8 @@ from pipeline.spec import load_spec
 from pipeline.store import CODE
 from pipeline.sweep import run_sweep
 
+pytestmark = pytest.mark.reliability
+
 
 class DyingVehicle:
     """Stands in for a vehicle whose solve takes the whole worker process down (a segfault, an OOM kill)."""

@@ -44,6 +44,7 @@ def test_shipped_specs_are_valid(spec_file):
     assert np.prod(grid.shape) == len(grid.jobs)
 
 
+@pytest.mark.reliability
 @pytest.mark.parametrize("path, value, key", [
     (["axes", "bogus"], [1], "axes.bogus: unknown key"),
     (["axes", "weight_lb"], "heavy", "axes.weight_lb"),
@@ -76,6 +77,7 @@ def test_bad_specs_name_the_key(tmp_path, path, value, key):
     assert key in message and str(spec_path) in message and "\n" not in message
 
 
+@pytest.mark.reliability
 def test_cli_spec_error_is_one_line_exit_2_and_no_store(tmp_path):
     spec_path = write(tmp_path, with_(["axes", "kappa_deg"], []))
     store = tmp_path / "out.zarr"

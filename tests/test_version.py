@@ -15,6 +15,8 @@ import pytest
 from model.ocp.solve import STRATEGY_VERSION
 from model.version import code_fingerprint, combine, fingerprint_parts
 
+pytestmark = pytest.mark.reliability
+
 ROOT = Path(__file__).resolve().parents[1]
 PRINT_PARTS = ("import json, model, model.version as v; p = v.fingerprint_parts(); "
                "print(json.dumps({'file': model.__file__, 'parts': p, 'fingerprint': v.combine(p)}))")
