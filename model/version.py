@@ -17,9 +17,9 @@ covers, each as one named part:
 
 A comment, docstring, formatting or name edit leaves every part alone; a changed coefficient changes a graph or
 a constant. A changed CasADi may serialize differently and so marks everything stale (conservative). Computing
-it builds the model and a few small NLPs (about 3 s); the result is cached in memory and on disk beside the
-compiled libraries, keyed by the exact text of model/**/*.py, the fits and the library versions (it is a
-function of those), so a process usually reads it in milliseconds. `python -m model.version` prints the parts.
+it builds the model and a few small NLPs (3-7 s on 2 cores, by load); the result is cached in memory and on disk
+beside the compiled libraries, keyed by the exact text of model/**/*.py, the fits and the library versions (it is
+a function of those), so a process usually reads it in milliseconds. `python -m model.version` prints the parts.
 """
 
 from __future__ import annotations
