@@ -115,7 +115,7 @@ def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None
         carry = result.warm if result.warm is not None else warm
         if result.status != "verified":  # the next point starts from the last good answer and its families
             result.families = [st.warm for st in starts]
-        return PointOutput(job.index, job.point_hash, result, carry, _worker())
+        return PointOutput(job.index, job.point_hash, result, carry, _worker(), result.message)
     except Exception as exc:  # noqa: BLE001 - a crash is a recorded status, never a lost chain
         return PointOutput(job.index, job.point_hash, PointResult(status="crashed", solve_s=time.perf_counter() - start),
                            warm, _worker(), _crash_message(exc))

@@ -79,6 +79,7 @@ class PointResult:
     trajectory: Trajectory | None = None
     warm: WarmStart | None = None
     families: list = field(default_factory=list)  # distinct verified solutions (WarmStart), lowest rho first
+    message: str = ""  # why there is no verified answer: IPOPT's return status, the check that failed ('' if verified)
 
     @property
     def converged(self) -> bool:

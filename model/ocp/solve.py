@@ -15,7 +15,7 @@ from model.ocp.driver import SolverOptions, SolverOutcome, driver_for
 from model.ocp.guess import constant_guess, interpolate
 from model.ocp.problem import POINT_PARAMS, Conditions, Structure, bounds, point_parameters, start_on_ray
 from model.ocp.result import PointResult, Trajectory, WarmStart
-from model.ocp.verify import DEFAULT_TOLERANCE, prepare_verification, verify
+from model.ocp.verify import DEFAULT_TOLERANCE, GROUND_TOLERANCE_FT, prepare_verification, verify
 from model.params import SymParams, Vehicle
 from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 
@@ -121,8 +121,8 @@ class _Search:
             lbx[-1] = ubx[-1] = rho_fixed
         out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
         cand = _Candidate(struct, out, label)
-        record = {"strategy": label, "nodes": struct.nodes, "status": out.status, "iterations": out.iterations,
-                  "solve_s": round(out.solve_s, 4)}
+        record = {"strategy": label, "nodes": struct.nodes, "status": out.status, "ipopt_status": out.ipopt_status,
+                  "iterations": out.iterations, "solve_s": round(out.solve_s, 4), "max_violation": out.max_violation}
         if out.status == "converged":
             record["rho"] = float(out.w[-1])
             # Only a candidate that could win (or, in a branch search, be carried on as a family) is worth its
@@ -273,10 +273,14 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     result = _result(search.fns, vehicle, cond, structure, chosen, search.attempts, search.q, search.b, elapsed,
                      search.build_s)
     if search.out_of_time and search.best is None:  # the ladder was cut short: its outcome says nothing
-        return PointResult(status="time_limit", ipopt_status=result.ipopt_status, iterations=result.iterations,
-                           solve_s=result.solve_s, build_s=result.build_s, attempts=result.attempts,
-                           nodes_requested=result.nodes_requested, conditions=result.conditions)
+        out = PointResult(status="time_limit", ipopt_status=result.ipopt_status, iterations=result.iterations,
+                          solve_s=result.solve_s, build_s=result.build_s, attempts=result.attempts,
+                          nodes_requested=result.nodes_requested, conditions=result.conditions,
+                          max_violation=result.max_violation)
+        out.message = failure_message(out, o.solver.max_wall_time_s)
+        return out
     result.start = chosen.label
+    result.message = failure_message(result, o.solver.max_wall_time_s)
     result.families = search.families() if o.branch_search else []
     first = search.first_verified
     result.improved = bool(search.best is not None and first is not None
@@ -384,8 +388,9 @@ def _result(fns, vehicle, cond, structure, cand, attempts, q, b, elapsed, build_
               "attempts": attempts,
               "nodes_requested": structure.nodes, "conditions": _conditions(vehicle, cond)}
     out = cand.outcome
-    if out.status != "converged":
-        return PointResult(status=out.status, ipopt_status=out.ipopt_status, **common)
+    if out.status != "converged":  # the last iterate's violation says how far from feasible it stopped
+        return PointResult(status=out.status, ipopt_status=out.ipopt_status, max_violation=out.max_violation,
+                           **common)
     drv = driver_for(cand.structure)
     tr = drv.transcription
     X, C, V, t, P_r0 = _physical(fns, tr, out.w, q)
@@ -417,6 +422,29 @@ def _result(fns, vehicle, cond, structure, cand, attempts, q, b, elapsed, build_
               "grading": cand.structure.grading, "tf_free_s": tf_free_s},
         trajectory=traj, warm=WarmStart(cand.structure, out.w, out.lam_x, out.lam_g), **common,
     )
+
+
+def failure_message(result: PointResult, budget_s: float) -> str:
+    """Why a point has no verified answer, in one line ('' when it has one): the outcome of the attempt the
+    result reports (IPOPT's return status and the constraint violation of its last iterate), or the check a
+    converged answer failed, or the spent wall-time budget; and how many attempts the ladder made."""
+    if result.status in ("verified", "ground"):
+        return ""
+    attempts = len(result.attempts)
+    tried = f"{attempts} attempt{'s' * (attempts != 1)}"
+    ipopt = result.ipopt_status or "no IPOPT status"
+    violation = (f"constraint violation {result.max_violation:.3g}" if np.isfinite(result.max_violation)
+                 else "constraint violation not finite")
+    if result.status == "unverified":
+        failed = [f"interval error {result.max_interval_error:.3g} of tolerance (worst {result.worst_state})"
+                  if not result.max_interval_error <= 1 else "",
+                  f"inflow error {result.inflow_error:.3g} of tolerance" if not result.inflow_error <= 1 else "",
+                  f"ground margin {result.ground_margin_ft:.3g} ft" if result.ground_margin_ft < -GROUND_TOLERANCE_FT else ""]
+        return (f"converged ({ipopt}) but failed the interval check: "
+                f"{', '.join(f for f in failed if f) or 'see max_interval_error'}; {tried}")
+    if result.status == "time_limit":
+        return f"wall-time budget of {budget_s:g} s spent after {tried} without a verified answer; last {ipopt}"
+    return f"{ipopt} ({result.status}) after {tried}; last iterate's {violation}"
 
 
 def _conditions(vehicle: Vehicle, cond: Conditions) -> dict:
