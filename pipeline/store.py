@@ -2,8 +2,9 @@
 
 One store per sweep. The client process is its only writer, so no chunk ever has two writers; a chunk holds
 whole chains (every kappa of some combinations of the other axes), as many as fit in about 4 MB. Plain
-`xarray.open_zarr(path)` reads it. The store is data only: nothing read from it (arrays, attributes, the
-journal) is ever executed, so opening a store from someone else is safe.
+`xarray.open_zarr(path)` reads the results; the solver state the sweep keeps for warm starts (the NLP
+solutions, most of a store's bytes) is a group of its own, `warm`. The store is data only: nothing read from
+it (arrays, attributes, the journal) is ever executed, so opening a store from someone else is safe.
 """
 
 from __future__ import annotations
@@ -14,9 +15,11 @@ import json
 import logging
 import math
 import os
+import re
 import socket
 import struct
 import time
+import uuid
 import warnings
 import zlib
 from dataclasses import dataclass
@@ -36,8 +39,19 @@ from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import Grid
 from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
 from pipeline.spec import SpecError
+from pipeline.store_integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
 
 log = logging.getLogger(__name__)
+
+# The store's layout, recorded as the root attribute `layout_version` (stores without it are layout 1). 2: the
+# warm starts in their own group, hashes as hex strings, finished_unix_s a CF time. Bump on any change a
+# writer of the previous layout could not read or write.
+LAYOUT_VERSION = 2
+WARM_GROUP = "warm"
+# Content hashes (64 bits) are stored as 16 lowercase hex digits ('' for none): uint64 has no netCDF-3 type,
+# so `ds.to_netcdf` of a store would fail, and strings compare exactly in any tool.
+HASHES = ("point_hash", "reference_hash", "trim_hash")
+STR = np.dtypes.StringDType()  # variable-length UTF-8 in Zarr v3 (a data type with a specification)
 
 # Status codes: 0 (the fill) is not_run; the rest follow the solver's vocabulary.
 FLAGS = ("not_run",) + tuple(s for s in STATUSES if s != "not_run")
@@ -70,8 +84,8 @@ SCALARS = {
     "mesh_nodes": ("1", "free-phase nodes of the mesh that passed", "i4"),
     "mesh_delay_nodes": ("1", "pilot-delay nodes of the mesh that passed", "i4"),
     "mesh_grading": ("1", "node clustering exponent of the mesh that passed (1: equally spaced)", "f8"),
-    "point_hash": ("1", "content hash of everything that determines the point (0: none)", "u8"),
-    "finished_unix_s": ("s", "when the point was written (seconds since 1970-01-01 UTC)", "f8"),
+    "point_hash": ("1", "content hash of everything that determines the point (16 hex digits; '': none)", "u8"),
+    "finished_unix_s": ("seconds since 1970-01-01", "when the point was written (UTC)", "f8"),
     "ground_margin_ft": ("ft", "lowest height before touchdown, interpolated between nodes", "f8"),
     "inflow_error": ("1", "worst difference of the NLP's and the simulation's inflow over tolerance (pass: <= 1)",
                      "f8"),
@@ -143,9 +157,9 @@ def _sizes(grid: Grid) -> tuple[int, int, int]:
 
 
 def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
-    """The empty dataset (everything not run) and its Zarr encoding."""
+    """The empty results dataset (everything not run) and its Zarr encoding; `warm_skeleton` is the rest."""
     dims, shape = grid.dims, grid.shape
-    n_node, n_w, n_g = _sizes(grid)
+    n_node = _sizes(grid)[0]
     coords: dict = {d: (d, np.array(grid.coords[d], dtype=object if d in ("case", "perturbation") else None),
                         _attrs(d)) for d in dims}
     if grid.variant_dim == "perturbation":
@@ -160,8 +174,13 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     enc: dict = {}
     chunk = _chunks(shape, 8)
     for name, (units, long_name, dtype) in SCALARS.items():
+        if name in HASHES:
+            data[name] = (dims, _empty(shape, "", STR, chunk), {"long_name": long_name})
+            enc[name] = {"chunks": chunk, "fill_value": ""}
+            continue
         fill = np.nan if dtype == "f8" else 0
-        data[name] = (dims, _empty(shape, fill, dtype, chunk), {"units": units, "long_name": long_name})
+        extra = {"calendar": "proleptic_gregorian"} if units.startswith("seconds since") else {}
+        data[name] = (dims, _empty(shape, fill, dtype, chunk), {"units": units, "long_name": long_name} | extra)
         enc[name] = {"chunks": chunk}
     data["status"] = (dims, _empty(shape, 0, np.int8, chunk), {
         "long_name": "outcome of the point", "flag_values": np.arange(len(FLAGS), dtype=np.int8),
@@ -175,12 +194,6 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         rows = _chunks(shape, 8 * n_node) + (n_node,)
         data[name] = (dims + ("node",), _empty(shape + (n_node,), np.nan, "f8", rows),
                       {"units": units, "long_name": long_name})
-        enc[name] = {"chunks": rows}
-    for name, dim in WARM.items():
-        n = n_w if dim == "nlp_w" else n_g
-        rows = _chunks(shape, 8 * n) + (n,)
-        data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
-                      {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
         enc[name] = {"chunks": rows}
     data["start"] = (dims, _empty(shape, 0, np.int8, chunk), {
         "long_name": "which start won the point", "flag_values": np.arange(len(START_KINDS), dtype=np.int8),
@@ -203,8 +216,9 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
                                                                       else "fixed"], np.int8), {
         "long_name": "how the reference point was set", "flag_values": np.arange(len(REFERENCE_FLAGS), dtype=np.int8),
         "flag_meanings": " ".join(REFERENCE_FLAGS)})
-    data["reference_hash"] = (heads, np.zeros(hshape, np.uint64),
-                              {"long_name": "content hash of the reference search (0: none or fixed)"})
+    data["reference_hash"] = (heads, np.full(hshape, "", dtype=STR),
+                              {"long_name": "content hash of the reference search (16 hex digits; '': none or fixed)"})
+    enc["reference_hash"] = {"fill_value": ""}
     data["h_high_open"] = (heads, np.zeros(hshape, np.int8),
                            {"long_name": "1 where unsafe up to the highest height searched (h_high a lower bound)"})
     tdims = ("weight_lb",) + ((grid.variant_dim,) if grid.variant_dim else ()) + ("trim_speed_kn",)
@@ -215,13 +229,52 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "long_name": "outcome of the trim", "flag_values": np.arange(len(TRIM_FLAGS), dtype=np.int8),
         "flag_meanings": " ".join(TRIM_FLAGS)})
     enc["trim_status"] = {"fill_value": 0}
-    data["trim_hash"] = (tdims[:-1], np.zeros(tshape[:-1], np.uint64),
-                         {"long_name": "content hash of the trim's parameters and speeds (0: none)"})
+    data["trim_hash"] = (tdims[:-1], np.full(tshape[:-1], "", dtype=STR),
+                         {"long_name": "content hash of the trim's parameters and speeds (16 hex digits; '': none)"})
+    enc["trim_hash"] = {"fill_value": ""}
     if grid.variant_dim == "sample":
         for name in sorted(grid.variants[0].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+def warm_skeleton(grid: Grid) -> tuple[xr.Dataset, dict]:
+    """The `warm` group, empty: each point's chosen NLP solution (primal, bound and constraint multipliers),
+    padded with NaN to the sweep's largest NLP, so a resumed run still warm-starts from stored neighbours."""
+    dims, shape = grid.dims, grid.shape
+    _, n_w, n_g = _sizes(grid)
+    coords = {d: (d, np.array(grid.coords[d], dtype=object if d in ("case", "perturbation") else None), _attrs(d))
+              for d in dims}
+    data, enc = {}, {}
+    for name, dim in WARM.items():
+        n = n_w if dim == "nlp_w" else n_g
+        rows = _chunks(shape, 8 * n) + (n,)
+        data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
+                      {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
+        enc[name] = {"chunks": rows}
+    attrs = {"title": f"solver state of {grid.spec.name}: warm starts (not results)",
+             "comment": "read by the sweep only; the results are the store's root group"}
+    return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+def hash_hex(value: int) -> str:
+    """A content hash as stored: 16 lowercase hex digits ('' for 0, none)."""
+    value = int(value)
+    return f"{value:016x}" if value else ""
+
+
+_HEX = re.compile(r"[0-9a-f]{16}")
+
+
+def hash_ints(stored) -> np.ndarray:
+    """Stored hashes back to integers (uint64); anything but 16 hex digits reads as 0 (none: recomputed)."""
+    flat = np.asarray(stored, dtype=object).ravel()
+    out = np.zeros(flat.size, np.uint64)
+    for i, h in enumerate(flat):
+        if isinstance(h, str) and _HEX.fullmatch(h):
+            out[i] = int(h, 16)
+    return out.reshape(np.shape(stored))
 
 
 CHUNK_BYTES = 4 << 20
@@ -242,8 +295,9 @@ def _chunks(shape: tuple[int, ...], bytes_per_point: int) -> tuple[int, ...]:
 
 def _empty(shape, fill, dtype, chunks):
     """A lazy array of the fill value: the store gets its metadata, and no chunk is written until a result is
-    (Zarr reads an unwritten chunk as the fill value)."""
-    return dask.array.full(shape, fill, dtype=dtype, chunks=chunks)
+    (Zarr reads an unwritten chunk as the fill value). Named, not tokenized: hashing the arguments (dask
+    pickles the fill function for it) cost ~20 ms an array, a second for every layout built."""
+    return dask.array.full(shape, fill, dtype=dtype, chunks=chunks, name=f"hv-fill-{uuid.uuid4().hex}")
 
 
 def _attrs(dim: str) -> dict:
@@ -268,39 +322,104 @@ def store_attrs(grid: Grid, fingerprint: str, sweep_hash: str) -> dict:
         "versions": json.dumps(versions(), sort_keys=True),
         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "runs": "[]",
+        "layout_version": LAYOUT_VERSION,
     }
 
 
 def prepare(path: Path, grid: Grid, attrs: dict) -> bool:
     """Create the store, or check an existing one holds this grid. True if it was created."""
     if path.exists():
-        check_compatible(path, grid)
+        check_compatible(path, grid, chunks=True)
         return False
     ds, enc = skeleton(grid, attrs)
+    warm, warm_enc = warm_skeleton(grid)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
-        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=True, compute=False)
+        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=False, compute=False)
+        warm.to_zarr(path, group=WARM_GROUP, mode="w-", encoding=warm_enc, zarr_format=3, consolidated=False,
+                     compute=False)
+        zarr.consolidate_metadata(path)
     return True
 
 
-def check_compatible(path: Path, grid: Grid) -> None:
+def root_attributes(path: Path) -> dict:
+    """The store's root attributes read from its zarr.json as JSON (SpecError if it is not a sweep store)."""
+    meta = Path(path) / "zarr.json"
+    if not Path(path).is_dir() or not meta.is_file():
+        raise SpecError(f"{path}: exists but is not a sweep store (no zarr.json); use another --store")
+    try:
+        attrs = json.loads(meta.read_bytes()).get("attributes", {})
+    except (ValueError, UnicodeDecodeError, AttributeError):
+        raise SpecError(f"{meta}: not valid Zarr metadata; the store is damaged and was not changed"
+                        f" (hv verify {path} lists every fault)") from None
+    if not isinstance(attrs, dict) or "spec" not in attrs or "sweep_hash" not in attrs:
+        raise SpecError(f"{path}: exists but is not a sweep store (no 'spec' attribute); use another --store")
+    return attrs
+
+
+def layout_of(attrs: dict) -> int | None:
+    """The layout version a store's attributes record (1: before it was recorded; None: not a number)."""
+    v = attrs.get("layout_version", 1)
+    return v if type(v) is int else None
+
+
+def check_compatible(path: Path, grid: Grid, chunks: bool = False) -> None:
+    """Refuse (SpecError, one line naming the file) a store this sweep must not write into: not a sweep store,
+    another layout or grid, damaged metadata (a node missing or unreadable on disk, or the consolidated copy
+    the readers use saying otherwise), with `chunks` a chunk that cannot be decoded, or a journal the writer
+    would refuse. Reads only; the checks run before any cluster starts and again under the store's lock."""
+    path = Path(path)
+    layout = layout_of(root_attributes(path))
+    if layout != LAYOUT_VERSION:
+        raise SpecError(f"{path}: a store of layout {layout} (an earlier version of this tool; this one writes layout"
+                        f" {LAYOUT_VERSION}: warm starts in their own group); use another --store")
+    nodes, unreadable = read_nodes(path)
+    fresh, _ = skeleton(grid, {})
+    warm, _ = warm_skeleton(grid)
+    # A node on disk the consolidated copy lacks is harmless (the run's end consolidates again); anything else
+    # would lose a variable or fail mid-run.
+    problems = [p for p in metadata_problems(nodes, unreadable) if "not in the consolidated" not in p.message]
+    reported = {p.file for p in problems}
+    problems += [Problem("metadata", f, "missing") for f in (f"{WARM_GROUP}/{n}/zarr.json" for n in warm.variables)
+                 if f.removesuffix("/zarr.json") not in nodes and f not in reported]
+    if problems:
+        _damaged(path, problems[0])
     try:
         old = xr.open_zarr(path)
+        old_warm = xr.open_zarr(path, group=WARM_GROUP)
     except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
         raise SpecError(f"{path}: exists but is not a sweep store ({type(exc).__name__}); use another --store") from None
-    fresh, _ = skeleton(grid, {})
+    sizes, want = dict(old.sizes) | dict(old_warm.sizes), dict(fresh.sizes) | dict(warm.sizes)
     for dim in (*grid.dims, "node", "nlp_w", "nlp_g", "trim_speed_kn"):
-        a = old.sizes.get(dim)
-        if a != fresh.sizes.get(dim) or (dim in grid.coords and list(old[dim].values) != list(grid.coords[dim])):
+        a = sizes.get(dim)
+        if a != want.get(dim) or (dim in grid.coords and list(old[dim].values) != list(grid.coords[dim])):
             raise SpecError(f"{path}: holds a different grid ({dim} differs from the spec); use another --store")
-    if set(old.sizes) != set(fresh.sizes):
+    if set(sizes) != set(want):
         raise SpecError(f"{path}: holds a different grid (dimensions differ); use another --store")
     missing = sorted(set(fresh.variables) - set(old.variables))
     if missing:
         raise SpecError(f"{path}: written by another version of this tool (no '{missing[0]}'); use another --store")
+    if chunks:  # every chunk the run may read or rewrite: a garbled one refuses the run before it writes anything
+        bad = chunk_problems(path, arrays_under(nodes, ("", WARM_GROUP)))
+        if bad:
+            _damaged(path, bad[0])
     # A journal the next writer would refuse stops the sweep here, before any cluster starts.
-    group = zarr.open_group(path, mode="r")
-    read_journal(Path(path) / StoreWriter.JOURNAL, journal_layout({n: group[n] for n in JOURNALLED}))
+    read_journal(path / StoreWriter.JOURNAL, journal_layout(open_arrays(path, "r")))
+
+
+def _damaged(path: Path, problem: Problem) -> NoReturn:
+    raise SpecError(f"{path / problem.file}: {problem.message}; the store is damaged and was not changed"
+                    f" (hv verify {path} lists every fault)")
+
+
+def open_arrays(path: Path, mode: str, consolidated: bool | None = None) -> dict:
+    """The arrays a sweep reads and writes, by variable name: the results' and the warm group's."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)  # the journal file in the store
+        group = zarr.open_group(path, mode=mode, use_consolidated=consolidated)
+        arrays = {name: group[name] for name in group.array_keys()}
+        warm = group[WARM_GROUP]
+        return arrays | {name: warm[name] for name in warm.array_keys()}
 
 
 @dataclass
@@ -319,16 +438,23 @@ class StoredState:
     h_high_open: np.ndarray
 
 
-def read_state(path: Path) -> StoredState:
+def read_state(path: Path, journal: bool = False) -> StoredState:
+    """What the store holds (hashes as uint64, 0 for none); with `journal`, as it will be once the writer has
+    replayed the journal a crashed run left (what `--dry-run` must count)."""
     g = zarr.open_group(path, mode="r")
-    trim = np.asarray(g["trim_hash"][...])
+    trim = hash_ints(g["trim_hash"][...])
 
     def arr(name):
         return np.asarray(g[name][...])
 
-    return StoredState(arr("point_hash"), arr("status"), trim if trim.ndim == 2 else trim[:, None], arr("rho"),
-                       arr("swept_back"), arr("reference_hash"), arr("reference_status"), arr("h_c_ft"),
-                       arr("V_c_kn"), arr("h_low_ft"), arr("h_high_ft"), arr("h_high_open"))
+    state = StoredState(hash_ints(g["point_hash"][...]), arr("status"), trim if trim.ndim == 2 else trim[:, None],
+                        arr("rho"), arr("swept_back"), hash_ints(g["reference_hash"][...]), arr("reference_status"),
+                        arr("h_c_ft"), arr("V_c_kn"), arr("h_low_ft"), arr("h_high_ft"), arr("h_high_open"))
+    if journal:
+        for idx, values in read_journal(Path(path) / StoreWriter.JOURNAL, journal_layout(open_arrays(path, "r"))):
+            for name in ("point_hash", "status", "rho", "swept_back"):  # later records win, as in the replay
+                getattr(state, name)[idx] = values[name]
+    return state
 
 
 def read_warm(path: Path, index: tuple[int, ...], constant_nacelle: bool) -> WarmStart | None:
@@ -340,10 +466,12 @@ def read_warm(path: Path, index: tuple[int, ...], constant_nacelle: bool) -> War
     structure = Structure(nodes=nodes, delay_nodes=int(g["mesh_delay_nodes"][index]),
                           grading=float(g["mesh_grading"][index]), constant_nacelle=constant_nacelle)
     _, n_w, n_g = nlp_dimensions(structure)
-    w = np.asarray(g["warm_w"][index][:n_w])
+    warm = g[WARM_GROUP]
+    w = np.asarray(warm["warm_w"][index][:n_w])
     if not np.all(np.isfinite(w)):
         return None
-    return WarmStart(structure, w, np.asarray(g["warm_lam_x"][index][:n_w]), np.asarray(g["warm_lam_g"][index][:n_g]))
+    return WarmStart(structure, w, np.asarray(warm["warm_lam_x"][index][:n_w]),
+                     np.asarray(warm["warm_lam_g"][index][:n_g]))
 
 
 class StoreWriter:
@@ -365,7 +493,7 @@ class StoreWriter:
     def __init__(self, path: Path, flush_interval_s: float = 10.0, max_pending: int = 2048):
         self.path = Path(path)
         self.group = zarr.open_group(path, mode="r+")
-        self._arrays = {name: self.group[name] for name in self.group.array_keys()}
+        self._arrays = open_arrays(self.path, "r+")
         self._layout = journal_layout(self._arrays)
         self.n_node = self._arrays["t_s"].shape[-1]
         # Trims have a variant dimension only when the sweep has one.
@@ -439,6 +567,10 @@ class StoreWriter:
         for idx, values in self._pending:  # a later result for the same point wins
             latest[idx] = values
         self._pending = []
+        for values in latest.values():  # journalled as integers (raw bytes), stored as hex
+            for name in HASHES:
+                if name in values:
+                    values[name] = hash_hex(values[name])
         names = list(next(iter(latest.values())))
 
         def regions(name):
@@ -475,8 +607,23 @@ class StoreWriter:
         for name in REFERENCE_VARS:
             a[name][idx] = float(getattr(ref, name))
         a["reference_status"][idx] = REFERENCE_CODE[status or ref.status]
-        a["reference_hash"][idx] = np.uint64(out.reference_hash)
+        a["reference_hash"][idx] = hash_hex(out.reference_hash)
         a["h_high_open"][idx] = int(ref.open_top)
+
+    def write_fixed_references(self, grid: Grid) -> None:
+        """Diagrams whose h_c the spec fixes: the spec's reference as it is now (it may have changed since the
+        store was made; the points solved against it carry it in their hashes), no search, no interval."""
+        if grid.spec.reference.auto:
+            return
+        a = self._arrays
+        heads = a["h_c_ft"].shape
+        a["h_c_ft"][...] = np.broadcast_to(grid.h_c_ft.reshape(grid.h_c_ft.shape + (1,) * (len(heads) - 2)), heads)
+        a["V_c_kn"][...] = np.full(heads, float(grid.spec.reference.V_c_kn))
+        for name in ("h_low_ft", "h_high_ft"):
+            a[name][...] = np.full(heads, np.nan)
+        a["reference_status"][...] = np.full(heads, REFERENCE_CODE["fixed"], np.int8)
+        a["reference_hash"][...] = np.full(heads, "", dtype=STR)
+        a["h_high_open"][...] = np.zeros(heads, np.int8)
 
     def mark_swept_back(self, indices) -> None:
         """Chains at their fixed point: flag their points (written directly; a handful of chunk writes)."""
@@ -497,7 +644,7 @@ class StoreWriter:
     def write_trim(self, out) -> None:
         a = self._arrays
         idx = out.index if self._trim_has_variant else out.index[:1]
-        a["trim_hash"][idx] = np.uint64(out.trim_hash)
+        a["trim_hash"][idx] = hash_hex(out.trim_hash)
         for name in TRIM_VARS:
             a[f"trim_{name}"][idx] = [getattr(p, name) for p in out.points] if out.points else np.nan
         a["trim_status"][idx] = ([TRIM_CODE.get(p.status, TRIM_CODE["not_converged"]) for p in out.points]
@@ -617,8 +764,9 @@ class JournalLayout:
 
 def journal_layout(arrays: dict) -> JournalLayout:
     grid = tuple(arrays["status"].shape)
-    return JournalLayout(grid, {name: (np.dtype(arrays[name].dtype).str, tuple(arrays[name].shape[len(grid):]))
-                                for name in JOURNALLED})
+    # Hashes are journalled as the integers they are (raw bytes like every other value); the flush stores hex.
+    return JournalLayout(grid, {name: ("<u8" if name in HASHES else np.dtype(arrays[name].dtype).str,
+                                       tuple(arrays[name].shape[len(grid):])) for name in JOURNALLED})
 
 
 def encode_record(index: tuple[int, ...], values: dict, layout: JournalLayout) -> bytes:

@@ -123,11 +123,12 @@ def sweep_hash(grid: Grid) -> str:
 
 
 def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[str, float] | None = None) -> Grid:
-    """Validate the spec and, if the store exists, that it holds the same grid; touches nothing."""
+    """Validate the spec and, if the store exists, that it holds the same grid and is undamaged (every chunk
+    decoded: a garbled one is refused before any cluster starts); touches nothing."""
     spec_path, store_path = Path(spec_path), Path(store_path)
     grid = build_grid(load_spec(spec_path), spec_path, overrides)
     if store_path.exists():
-        check_compatible(store_path, grid)
+        check_compatible(store_path, grid, chunks=True)
     return grid
 
 
@@ -145,9 +146,10 @@ def reusable_points(grid: Grid, state, force: bool = False, retry_failed: bool =
 
 
 def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_failed: bool = False) -> dict:
-    """What a run would do, without running: grid shape, points to solve and to reuse."""
+    """What a run would do, without running: grid shape, points to solve and to reuse. The results a crashed
+    run left in the store's journal count as stored: the run replays them before it decides."""
     store_path = Path(store_path)
-    state = read_state(store_path) if store_path.exists() else None
+    state = read_state(store_path, journal=True) if store_path.exists() else None
     reused = len(reusable_points(grid, state, force, retry_failed))
     return {"store": str(store_path), "exists": state is not None, "dims": dict(zip(grid.dims, grid.shape)),
             "points": len(grid.jobs), "chains": len(grid.chains), "to_solve": len(grid.jobs) - reused,
@@ -214,6 +216,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
               **{k: getattr(summary, k) for k in ("points", "reused", "computed", "wall_s", "solve_s", "workers",
                                                    "improved", "rescued", "references")},
               "counts": counts, "quality": quality, "failures": summary.failures[:200]}
+    writer.write_fixed_references(grid)  # with the spec attribute it goes with (h_c may have changed)
     writer.finish(record, attrs)
     return summary
 

@@ -78,7 +78,7 @@ def test_perturbation_store_layout_and_point_round_trip(tmp_path):
     ds = xr.open_zarr(store).load()
     point = ds.isel(case=1, weight_lb=0, omega_min=0, delay_s=0, nodes=0, perturbation=2, kappa_deg=1)
     assert point.status.item() == CODE["unverified"] and point.h0_ft.item() == 71.5 and point.iterations.item() == 17
-    assert point.point_hash.item() == 42 and point.mesh_grading.item() == 1.6
+    assert point.point_hash.item() == f"{42:016x}" and point.mesh_grading.item() == 1.6
     assert int(np.sum(ds.status.values != 0)) == 1
     state = read_state(store)
     assert state.status[idx] == CODE["unverified"] and state.point_hash[idx] == 42

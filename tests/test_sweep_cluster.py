@@ -46,7 +46,7 @@ def sweep(tmp_path_factory):
         g = zarr.open_group(store, mode="r+")
         stale = [(0, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 2)]
         for idx in stale:
-            g["point_hash"][idx] = 12345
+            g["point_hash"][idx] = f"{12345:016x}"  # hashes are stored as 16 hex digits
         third = run_sweep(spec_path, store, client, progress=False)
         after_stale = xr.open_zarr(store).load()
     return {"spec_path": spec_path, "store": store, "first": first, "second": second, "third": third,
@@ -124,7 +124,7 @@ def test_stale_points_and_only_those_are_recomputed(sweep):
     changed = np.argwhere(a.finished_unix_s.values != c.finished_unix_s.values)
     assert sorted(map(tuple, changed)) == sorted(sweep["stale"])
     assert np.array_equal(a.status.values, c.status.values)  # same outcomes, failures included
-    assert np.all(c.point_hash.values != 12345)
+    assert np.all(c.point_hash.values != f"{12345:016x}")
 
 
 def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path):
