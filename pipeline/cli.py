@@ -210,6 +210,15 @@ def cmd_sweep(args) -> int:
     return 1 if summary.counts.get("crashed") else 0
 
 
+def cmd_verify(args) -> int:
+    """A store checked against its files, its spec and the current code (pipeline/verify_store.py)."""
+    from pipeline.verify_store import verify
+
+    report = verify(args.store)
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
+    return 0 if report.clean else 1
+
+
 def cmd_boundary(args) -> int:
     """Boundaries and characteristic points of stores, written back as each store's `boundary` group."""
     from pipeline.boundary import characteristic_rows
@@ -391,6 +400,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     _dashboard_option(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("verify", help="check a sweep store: files, metadata, every chunk, hashes, values, flags",
+                       description="Check a sweep store against its own files, its spec and the current code; one"
+                                   " line per finding. Exit code 0: clean; 1: findings (faults, stale, missing or"
+                                   " pending points); 2: not a sweep store.")
+    p.add_argument("store", metavar="STORE", help="sweep store (read only)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON (its 'clean' is the verdict)")
+    p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("boundary", help="boundaries and characteristic points of stores (written back as a group)")
     p.add_argument("stores", nargs="+", metavar="STORE", help="sweep store(s)")
