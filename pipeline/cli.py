@@ -180,11 +180,19 @@ def _run_products(store: Path, out: Path) -> list[Path]:
     return files
 
 
+EXIT_FAIL_ON = 4  # hv sweep --fail-on: a named status, category or flag is in the store after the run
+
+
 def cmd_sweep(args) -> int:
     """A sweep spec through the Dask graph into a resumable Zarr store."""
     from model.params import parse_overrides
     from pipeline.engine import connect
-    from pipeline.sweep import plan_sweep, preview, run_sweep
+    from pipeline.sweep import fail_on_hits, parse_fail_on, plan_sweep, preview, run_sweep
+
+    try:
+        fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else ()
+    except ValueError as exc:
+        raise UsageError(f"--fail-on {args.fail_on}: {exc}") from None
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers: at least 1")
@@ -207,6 +215,11 @@ def cmd_sweep(args) -> int:
               file=sys.stderr)
         return 130
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.text())
+    hits = fail_on_hits(summary, fail_on)
+    if hits:
+        print(f"hv: --fail-on: {', '.join(f'{n} {c}' for n, c in hits.items())} point(s) in {args.store}"
+              f" (exit {EXIT_FAIL_ON})", file=sys.stderr)
+        return EXIT_FAIL_ON
     return 1 if summary.counts.get("crashed") else 0
 
 
@@ -374,6 +387,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--dry-run", action="store_true", help="validate and say what would be solved and reused")
     p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
+    p.add_argument("--fail-on", metavar="LIST",
+                   help="comma-separated statuses (e.g. unverified,infeasible), 'failed' (any point without an"
+                        " answer) or quality flags (e.g. spike): exit code 4 when any point of the store has one"
+                        " after the run (exit 1: crashed points; 2: bad input)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("calibration-study", help="score candidate nominal parameter sets against Tables 1-3 "

@@ -25,6 +25,7 @@ from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline.engine import worker_threads
 from pipeline.grid import Chain, Grid, build_grid
+from pipeline.quality import QUALITY_FLAGS
 from pipeline.spec import SpecError, load_spec
 from pipeline.store import (
     CODE,
@@ -85,6 +86,38 @@ class SweepSummary:
                 f"{self.improved}, rescued in weight {self.rescued}\n  status: {counts}\n  quality flags: {flags}\n"
                 f"  wall {self.wall_s:.1f} s, summed solve {self.solve_s:.1f} s (+ solver builds {self.build_s:.1f} s)"
                 f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %")
+
+
+# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
+# ground, not without a region), or a quality flag (pipeline/quality.py).
+FAIL_ON_CATEGORIES = {"failed": tuple(s for s in FLAGS if s not in ("verified", "ground", "no_region"))}
+
+
+def parse_fail_on(text: str) -> tuple[str, ...]:
+    """The names of a --fail-on list; ValueError naming the first unknown one."""
+    names = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    known = tuple(dict.fromkeys((*FLAGS, *FAIL_ON_CATEGORIES, *QUALITY_FLAGS)))
+    for name in names:
+        if name not in known:
+            raise ValueError(f"'{name}' is no status, category or quality flag (one of: {', '.join(known)})")
+    if not names:
+        raise ValueError("empty list")
+    return names
+
+
+def fail_on_hits(summary: SweepSummary, names: tuple[str, ...]) -> dict[str, int]:
+    """How many points of the store (after the run) carry each named status, category or flag; only those > 0."""
+    out = {}
+    for name in names:
+        if name in FAIL_ON_CATEGORIES:
+            count = sum(summary.counts.get(s, 0) for s in FAIL_ON_CATEGORIES[name])
+        elif name in FLAGS:
+            count = summary.counts.get(name, 0)
+        else:
+            count = summary.quality.get(name, 0)
+        if count:
+            out[name] = count
+    return out
 
 
 class Progress:

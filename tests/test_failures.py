@@ -1,11 +1,16 @@
-"""Why a point failed is kept: IPOPT's status, the last iterate's constraint violation, a message."""
+"""Why a point failed is kept (IPOPT's status, the last iterate's violation, a message), and --fail-on uses it."""
+
+import json
 
 import numpy as np
 import pytest
+import xarray as xr
 import yaml
 
+from pipeline.cli import build_parser, main
 from pipeline.grid import build_grid
 from pipeline.spec import load_spec
+from pipeline.store import IPOPT_FLAGS
 from pipeline.tasks import solve_task
 
 # One ray that cannot be solved: 30,000 lb on one engine, with an iteration cap that keeps each attempt short.
@@ -35,3 +40,23 @@ def test_a_failed_point_keeps_ipopt_status_and_the_last_violation(failing_spec):
     assert all("ipopt_status" in a and "max_violation" in a for a in r.attempts)
     assert r.max_violation == r.attempts[-1]["max_violation"]  # the attempt whose status the point reports
 
+
+def test_fail_on_gives_its_own_exit_code_and_the_store_says_why(failing_spec, tmp_path, capfd):
+    store = tmp_path / "failing.zarr"
+    run = ["sweep", str(failing_spec), "--store", str(store), "--workers", "1", "--no-progress",
+           "--dashboard-address", "127.0.0.1:0"]
+    assert main([*run, "--fail-on", "nonsense"]) == 2 and not store.exists()  # checked before anything runs
+    assert "--fail-on nonsense: 'nonsense' is no status" in capfd.readouterr().err
+    assert main([*run, "--fail-on", "failed"]) == 4
+    err = capfd.readouterr().err
+    assert "hv: --fail-on: failed 1 point(s)" in err
+    ds = xr.open_zarr(store)
+    status = str(ds.status.attrs["flag_meanings"]).split()[int(ds.status.values.ravel()[0])]
+    assert np.isfinite(ds.max_violation.values.ravel()[0]) and IPOPT_FLAGS[int(ds.ipopt_status.values.ravel()[0])]
+    (failure,) = json.loads(ds.attrs["runs"])[-1]["failures"]
+    assert failure["status"] == status and failure["message"]  # was empty for every failure
+    assert main([*run, "--fail-on", "crashed,spike"]) == 0  # a rerun (nothing solved) with other names
+    assert main([*run, "--fail-on", f"verified,{status}"]) == 4
+    assert f"--fail-on: {status} 1 point(s)" in capfd.readouterr().err
+    help_text = build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
+    assert "--fail-on" in help_text and "exit code 4" in help_text
