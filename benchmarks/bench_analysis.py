@@ -3,9 +3,10 @@ load what it does not need.
 
 The store has the sweep store's layout (pipeline/synthetic.py): 500 diagrams (25 weights x 4 Omega_min x 5
 delays) x 20 rays, each ray with a 44-node trajectory of 15 variables (11 nodes filled, as an 11-node sweep
-leaves them) and, with --warm, the 2,689-value warm-start vectors of a real 11-node store (NaN). The analysis
-reads h0, V0, status, quality and the per-diagram reference values only; its peak traced memory is compared
-with the size of the trajectories it leaves on disk.
+leaves them) and, with --warm, the 2,689-value warm-start vectors of a real 11-node store (NaN), in the group
+'warm' as a sweep store keeps them (store layout 2; layout 1 had them beside the results). The analysis reads
+h0, V0, status, quality and the per-diagram reference values only; its peak traced memory is compared with the
+size of the trajectories it leaves on disk.
 
     .venv/bin/python benchmarks/bench_analysis.py [--points 10000] [--warm] [--keep DIR]
 """
@@ -19,14 +20,18 @@ import shutil
 import tempfile
 import time
 import tracemalloc
+import warnings
 from pathlib import Path
 
 import numpy as np
 import shapely
+import xarray as xr
+import zarr
 
 from pipeline.boundary import analyze, boundary_of
 from pipeline.boundary_store import open_store, write_boundary
 from pipeline.membership import covers
+from pipeline.store import WARM_GROUP
 from pipeline.synthetic import TRAJECTORY, bell, synthetic_store, write_store
 
 WARM_SIZES = {"warm_w": 830, "warm_lam_x": 830, "warm_lam_g": 1029}  # an 11-node store's NLP (nlp_w, nlp_g)
@@ -45,12 +50,17 @@ def build(points: int, warm: bool, path: Path) -> tuple[float, int]:
 
     ds = synthetic_store(curve, axes, np.linspace(-85, 85, n_kappa), lambda at: 50.0 + 70.0 * (at["weight_lb"] - 12000) / 3000,
                          hover_checks=True, node_size=44, name="bench_analysis")
-    if warm:
-        for name, n in WARM_SIZES.items():
-            ds[name] = (ds["status"].dims + (("nlp_g" if name == "warm_lam_g" else "nlp_w"),),
-                        np.full(ds["status"].shape + (n,), np.nan))
     t = time.perf_counter()
     write_store(ds, path)
+    if warm:  # a group of its own, as in a sweep store
+        dims = ds["status"].dims
+        group = xr.Dataset({name: (dims + (("nlp_g" if name == "warm_lam_g" else "nlp_w"),),
+                                   np.full(ds["status"].shape + (n,), np.nan)) for name, n in WARM_SIZES.items()},
+                           coords={d: ds[d] for d in dims})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            group.to_zarr(path, group=WARM_GROUP, mode="w", zarr_format=3, consolidated=False)
+            zarr.consolidate_metadata(path)
     return time.perf_counter() - t, int(ds["status"].size)
 
 
@@ -68,9 +78,11 @@ def main() -> None:
         write_s, n = build(args.points, args.warm, path)
         build_s = time.perf_counter() - t0
         ds = open_store(path)
-        skipped = [v for v in ds.data_vars if "node" in ds[v].dims or v.startswith("warm_")]
-        skipped_mb = sum(ds[v].nbytes for v in skipped) / 2**20
-        all_mb = sum(ds[v].nbytes for v in ds.data_vars) / 2**20
+        skipped = [v for v in ds.data_vars if "node" in ds[v].dims]
+        warm_mb = (sum(v.nbytes for v in xr.open_zarr(path, group=WARM_GROUP).data_vars.values()) / 2**20
+                   if args.warm else 0.0)
+        skipped_mb = sum(ds[v].nbytes for v in skipped) / 2**20 + warm_mb
+        all_mb = sum(ds[v].nbytes for v in ds.data_vars) / 2**20 + warm_mb
         disk_mb = sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) / 2**20
         del ds
 
