@@ -7,6 +7,8 @@ import sys
 import pytest
 import xarray as xr
 
+from pipeline.verify_store import verify
+
 REQUIRED = {"speed_kn", "w_kn", "theta_deg", "thrust_total_lb", "stick", "power_required_hp", "status"}
 
 
@@ -65,3 +67,6 @@ def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tm
     points = json.loads((out / "characteristic_points.json").read_text())
     assert points[0]["boundary_status"] == "closed" and points[0]["low_hover_ft"] < points[0]["high_hover_ft"]
     assert xr.open_zarr(out / "quick.zarr", group="boundary").knee_speed_kn.size == 1
+    # The store the main job leaves (an 'auto' reference, a boundary group written after the run) verifies clean.
+    report = verify(out / "quick.zarr")
+    assert report.clean and not report.skipped, report.text()
