@@ -181,11 +181,19 @@ def _run_products(store: Path, out: Path) -> list[Path]:
     return files
 
 
+EXIT_FAIL_ON = 4  # hv sweep --fail-on: a named status, category or flag is in the store after the run
+
+
 def cmd_sweep(args) -> int:
     """A sweep spec through the Dask graph into a resumable Zarr store."""
     from model.params import parse_overrides
     from pipeline.engine import connect
-    from pipeline.sweep import plan_sweep, preview, run_sweep
+    from pipeline.sweep import fail_on_hits, parse_fail_on, plan_sweep, preview, run_sweep
+
+    try:
+        fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else ()
+    except ValueError as exc:
+        raise UsageError(f"--fail-on {args.fail_on}: {exc}") from None
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers: at least 1")
@@ -212,7 +220,21 @@ def cmd_sweep(args) -> int:
         return 130
     print(summary.line() if args.one_line else json.dumps(summary.to_dict(), indent=2) if args.json else
           summary.text())
+    hits = fail_on_hits(summary, fail_on)
+    if hits:
+        print(f"hv: --fail-on: {', '.join(f'{n} {c}' for n, c in hits.items())} point(s) in {args.store}"
+              f" (exit {EXIT_FAIL_ON})", file=sys.stderr)
+        return EXIT_FAIL_ON
     return 1 if summary.counts.get("crashed") else 0
+
+
+def cmd_verify(args) -> int:
+    """A store checked against its files, its spec and the current code (pipeline/verify_store.py)."""
+    from pipeline.verify_store import verify
+
+    report = verify(args.store)
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
+    return 0 if report.clean else 1
 
 
 def cmd_boundary(args) -> int:
@@ -400,6 +422,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the closing summary as JSON")
     p.add_argument("--one-line", action="store_true",
                    help="print the run as one line: time, store, stale, reused, solved, failed, wall time (for logs)")
+    p.add_argument("--fail-on", metavar="LIST",
+                   help="comma-separated statuses (e.g. unverified,infeasible), 'failed' (any point without an"
+                        " answer) or quality flags (e.g. spike): exit code 4 when any point of the store has one"
+                        " after the run (exit 1: crashed points; 2: bad input)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("calibration-study", help="score candidate nominal parameter sets against Tables 1-3 "
@@ -426,6 +452,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     _dashboard_option(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("verify", help="check a sweep store: files, metadata, every chunk, hashes, values, flags",
+                       description="Check a sweep store against its own files, its spec and the current code; one"
+                                   " line per finding. Exit code 0: clean; 1: findings (faults, stale, missing or"
+                                   " pending points); 2: not a sweep store.")
+    p.add_argument("store", metavar="STORE", help="sweep store (read only)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON (its 'clean' is the verdict)")
+    p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("boundary", help="boundaries and characteristic points of stores (written back as a group)")
     p.add_argument("stores", nargs="+", metavar="STORE", help="sweep store(s)")

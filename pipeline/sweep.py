@@ -25,6 +25,7 @@ from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline.engine import worker_threads
 from pipeline.grid import Chain, Grid, build_grid
+from pipeline.quality import QUALITY_FLAGS
 from pipeline.spec import SpecError, load_spec
 from pipeline.store import (
     CODE,
@@ -96,6 +97,38 @@ class SweepSummary:
                 f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %")
 
 
+# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
+# ground, not without a region), or a quality flag (pipeline/quality.py).
+FAIL_ON_CATEGORIES = {"failed": tuple(s for s in FLAGS if s not in ("verified", "ground", "no_region"))}
+
+
+def parse_fail_on(text: str) -> tuple[str, ...]:
+    """The names of a --fail-on list; ValueError naming the first unknown one."""
+    names = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    known = tuple(dict.fromkeys((*FLAGS, *FAIL_ON_CATEGORIES, *QUALITY_FLAGS)))
+    for name in names:
+        if name not in known:
+            raise ValueError(f"'{name}' is no status, category or quality flag (one of: {', '.join(known)})")
+    if not names:
+        raise ValueError("empty list")
+    return names
+
+
+def fail_on_hits(summary: SweepSummary, names: tuple[str, ...]) -> dict[str, int]:
+    """How many points of the store (after the run) carry each named status, category or flag; only those > 0."""
+    out = {}
+    for name in names:
+        if name in FAIL_ON_CATEGORIES:
+            count = sum(summary.counts.get(s, 0) for s in FAIL_ON_CATEGORIES[name])
+        elif name in FLAGS:
+            count = summary.counts.get(name, 0)
+        else:
+            count = summary.quality.get(name, 0)
+        if count:
+            out[name] = count
+    return out
+
+
 class Progress:
     """Points done, failures and rate on one line (redrawn on a terminal, a line per ~5 % otherwise)."""
 
@@ -132,11 +165,12 @@ def sweep_hash(grid: Grid) -> str:
 
 
 def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[str, float] | None = None) -> Grid:
-    """Validate the spec and, if the store exists, that it holds the same grid; touches nothing."""
+    """Validate the spec and, if the store exists, that it holds the same grid and is undamaged (every chunk
+    decoded: a garbled one is refused before any cluster starts); touches nothing."""
     spec_path, store_path = Path(spec_path), Path(store_path)
     grid = build_grid(load_spec(spec_path), spec_path, overrides)
     if store_path.exists():
-        check_compatible(store_path, grid)
+        check_compatible(store_path, grid, chunks=True)
     return grid
 
 
@@ -163,9 +197,10 @@ def stale_points(grid: Grid, state) -> set:
 
 
 def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_failed: bool = False) -> dict:
-    """What a run would do, without running: grid shape, points to solve and to reuse."""
+    """What a run would do, without running: grid shape, points to solve and to reuse. The results a crashed
+    run left in the store's journal count as stored: the run replays them before it decides."""
     store_path = Path(store_path)
-    state = read_state(store_path) if store_path.exists() else None
+    state = read_state(store_path, journal=True) if store_path.exists() else None
     reused = len(reusable_points(grid, state, force, retry_failed))
     return {"store": str(store_path), "exists": state is not None, "dims": dict(zip(grid.dims, grid.shape)),
             "points": len(grid.jobs), "chains": len(grid.chains), "to_solve": len(grid.jobs) - reused,
@@ -234,6 +269,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
                                                    "workers", "improved", "rescued", "references")},
               "failed": len(summary.failures), "summary": summary.line(),
               "counts": counts, "quality": quality, "failures": summary.failures[:200]}
+    writer.write_fixed_references(grid)  # with the spec attribute it goes with (h_c may have changed)
     writer.finish(record, attrs)
     return summary
 
