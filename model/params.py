@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from model.paths import VEHICLE_CONFIG
+from model.yamlfile import YamlFileError, read_yaml
 
 
 class ConfigError(ValueError):
@@ -241,11 +241,9 @@ def load_vehicle(path: Path | str = VEHICLE_CONFIG) -> Vehicle:
     """Read and validate a vehicle file; any problem raises ConfigError naming the file and the key."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        raw = read_yaml(path, "vehicle parameter file")
+    except YamlFileError as exc:
+        raise ConfigError(str(exc)) from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping of sections")
     values: dict[str, float] = {}

@@ -14,7 +14,6 @@ import itertools
 import math
 from pathlib import Path
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from model.ocp.problem import Conditions, Structure
@@ -22,6 +21,7 @@ from model.ocp.reference import find_reference, safe_weight
 from model.ocp.solve import PointOptions, solve_point
 from model.params import ConfigError, Vehicle, load_vehicle
 from model.trim import trim_sweep
+from model.yamlfile import YamlFileError, read_yaml
 from pipeline.tables import table2, table3
 from pipeline.targets import paper_targets
 
@@ -77,11 +77,9 @@ def load_study(path: Path | str) -> tuple[Study, Vehicle]:
     """Read and validate a study file and every candidate's vehicle; errors name the file and the key."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except (yaml.YAMLError, UnicodeDecodeError, IsADirectoryError) as exc:
-        raise ConfigError(f"{path}: not a study file ({type(exc).__name__})") from None
+        raw = read_yaml(path, "study file")
+    except YamlFileError as exc:
+        raise ConfigError(str(exc)) from None
     try:
         study = Study.model_validate(raw)
     except ValidationError as exc:

@@ -6,10 +6,10 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from model.params import VEHICLE_CONFIG, ConfigError
+from model.yamlfile import YamlFileError, read_yaml
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000
@@ -288,13 +288,9 @@ def load_spec(path: Path | str) -> SweepSpec:
     """Read and validate a sweep file; every problem raises SpecError with the file and the offending key."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise SpecError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise SpecError(f"{path}: is a directory, expected a sweep file") from None
-    except yaml.YAMLError as exc:
-        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        raw = read_yaml(path, "sweep file")
+    except YamlFileError as exc:
+        raise SpecError(str(exc)) from None
     if not isinstance(raw, dict):
         raise SpecError(f"{path}: expected a mapping of sweep settings")
     try:

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-import yaml
-
 from model.paths import PAPER_TARGETS
+from model.yamlfile import read_yaml
 
 
 @lru_cache(maxsize=1)
 def paper_targets() -> dict:
-    return yaml.safe_load(PAPER_TARGETS.read_text())
+    return read_yaml(PAPER_TARGETS)
 
 
 def row_at(table: str, key: str, value: float) -> dict | None:
