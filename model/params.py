@@ -47,7 +47,9 @@ class Spec:
 # c.g. moves every moment arm consistently; the arms of the paper (l, h) are derived in `Vehicle.derived`.
 SCHEMA: dict[str, dict[str, Spec]] = {
     "mass": {
-        "weight_lb": Spec("lb", gt=0),
+        # Above 50,000 lb (3.3 x the XV-15's 15,000; its rotors' thrust limit is about 21,000 lb) a weight is a
+        # typo, not a study.
+        "weight_lb": Spec("lb", gt=0, le=50_000),
         "g_ft_s2": Spec("ft/s^2", gt=0),
         "rho_slug_ft3": Spec("slug/ft^3", gt=0),
         "I_y_slug_ft2": Spec("slug*ft^2", gt=0),

@@ -4,28 +4,31 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import errno
 import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from pipeline.reports import point_text, trim_table_text
+from pipeline.validate import (
+    Parser,
+    SchedulerUnreachable,
+    UsageError,
+    check_args,
+    nacelle_at_failure,
+    numbers,
+)
 
 EXIT_CONFIG = 2
-
-
-class UsageError(ValueError):
-    """A bad command-line value (the message names the option)."""
-
-
-def _floats(text: str, option: str) -> list[float]:
-    try:
-        values = [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise UsageError(f"{option} {text}: expected comma-separated numbers") from None
-    if not values:
-        raise UsageError(f"{option}: empty list")
-    return values
+EXIT_SCHEDULER = 3
+EXIT_WRITE = 4
+EXIT_INTERRUPTED = 130
+EXIT_CODES = """exit codes: 0 done; 1 a point crashed; 2 bad input (one line naming the option, key or file; nothing
+created or changed); 3 no scheduler answered at --scheduler; 4 a write failed (disk full, file size limit:
+what was stored before stays valid, run again to resume); 130 interrupted (the store stays valid and resumable)"""
+# Write failures reported in one line: the disk or a quota is full, or a file size limit was reached.
+WRITE_ERRNOS = frozenset((errno.ENOSPC, errno.EDQUOT, errno.EFBIG))
 
 
 def _vehicle(args):
@@ -41,7 +44,7 @@ def _vehicle(args):
 def cmd_trim(args) -> int:
     from model.trim import trim_sweep
 
-    speeds = _floats(args.speeds, "--speeds")
+    speeds = numbers(args.speeds, "--speeds", "speed_kn")
     points = trim_sweep(_vehicle(args), speeds, args.nacelle)
     if args.json:
         print(json.dumps([p.to_dict() for p in points], indent=2))
@@ -73,16 +76,12 @@ def cmd_point(args) -> int:
     """One boundary point of the H-V diagram (eqs. 41-47)."""
     from model.ocp.problem import Conditions, Structure
     from model.ocp.solve import PointOptions, solve_point
-    from pipeline.spec import MAX_NODES
 
-    for option, value in (("--nodes", args.nodes), ("--delay-nodes", args.delay_nodes)):
-        if value > MAX_NODES:
-            raise UsageError(f"{option} {value}: at most {MAX_NODES} nodes")
     vehicle = _vehicle(args)
     if args.omega_min is not None:
         vehicle = vehicle.with_overrides({"Omega_bar_min": args.omega_min}, origin="--omega-min")
     try:
-        i_n0 = None if args.nacelle_at_failure == "free" else float(args.nacelle_at_failure)
+        i_n0 = nacelle_at_failure(args.nacelle_at_failure)
         cond = Conditions(case=args.case, kappa_deg=args.kappa, h_c_ft=args.hc, V_c_kn=args.vc,
                           delay_s=args.delay, rate_scale=args.rate_scale, i_n0_deg=i_n0,
                           tf_max_s=args.tf_max)
@@ -134,7 +133,7 @@ def cmd_fit_aero(args) -> int:
 def cmd_fits_figure(args) -> int:
     from model.aero_figure import plot_fits
 
-    print(plot_fits(Path(args.out)))
+    print(f"wrote {plot_fits(Path(args.out))}")
     return 0
 
 
@@ -198,7 +197,7 @@ def cmd_sweep(args) -> int:
               f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
         return 0
     try:
-        with connect(args.scheduler, args.workers, dashboard) as client:
+        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout) as client:
             print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
             summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
                                 grid=grid, retry_failed=args.retry_failed)
@@ -291,13 +290,18 @@ def cmd_calibration_study(args) -> int:
     study, base = load_study(args.study)
     if args.out and Path(args.out).is_dir():
         raise UsageError(f"--out {args.out}: is a directory, expected a file")
-    with connect(args.scheduler, args.workers) as client:
+    with connect(args.scheduler, args.workers, timeout_s=args.connect_timeout) as client:
         rows = run_study(study, base, client)
     text = json.dumps(rows, indent=2, default=float) if args.json else markdown(rows)
     if args.out:
         Path(args.out).write_text(text + "\n")
     print(text)
     return 0
+
+
+def _connect_timeout_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                   help="seconds to wait for --scheduler to answer before giving up (exit code 3)")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -307,8 +311,28 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter (repeatable)")
 
 
+class _Version(argparse.Action):
+    """--version: computed only when asked (the fingerprint hashes the model), then exit."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib.metadata import PackageNotFoundError, version
+
+        from model.paths import CONFIG_DIR
+        from model.version import code_fingerprint
+
+        try:
+            package = version("tiltrotor-hv")
+        except PackageNotFoundError:  # a checkout on sys.path, never installed
+            package = "(not installed)"
+        parser.exit(0, f"hv {package}, model code {code_fingerprint()[:12]}, configs {CONFIG_DIR}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hv", description="XV-15 tiltrotor height-velocity diagrams")
+    parser = Parser(prog="hv", description="XV-15 tiltrotor height-velocity diagrams", epilog=EXIT_CODES)
+    parser.add_argument("--version", action=_Version, help="the package version and the model code's fingerprint")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("trim", help="steady level-flight trim (eqs. 27-30) beside the paper's Table 1")
@@ -321,41 +345,44 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("calibrate", help="fit the c.g. station to Table 1 and print the residuals")
     _common(p)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the c.g. station and residuals as JSON")
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("point", help="one boundary point of the H-V diagram (eqs. 41-47)")
     _common(p)
-    p.add_argument("--case", default="oei", choices=["oei", "aei"])
-    p.add_argument("--weight", type=float, help="gross weight, lb")
+    p.add_argument("--case", default="oei", choices=["oei", "aei"], help="one engine inoperative or all engines")
+    p.add_argument("--weight", type=float, help="gross weight, lb (default: the config's weight_lb)")
     p.add_argument("--kappa", type=float, default=40.0, help="ray angle kappa, deg (0 = speed axis)")
     p.add_argument("--hc", type=float, default=40.0, help="reference height h_c, ft")
     p.add_argument("--vc", type=float, default=0.0, help="reference speed V_c, kn")
     p.add_argument("--nodes", type=int, default=11, help="collocation nodes of the free phase (3 to 161)")
     p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s (controls held at trim)")
     p.add_argument("--delay-nodes", type=int, default=4, help="nodes of the delay phase")
-    p.add_argument("--omega-min", type=float, help="minimum rotor speed Omega_bar_min")
+    p.add_argument("--omega-min", type=float,
+                   help="minimum rotor speed Omega_bar_min (default: the config's Omega_bar_min)")
     p.add_argument("--rate-scale", type=float, default=1.0, help="factor on every control-rate limit")
     p.add_argument("--nacelle-at-failure", default="90", help="nacelle angle at failure, deg, or 'free'")
     p.add_argument("--constant-nacelle", action="store_true", help="hold one optimized nacelle angle")
     p.add_argument("--tf-max", type=float, default=30.0, help="upper bound of the flight time, s")
     p.add_argument("--no-refine", action="store_true", help="do not add nodes when verification fails")
     p.add_argument("--exhaustive", action="store_true", help="run every start and keep the best verified")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--trajectory", action="store_true", help="with --json: include the node trajectory")
     p.set_defaults(func=cmd_point)
 
     p = sub.add_parser("tables", help="the paper's Tables 2 and 3 recomputed beside the published values")
     _common(p)
-    p.add_argument("--which", default="all", choices=["2", "3", "all"])
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--which", default="all", choices=["2", "3", "all"], help="which table")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument("--csv", metavar="DIR", help="also write table2.csv / table3.csv (paper beside ours) into DIR")
     p.set_defaults(func=cmd_tables)
 
-    p = sub.add_parser("sweep", help="run a sweep spec (configs/sweeps/*.yaml) into a resumable Zarr store")
+    p = sub.add_parser("sweep", help="run a sweep spec (configs/sweeps/*.yaml) into a resumable Zarr store",
+                       epilog=EXIT_CODES)
     p.add_argument("spec", help="sweep specification (YAML)")
     p.add_argument("--store", required=True, help="Zarr store of the results (created, or resumed)")
     p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded LocalCluster)")
+    _connect_timeout_option(p)
     p.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
     p.add_argument("--force", action="store_true", help="recompute every point, even those stored and current")
     p.add_argument("--retry-failed", action="store_true",
@@ -368,9 +395,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("calibration-study", help="score candidate nominal parameter sets against Tables 1-3 "
-                                                 "and the paper's findings (configs/calibration/*.yaml)")
+                                                 "and the paper's findings (configs/calibration/*.yaml)",
+                       epilog=EXIT_CODES)
     p.add_argument("study", help="study file (YAML)")
     p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded LocalCluster)")
+    _connect_timeout_option(p)
     p.add_argument("--workers", type=int, help="worker processes of the embedded cluster (default: one per core)")
     p.add_argument("--out", help="also write the table (or the JSON) to this file")
     p.add_argument("--json", action="store_true", help="every number of every candidate, as JSON")
@@ -380,13 +409,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_fit_aero)
 
     p = sub.add_parser("fits-figure", help="draw every aerodynamic fit over its table points (PNG)")
-    p.add_argument("--out", default="out/aero_fits.png")
+    p.add_argument("--out", default="out/aero_fits.png", help="figure file (.png, .pdf or .svg)")
     p.set_defaults(func=cmd_fits_figure)
 
-    p = sub.add_parser("run", help="the main job: trim table, fit figure and the quick sweep into --out")
+    p = sub.add_parser("run", help="the main job: trim table, fit figure and the quick sweep into --out",
+                       epilog=EXIT_CODES)
     _common(p)
     p.add_argument("--weight", type=float, help="weight of the trim table, lb (default 13,000, as Table 1)")
-    p.add_argument("--out", default="out")
+    p.add_argument("--out", default="out", help="directory of the results (created)")
     p.add_argument("--spec", help="sweep to run (default configs/sweeps/quick.yaml)")
     p.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     _dashboard_option(p)
@@ -396,7 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("stores", nargs="+", metavar="STORE", help="sweep store(s)")
     p.add_argument("--no-write", action="store_true", help="do not write the store's 'boundary' group")
     p.add_argument("--read", action="store_true", help="print the store's 'boundary' group as written (no analysis)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the characteristic points as JSON")
     p.set_defaults(func=cmd_boundary)
 
     p = sub.add_parser("inside", help="is a failure at (speed, height) inside a store's H-V diagram?")
@@ -442,10 +472,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
+        check_args(args)  # every number and output path, before anything is loaded, solved or written
         return args.func(args)
     except (ConfigError, UsageError) as exc:
         print(f"hv: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
+    except SchedulerUnreachable as exc:
+        print(f"hv: error: {exc}", file=sys.stderr)
+        return EXIT_SCHEDULER
+    except KeyboardInterrupt:
+        print("hv: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:
+        if exc.errno not in WRITE_ERRNOS:
+            raise
+        print(f"hv: error: writing {exc.filename or 'a file'}: {exc.strerror}; what was stored before stays valid:"
+              f" make room and run again (a sweep resumes where it stopped)", file=sys.stderr)
+        return EXIT_WRITE
 
 
 if __name__ == "__main__":

@@ -4,13 +4,18 @@ tasks (code) from anyone who can connect, and the dashboard shows the run."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import dask
 from distributed import Client, LocalCluster
+
+from pipeline.validate import SchedulerUnreachable, UsageError
 
 # One thread per worker and one BLAS/OpenMP thread per process: a solve is single-threaded by design, and
 # oversubscribed math libraries only slow every worker down.
@@ -42,21 +47,71 @@ def dashboard_address(text: str) -> str:
     return f"{host}:{int(port)}"
 
 
+CONNECT_TIMEOUT_S = 5.0
+
+
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
-            dashboard_address: str | None = DEFAULT_DASHBOARD) -> Iterator[Client]:
-    """A client on an existing scheduler (`scheduler`: 'tcp://host:8786') or on a fresh LocalCluster whose
-    scheduler and workers listen on loopback only, and its dashboard at `dashboard_address` (None: none)."""
+            dashboard_address: str | None = DEFAULT_DASHBOARD,
+            timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Client]:
+    """A client on an existing scheduler (`scheduler`: 'tcp://host:8786'; SchedulerUnreachable if none answers
+    within timeout_s) or on a fresh LocalCluster whose scheduler and workers listen on loopback only, and its
+    dashboard at `dashboard_address` (None: none)."""
     if scheduler:
-        with Client(scheduler, timeout="30s") as client:
+        try:
+            client = Client(scheduler, timeout=timeout_s)
+        except (OSError, TimeoutError) as exc:  # refused, unknown host, timed out: distributed retries until then
+            raise SchedulerUnreachable(f"--scheduler {scheduler}: no scheduler answered within {timeout_s:g} s"
+                                       f" (--connect-timeout; {type(exc).__name__})") from None
+        except ValueError as exc:  # an address distributed cannot parse
+            raise UsageError(f"--scheduler {scheduler}: not a scheduler address ({exc})") from None
+        with client:
             yield client
         return
     n = workers or os.cpu_count() or 1
     # host: explicit, not left to distributed's default, so that no version of it can open the scheduler.
-    with dask.config.set(QUIET), LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
-                                              host=LOOPBACK, dashboard_address=dashboard_address,
-                                              silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        yield client
+    with dask.config.set(QUIET):
+        with _sigint_ignored():  # only while the worker processes are spawned
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
+                                   host=LOOPBACK, dashboard_address=dashboard_address, silence_logs=logging.ERROR)
+        with cluster, Client(cluster) as client:
+            try:
+                yield client
+            except KeyboardInterrupt:
+                _quiet_shutdown(client)
+                raise
+
+
+def _quiet_logs() -> None:
+    """In a worker: distributed's messages off (run just before an interrupted cluster is closed)."""
+    for handler in logging.getLogger("distributed").handlers:
+        handler.setLevel(logging.CRITICAL + 1)
+
+
+def _quiet_shutdown(client: Client) -> None:
+    """Before an interrupted run's cluster closes: a worker busy in a solve reacts slowly to the close, and its
+    heartbeat then fails against the closing connection pool and logs a traceback (a race inside distributed,
+    harmless: the driver has already written what arrived). Its logs are turned off first, best effort."""
+    with contextlib.suppress(Exception):  # the close that follows is what matters
+        client.run(_quiet_logs, on_error="ignore")
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while the cluster's worker processes are spawned. A Ctrl-C goes to the terminal's whole
+    process group: workers that caught it printed a traceback each while the driver stopped them anyway. A
+    process started with SIGINT ignored keeps it ignored (Python installs its handler only over the default),
+    so the driver alone answers a Ctrl-C: one line, the store kept. The driver ignores it only during the start
+    (a few seconds); a worker that the nanny restarts later is started with the driver's handler."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread; no terminal drives other threads
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        # None: a handler installed outside Python; Python's own is the nearest to it that can be restored
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
 
 
 def worker_threads(client: Client) -> int:

@@ -10,13 +10,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from model.params import VEHICLE_CONFIG, ConfigError
 from model.yamlfile import YamlFileError, read_yaml
+from pipeline.validate import LIMITS, MAX_NODES
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000
-# Most nodes a phase may have (the free phase; the delay phase too). The NLP, its exact Hessian, the solver
-# build and every stored warm start grow with the nodes; 161 is four refinements of 11 and far past what any
-# table needs (Table 2 goes to 41), so more is a typo or a runaway, refused before anything is built.
-MAX_NODES = 161
 
 
 class SpecError(ConfigError):
@@ -28,6 +25,14 @@ class _Strict(BaseModel):
 
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+def _within(values, limit: str) -> None:
+    """ValueError for the first value outside LIMITS[limit] (the ranges the command line uses too)."""
+    for v in values:
+        problem = LIMITS[limit].problem(v)
+        if problem:
+            raise ValueError(f"{v:g}: {problem}")
 
 
 class Range(_Strict):
@@ -75,8 +80,7 @@ class Axes(_Strict):
     @field_validator("weight_lb")
     @classmethod
     def _weights(cls, v):
-        if any(w <= 0 for w in v):
-            raise ValueError("weights must be positive")
+        _within(v, "weight_lb")
         return v
 
     @field_validator("omega_min")
@@ -89,8 +93,7 @@ class Axes(_Strict):
     @field_validator("delay_s")
     @classmethod
     def _delay(cls, v):
-        if any(d < 0 for d in v):
-            raise ValueError("delays must be >= 0")
+        _within(v, "delay_s")
         return v
 
     @field_validator("nodes")
@@ -147,8 +150,13 @@ class Reference(_Strict):
     def _heights(cls, v):
         values = [v] if not isinstance(v, dict) else [x for per in v.values()
                                                       for x in (per.values() if isinstance(per, dict) else [per])]
-        if any(isinstance(x, float) and not 0 <= x <= 5000 for x in values):
-            raise ValueError("reference heights must lie in [0, 5000] ft")
+        _within([x for x in values if isinstance(x, float)], "h_c_ft")
+        return v
+
+    @field_validator("V_c_kn")
+    @classmethod
+    def _speed(cls, v):
+        _within([v], "V_c_kn")
         return v
 
     @property
@@ -204,7 +212,7 @@ class Distribution(_Strict):
 
 class MonteCarlo(_Strict):
     samples: int = Field(ge=1)
-    seed: int = 0
+    seed: int = Field(default=0, ge=0)  # numpy's generators take seeds >= 0
     parameters: dict[str, Distribution] = Field(min_length=1)
 
 
@@ -214,8 +222,26 @@ class Problem(_Strict):
     delay_nodes: int = Field(default=4, ge=2, le=MAX_NODES)
     nacelle_at_failure_deg: Finite | Literal["free"] = 90.0
     constant_nacelle: bool = False
-    rate_scale: Finite = Field(default=1.0, gt=0)
-    tf_max_s: Finite = Field(default=30.0, gt=1.0)
+    rate_scale: Finite = 1.0
+    tf_max_s: Finite = 30.0
+
+    @field_validator("nacelle_at_failure_deg")
+    @classmethod
+    def _nacelle(cls, v):
+        _within([v] if isinstance(v, float) else [], "nacelle_deg")
+        return v
+
+    @field_validator("rate_scale")
+    @classmethod
+    def _rate_scale(cls, v):
+        _within([v], "rate_scale")
+        return v
+
+    @field_validator("tf_max_s")
+    @classmethod
+    def _tf_max(cls, v):
+        _within([v], "tf_max_s")
+        return v
 
 
 
@@ -252,6 +278,12 @@ class Continuation(_Strict):
 
 class Trim(_Strict):
     speeds_kn: list[Finite] = Field(default=[0.0, 20.0, 40.0, 60.0], min_length=1)
+
+    @field_validator("speeds_kn")
+    @classmethod
+    def _speeds(cls, v):
+        _within(v, "speed_kn")
+        return v
 
 
 

@@ -36,10 +36,10 @@ def test_trim_table_shows_table1_beside():
         (("trim", "--set", "K_indd=1.2"), "unknown parameter 'K_indd'"),
         (("trim", "--set", "sigma=1.5"), "sigma: must be < 1"),
         (("trim", "--speeds", "a,b"), "--speeds"),
-        (("trim", "--weight", "-3"), "weight_lb"),
+        (("trim", "--weight", "-3"), "--weight -3: must be > 0 lb"),
         (("trim", "--config", "/nonexistent/x.yaml"), "/nonexistent/x.yaml: file not found"),
-        (("point", "--nodes", "1000"), "--nodes 1000: at most 161 nodes"),
-        (("point", "--delay", "0.5", "--delay-nodes", "500"), "--delay-nodes 500: at most 161 nodes"),
+        (("point", "--nodes", "1000"), "--nodes 1000: must be <= 161"),
+        (("point", "--delay", "0.5", "--delay-nodes", "500"), "--delay-nodes 500: must be <= 161"),
     ],
 )
 def test_errors_are_one_line_exit_2(args, expected):

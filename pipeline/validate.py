@@ -1,0 +1,228 @@
+"""Command-line input checked before anything runs: numbers within physical ranges, paths that can be written,
+and argparse's own errors on one line. Every refusal is one line naming the option, and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import operator
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from model.params import FLAT_SCHEMA
+
+# Most nodes a phase may have (the free phase; the delay phase too). The NLP, its exact Hessian, the solver
+# build and every stored warm start grow with the nodes; 161 is four refinements of 11 and far past what any
+# table needs (Table 2 goes to 41), so more is a typo or a runaway, refused before anything is built.
+MAX_NODES = 161
+
+
+class UsageError(ValueError):
+    """A bad command-line value (the message names the option)."""
+
+
+class SchedulerUnreachable(ConnectionError):
+    """No dask scheduler answered at --scheduler within the connect timeout (its own exit code)."""
+
+
+@dataclass(frozen=True)
+class Limit:
+    """The physically meaningful range of a number: finite, and within the bounds given."""
+
+    unit: str
+    what: str
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+
+    def problem(self, value: float) -> str | None:
+        """What is wrong with value (None: nothing)."""
+        if not math.isfinite(value):
+            return f"must be a finite number ({self.what})"
+        unit = f" {self.unit}" if self.unit else ""
+        for bound, ok, word in ((self.gt, operator.gt, ">"), (self.ge, operator.ge, ">="),
+                                (self.lt, operator.lt, "<"), (self.le, operator.le, "<=")):
+            if bound is not None and not ok(value, bound):
+                return f"must be {word} {bound:g}{unit} ({self.what})"
+        return None
+
+
+_WEIGHT = FLAT_SCHEMA["weight_lb"]
+_OMEGA = FLAT_SCHEMA["Omega_bar_min"]
+# One place for the ranges the command line and the sweep specs share (pipeline/spec.py uses them too).
+LIMITS: dict[str, Limit] = {
+    "weight_lb": Limit("lb", "gross weight", gt=_WEIGHT.gt, le=_WEIGHT.le),
+    "speed_kn": Limit("kn", "flight speed", ge=0.0, le=400.0),  # hover to past the XV-15's 300 kn
+    "height_ft": Limit("ft", "height", ge=0.0, le=50_000.0),
+    "nacelle_deg": Limit("deg", "nacelle angle", ge=-10.0, le=100.0),  # the widest limits the vehicle file allows
+    "kappa_deg": Limit("deg", "ray angle", ge=-90.0, le=90.0),
+    "h_c_ft": Limit("ft", "reference height", ge=0.0, le=5000.0),
+    "V_c_kn": Limit("kn", "reference speed", ge=0.0, le=100.0),
+    "delay_s": Limit("s", "pilot delay", ge=0.0, le=10.0),
+    "rate_scale": Limit("", "factor on the control-rate limits", gt=0.0, le=100.0),
+    "tf_max_s": Limit("s", "upper bound of the flight time", gt=1.0, le=300.0),
+    "omega_min": Limit("", "fraction of the nominal rotor speed", gt=_OMEGA.gt, lt=_OMEGA.lt),
+    "nodes": Limit("", "collocation nodes", ge=3, le=MAX_NODES),
+    "delay_nodes": Limit("", "nodes of the delay phase", ge=2, le=MAX_NODES),
+    "workers": Limit("", "worker processes", ge=1, le=1024),
+    "timeout_s": Limit("s", "connect timeout", gt=0.0, le=3600.0),
+    "tolerance_lb": Limit("lb", "bracket width", gt=0.0, le=10_000.0),
+}
+
+# argparse destination -> its limit, wherever the option appears (None values are "not given").
+OPTION_LIMITS = {
+    "weight": "weight_lb", "low": "weight_lb", "high": "weight_lb", "nacelle": "nacelle_deg",
+    "kappa": "kappa_deg", "hc": "h_c_ft", "vc": "V_c_kn", "delay": "delay_s", "rate_scale": "rate_scale",
+    "tf_max": "tf_max_s", "omega_min": "omega_min", "nodes": "nodes", "delay_nodes": "delay_nodes",
+    "workers": "workers", "connect_timeout": "timeout_s", "tolerance": "tolerance_lb", "speed": "speed_kn",
+    "height": "height_ft",
+}
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def option_name(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def check_number(option: str, value: float, limit: str) -> float:
+    """value if it lies within LIMITS[limit]; UsageError naming the option otherwise."""
+    problem = LIMITS[limit].problem(value)
+    if problem:
+        raise UsageError(f"{option} {value:g}: {problem}")
+    return value
+
+
+def numbers(text: str, option: str, limit: str) -> list[float]:
+    """A comma-separated list of numbers, each within LIMITS[limit]."""
+    try:
+        values = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise UsageError(f"{option} {text}: expected comma-separated numbers") from None
+    if not values:
+        raise UsageError(f"{option}: empty list")
+    for v in values:
+        check_number(option, v, limit)
+    return values
+
+
+def nacelle_at_failure(text: str, option: str = "--nacelle-at-failure") -> float | None:
+    """A nacelle angle in degrees, or None for 'free'."""
+    if text.strip().lower() == "free":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"{option} {text}: expected an angle in deg or 'free'") from None
+    return check_number(option, value, "nacelle_deg")
+
+
+def _writable(path: Path) -> bool:
+    # access(2) also answers for a read-only file system; root passes mode bits, as its writes would.
+    return os.access(path, os.W_OK | os.X_OK)
+
+
+def _existing_ancestor(path: Path) -> Path:
+    return next(p for p in (path, *path.parents) if p.exists())
+
+
+def output_dir(text: str, option: str) -> Path:
+    """A directory to write into: existing and writable, or creatable (its nearest existing ancestor is a
+    writable directory)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {text}: exists and is not a directory")
+    base = _existing_ancestor(path.absolute())
+    if not base.is_dir():
+        raise UsageError(f"{option} {text}: {base} is not a directory")
+    if not _writable(base):
+        raise UsageError(f"{option} {text}: {base} is not writable")
+    return path
+
+
+def output_file(text: str, option: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """A file to write: not a directory, with one of `suffixes` (if given), in a writable directory that
+    exists or can be made."""
+    path = Path(text)
+    if path.is_dir():
+        example = f", e.g. {path / ('out' + (suffixes[0] if suffixes else '.txt'))}"
+        raise UsageError(f"{option} {text}: is a directory; name the file to write{example}")
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise UsageError(f"{option} {text}: name a {', '.join(suffixes)} file (the suffix sets the format)")
+    base = _existing_ancestor(path.absolute().parent)
+    if not base.is_dir():
+        raise UsageError(f"{option} {text}: {base} is not a directory")
+    if not _writable(base) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"{option} {text}: {path if path.exists() else base} is not writable")
+    return path
+
+
+def store_path(text: str, option: str = "--store", write: bool = True) -> Path:
+    """A Zarr store to create or resume: a directory if it exists; its parent exists (a mistyped path creates
+    no tree of directories) and, to write, is writable (the lock file goes beside the store)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {text}: exists and is not a directory (a Zarr store is one)")
+    parent = path.absolute().parent
+    if not parent.is_dir():
+        what = "is not a directory" if parent.exists() else "does not exist"
+        raise UsageError(f"{option} {text}: the directory {parent} {what}")
+    if write and not (_writable(parent) and (not path.exists() or _writable(path))):
+        raise UsageError(f"{option} {text}: {parent if not path.exists() or not _writable(parent) else path}"
+                         f" is not writable (the store and its lock file {path.name}.lock are written there)")
+    return path
+
+
+# (command, destination) -> the check of a path option; the files read (specs, configs) are checked by their
+# loaders, which name the file and the key.
+def _path_checks(args) -> list:
+    dry = getattr(args, "dry_run", False)
+    return [
+        (("run", "out"), lambda v: output_dir(v, "--out")),
+        (("report", "out"), lambda v: output_dir(v, "--out")),
+        (("tables", "csv"), lambda v: output_dir(v, "--csv")),
+        (("sweep", "store"), lambda v: store_path(v, "--store", write=not dry)),
+        (("fits-figure", "out"), lambda v: output_file(v, "--out", FIGURE_SUFFIXES)),
+        (("calibration-study", "out"), lambda v: output_file(v, "--out")),
+    ]
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Every number and output path of a parsed command line, before anything is loaded, solved or written."""
+    for dest, limit in OPTION_LIMITS.items():
+        value = getattr(args, dest, None)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            check_number(option_name(dest), value, limit)
+    if getattr(args, "command", None) == "trim":
+        numbers(args.speeds, "--speeds", "speed_kn")
+    if getattr(args, "command", None) == "point":
+        nacelle_at_failure(args.nacelle_at_failure)
+    for (command, dest), check in _path_checks(args):
+        if getattr(args, "command", None) == command and getattr(args, dest, None) is not None:
+            check(getattr(args, dest))
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Help with every option's default shown (unless its text already says it), epilogs kept as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        # identity, not equality: a default of 0 or 0.0 is shown (0 == False)
+        unset = default is None or default is False or default is argparse.SUPPRESS
+        if action.option_strings and not unset and "default" not in text and action.nargs != 0:
+            text += " (default: %(default)s)"
+        return text
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (not the usage block), exit code 2, and defaults shown in --help."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
