@@ -14,6 +14,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import socket
 import struct
 import time
@@ -277,9 +278,18 @@ def prepare(path: Path, grid: Grid, attrs: dict) -> bool:
         check_compatible(path, grid)
         return False
     ds, enc = skeleton(grid, attrs)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
-        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=True, compute=False)
+    # Written beside the store and renamed into place: a store appears whole or not at all. Written in place,
+    # a Ctrl-C or a full disk during the creation left a root group without arrays, refused by every later run.
+    partial = path.with_name(f".{path.name}.creating")
+    shutil.rmtree(partial, ignore_errors=True)  # left by a run killed while creating (it held the lock too)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
+            ds.to_zarr(partial, mode="w-", encoding=enc, zarr_format=3, consolidated=True, compute=False)
+        os.rename(partial, path)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
     return True
 
 
