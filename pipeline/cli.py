@@ -486,7 +486,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         if exc.errno not in WRITE_ERRNOS:
             raise
-        print(f"hv: error: writing {exc.filename or 'a file'}: {exc.strerror}; what was stored before stays valid:"
+        target = exc.filename or getattr(args, "store", None) or getattr(args, "out", None) or "a file"
+        print(f"hv: error: writing {target}: {exc.strerror}; what was stored before stays valid:"
               f" make room and run again (a sweep resumes where it stopped)", file=sys.stderr)
         return EXIT_WRITE
 

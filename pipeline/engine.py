@@ -77,21 +77,21 @@ def connect(scheduler: str | None = None, workers: int | None = None,
         with cluster, Client(cluster) as client:
             try:
                 yield client
-            except KeyboardInterrupt:
+            except BaseException:  # interrupted or failed: the driver reports it, the workers' close is noise
                 _quiet_shutdown(client)
                 raise
 
 
 def _quiet_logs() -> None:
-    """In a worker: distributed's messages off (run just before an interrupted cluster is closed)."""
+    """In a worker: distributed's messages off (run just before an interrupted or failed run's cluster closes)."""
     for handler in logging.getLogger("distributed").handlers:
         handler.setLevel(logging.CRITICAL + 1)
 
 
 def _quiet_shutdown(client: Client) -> None:
-    """Before an interrupted run's cluster closes: a worker busy in a solve reacts slowly to the close, and its
-    heartbeat then fails against the closing connection pool and logs a traceback (a race inside distributed,
-    harmless: the driver has already written what arrived). Its logs are turned off first, best effort."""
+    """Before an interrupted or failed run's cluster closes: a worker busy in a solve reacts slowly to the
+    close, and its heartbeat then fails against the closing connection pool and logs a traceback (a race inside
+    distributed, harmless: the driver has written what arrived). Its logs are turned off first, best effort."""
     with contextlib.suppress(Exception):  # the close that follows is what matters
         client.run(_quiet_logs, on_error="ignore")
 
