@@ -1,9 +1,12 @@
-"""Where the project's data files live (configs/ beside the packages)."""
+"""Where the project's data files live: configs/ beside the packages in a checkout, model/configs in a wheel."""
 
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = ROOT / "configs"
+PACKAGE = Path(__file__).resolve().parent
+ROOT = PACKAGE.parent
+# The one place that decides it: a wheel ships configs/ as the package data model/configs (pyproject.toml,
+# package-dir); a checkout (and an editable install) keeps it beside the packages. Only one of them exists.
+CONFIG_DIR = PACKAGE / "configs" if (PACKAGE / "configs").is_dir() else ROOT / "configs"
 VEHICLE_CONFIG = CONFIG_DIR / "xv15.yaml"
 GTRS_DIR = CONFIG_DIR / "gtrs"
 AERO_FITS_JSON = CONFIG_DIR / "aero_fits.json"

@@ -327,7 +327,8 @@ class _Version(argparse.Action):
             package = version("tiltrotor-hv")
         except PackageNotFoundError:  # a checkout on sys.path, never installed
             package = "(not installed)"
-        parser.exit(0, f"hv {package}, model code {code_fingerprint()[:12]}, configs {CONFIG_DIR}\n")
+        print(f"hv {package}, model code {code_fingerprint()[:12]}, configs {CONFIG_DIR}")
+        parser.exit(0)
 
 
 def build_parser() -> argparse.ArgumentParser:
