@@ -445,7 +445,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("safe-weight", help="the safe-VTOL weight: where the H-V diagram shrinks to a point")
     _common(p)
-    p.add_argument("--case", default="oei", choices=["oei", "aei"])
+    p.add_argument("--case", default="oei", choices=["oei", "aei"], help="one engine inoperative or all engines")
     p.add_argument("--omega-min", type=float,
                    help="minimum rotor speed Omega_bar_min (default: the config's, 0.78; the paper's AEI uses 0.6)")
     p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
