@@ -255,7 +255,8 @@ def readonly_dir(corpus):
 
 def _skip_if_writable(path: Path) -> None:
     if os.access(path, os.W_OK):
-        pytest.skip(f"{path} is writable despite mode 555 (running as root?): the case needs an unprivileged user")
+        pytest.skip(f"{path} is writable despite mode 555 (root): run as another user, or as root under"
+                    " 'unshare --user' (no capabilities over mode bits)")
 
 
 @pytest.mark.parametrize("argv, expected", [

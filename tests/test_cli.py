@@ -65,3 +65,18 @@ def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tm
     points = json.loads((out / "characteristic_points.json").read_text())
     assert points[0]["boundary_status"] == "closed" and points[0]["low_hover_ft"] < points[0]["high_hover_ft"]
     assert xr.open_zarr(out / "quick.zarr", group="boundary").knee_speed_kn.size == 1
+
+
+def test_fits_figure_says_what_it_wrote(tmp_path):
+    r = hv("fits-figure", "--out", str(tmp_path / "fits.svg"))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == f"wrote {tmp_path / 'fits.svg'}"
+    assert (tmp_path / "fits.svg").stat().st_size > 10_000
+
+
+def test_version_names_the_package_and_the_model_code():
+    from model.version import code_fingerprint
+
+    r = hv("--version")
+    assert r.returncode == 0 and r.stderr == ""
+    assert r.stdout.startswith("hv ") and f"model code {code_fingerprint()[:12]}" in r.stdout
