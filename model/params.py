@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from model.paths import VEHICLE_CONFIG
+from model.yamlfile import YamlFileError, read_yaml
 
 
 class ConfigError(ValueError):
@@ -47,7 +47,9 @@ class Spec:
 # c.g. moves every moment arm consistently; the arms of the paper (l, h) are derived in `Vehicle.derived`.
 SCHEMA: dict[str, dict[str, Spec]] = {
     "mass": {
-        "weight_lb": Spec("lb", gt=0),
+        # Above 50,000 lb (3.3 x the XV-15's 15,000; its rotors' thrust limit is about 21,000 lb) a weight is a
+        # typo, not a study.
+        "weight_lb": Spec("lb", gt=0, le=50_000),
         "g_ft_s2": Spec("ft/s^2", gt=0),
         "rho_slug_ft3": Spec("slug/ft^3", gt=0),
         "I_y_slug_ft2": Spec("slug*ft^2", gt=0),
@@ -241,11 +243,9 @@ def load_vehicle(path: Path | str = VEHICLE_CONFIG) -> Vehicle:
     """Read and validate a vehicle file; any problem raises ConfigError naming the file and the key."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        raw = read_yaml(path, "vehicle parameter file")
+    except YamlFileError as exc:
+        raise ConfigError(str(exc)) from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping of sections")
     values: dict[str, float] = {}

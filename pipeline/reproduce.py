@@ -10,12 +10,12 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import yaml
 from distributed import Client
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
+from model.yamlfile import YamlFileError, read_yaml
 from pipeline.hv_report import ReportOptions, StudyCurve, StudySpec, build_report
 from pipeline.spec import SpecError
 from pipeline.sweep import plan_sweep, run_sweep
@@ -83,13 +83,9 @@ def load_plan(path: Path | str = DEFAULT_PLAN) -> Plan:
     """The reproduce plan, validated; a bad file raises SpecError naming the file and the key."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise SpecError(f"{path}: file not found") from None
-    except (IsADirectoryError, UnicodeDecodeError):
-        raise SpecError(f"{path}: not a reproduce plan (expected a YAML file)") from None
-    except yaml.YAMLError as exc:
-        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        raw = read_yaml(path, "reproduce plan")
+    except YamlFileError as exc:
+        raise SpecError(str(exc)) from None
     if not isinstance(raw, dict):
         raise SpecError(f"{path}: expected a mapping with 'specs'")
     try:

@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import re
+import shutil
 import socket
 import struct
 import time
@@ -333,12 +334,21 @@ def prepare(path: Path, grid: Grid, attrs: dict) -> bool:
         return False
     ds, enc = skeleton(grid, attrs)
     warm, warm_enc = warm_skeleton(grid)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
-        ds.to_zarr(path, mode="w-", encoding=enc, zarr_format=3, consolidated=False, compute=False)
-        warm.to_zarr(path, group=WARM_GROUP, mode="w-", encoding=warm_enc, zarr_format=3, consolidated=False,
-                     compute=False)
-        zarr.consolidate_metadata(path)
+    # Written beside the store and renamed into place: a store appears whole or not at all. Written in place,
+    # a Ctrl-C or a full disk during the creation left a root group without arrays, refused by every later run.
+    partial = path.with_name(f".{path.name}.creating")
+    shutil.rmtree(partial, ignore_errors=True)  # left by a run killed while creating (it held the lock too)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
+            ds.to_zarr(partial, mode="w-", encoding=enc, zarr_format=3, consolidated=False, compute=False)
+            warm.to_zarr(partial, group=WARM_GROUP, mode="w-", encoding=warm_enc, zarr_format=3,
+                         consolidated=False, compute=False)
+            zarr.consolidate_metadata(partial)
+        os.rename(partial, path)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
     return True
 
 

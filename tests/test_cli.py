@@ -39,10 +39,10 @@ def test_trim_table_shows_table1_beside():
         (("trim", "--set", "K_indd=1.2"), "unknown parameter 'K_indd'"),
         (("trim", "--set", "sigma=1.5"), "sigma: must be < 1"),
         (("trim", "--speeds", "a,b"), "--speeds"),
-        (("trim", "--weight", "-3"), "weight_lb"),
+        (("trim", "--weight", "-3"), "--weight -3: must be > 0 lb"),
         (("trim", "--config", "/nonexistent/x.yaml"), "/nonexistent/x.yaml: file not found"),
-        (("point", "--nodes", "1000"), "--nodes 1000: at most 161 nodes"),
-        (("point", "--delay", "0.5", "--delay-nodes", "500"), "--delay-nodes 500: at most 161 nodes"),
+        (("point", "--nodes", "1000"), "--nodes 1000: must be <= 161"),
+        (("point", "--delay", "0.5", "--delay-nodes", "500"), "--delay-nodes 500: must be <= 161"),
     ],
 )
 def test_errors_are_one_line_exit_2(args, expected):
@@ -71,3 +71,18 @@ def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tm
     # The store the main job leaves (an 'auto' reference, a boundary group written after the run) verifies clean.
     report = verify(out / "quick.zarr")
     assert report.clean and not report.skipped, report.text()
+
+
+def test_fits_figure_says_what_it_wrote(tmp_path):
+    r = hv("fits-figure", "--out", str(tmp_path / "fits.svg"))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == f"wrote {tmp_path / 'fits.svg'}"
+    assert (tmp_path / "fits.svg").stat().st_size > 10_000
+
+
+def test_version_names_the_package_and_the_model_code():
+    from model.version import code_fingerprint
+
+    r = hv("--version")
+    assert r.returncode == 0 and r.stderr == ""
+    assert r.stdout.startswith("hv ") and f"model code {code_fingerprint()[:12]}" in r.stdout

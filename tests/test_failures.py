@@ -13,6 +13,8 @@ from pipeline.spec import load_spec
 from pipeline.store import IPOPT_FLAGS
 from pipeline.tasks import solve_task
 
+pytestmark = pytest.mark.reliability
+
 # One ray that cannot be solved: 30,000 lb on one engine, with an iteration cap that keeps each attempt short.
 FAILING = {
     "name": "failing",
@@ -47,7 +49,7 @@ def test_fail_on_gives_its_own_exit_code_and_the_store_says_why(failing_spec, tm
            "--dashboard-address", "127.0.0.1:0"]
     assert main([*run, "--fail-on", "nonsense"]) == 2 and not store.exists()  # checked before anything runs
     assert "--fail-on nonsense: 'nonsense' is no status" in capfd.readouterr().err
-    assert main([*run, "--fail-on", "failed"]) == 4
+    assert main([*run, "--fail-on", "failed"]) == 5
     err = capfd.readouterr().err
     assert "hv: --fail-on: failed 1 point(s)" in err
     ds = xr.open_zarr(store)
@@ -56,7 +58,7 @@ def test_fail_on_gives_its_own_exit_code_and_the_store_says_why(failing_spec, tm
     (failure,) = json.loads(ds.attrs["runs"])[-1]["failures"]
     assert failure["status"] == status and failure["message"]  # was empty for every failure
     assert main([*run, "--fail-on", "crashed,spike"]) == 0  # a rerun (nothing solved) with other names
-    assert main([*run, "--fail-on", f"verified,{status}"]) == 4
+    assert main([*run, "--fail-on", f"verified,{status}"]) == 5
     assert f"--fail-on: {status} 1 point(s)" in capfd.readouterr().err
     help_text = build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
-    assert "--fail-on" in help_text and "exit code 4" in help_text
+    assert "--fail-on" in help_text and "exit code 5" in help_text

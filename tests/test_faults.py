@@ -1,5 +1,6 @@
-"""Faults from outside a sweep, on real processes: YAML tags that would run code, a driver killed outright, Ctrl-C,
-a second sweep on the same store, memory over repeated runs (docs/reliability.md)."""
+"""Faults from outside a sweep, on real processes: YAML tags that would run code, a driver killed outright,
+a second sweep on the same store, memory over repeated runs (docs/reliability.md; Ctrl-C and a full disk:
+tests/test_sweep_faults.py)."""
 
 import json
 import os
@@ -9,7 +10,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import psutil
 import pytest
 import yaml
@@ -108,25 +108,6 @@ def test_a_second_sweep_is_refused_and_a_killed_driver_resumes_keeping_its_resul
     summary = _resume(spec, store)
     assert summary["reused"] >= 1 and summary["reused"] + summary["computed"] == 8  # the journal was replayed
     assert summary["counts"]["verified"] == 8 and not (store / StoreWriter.JOURNAL).exists()
-
-
-@pytest.mark.slow
-def test_ctrl_c_stops_a_sweep_with_exit_130_keeping_what_arrived(tmp_path):
-    spec, store = _spec(tmp_path), tmp_path / "s.zarr"
-    proc = _start(spec, store)
-    try:
-        _wait_for_a_result(proc, store)
-        os.killpg(proc.pid, signal.SIGINT)  # as a terminal sends Ctrl-C: to the driver and its workers
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(60)
-    assert proc.returncode == 130 and "run again to resume" in err
-    done = int(np.count_nonzero(zarr.open_group(store, mode="r")["status"][...]))
-    assert done >= 1 and not (store / StoreWriter.JOURNAL).exists()  # moved into the arrays on the way out
-    summary = _resume(spec, store)
-    assert summary["reused"] == done and summary["computed"] == 8 - done and summary["counts"]["verified"] == 8
 
 
 @pytest.mark.slow

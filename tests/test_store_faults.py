@@ -21,6 +21,8 @@ from pipeline.sweep import preview, run_sweep
 from pipeline.tasks import PointOutput
 from pipeline.verify_store import verify
 
+pytestmark = pytest.mark.reliability
+
 
 def snapshot(store):
     """Every file of the store with its size and content digest (a refused run must change none)."""

@@ -13,6 +13,8 @@ from pipeline.cli import main
 from pipeline.store import CODE, WARM_GROUP, StoreWriter
 from pipeline.verify_store import verify
 
+pytestmark = pytest.mark.reliability
+
 POINT = (0, 0, 0, 0, 0, 1)  # kappa 40
 
 
