@@ -71,7 +71,7 @@ def caption(ds: xr.Dataset, at: Mapping) -> str:
 def _caption(fig: Figure, text: str) -> None:
     """The caption line under the axes (room for two lines of it is kept free of the layout)."""
     # Wrapped here, not by matplotlib (wrap=True re-measures the mathtext word by word: seconds per figure).
-    width = int(fig.get_figwidth() * 24)
+    width = int(fig.get_figwidth() * 20)  # characters of 6.5 pt text that fit the width, with wide glyphs
     fig.text(0.01, 0.005, textwrap.fill(text, width, break_on_hyphens=False), fontsize=6.5, ha="left", va="bottom")
     bottom = 0.3 / fig.get_figheight()
     if fig.get_layout_engine() is not None:
@@ -91,7 +91,7 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
     colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
     s_codes = _codes(ds["status"])
     pts = ds[["V0_kn", "h0_ft", "status", "quality"]].sel(dict(fixed)).load()
-    any_flagged = any_left = any_ground = False
+    any_flagged = any_left = any_ground = any_open = False
     for w, color in zip(weights, colors):
         sel = {**fixed, "weight_lb": w}
         b = boundary_of(bds, **sel)
@@ -102,6 +102,14 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
         h = np.where(ground, 0.0, h)
         used = reason == 0
         label = f"{w:,.0f} lb" + ("" if b.status == "closed" else f" ({b.status.replace('_', ' ')})")
+        # The reference search proved hover unsafe up to h_high but found no safe start above it: the high hover
+        # is only bounded below there, and the curve's top is the rays' extrapolation.
+        open_top = "h_high_open" in ds and bool(np.asarray(ds["h_high_open"].sel(sel).values).any())
+        if open_top:
+            h_open = float(np.nanmax(ds["h_high_ft"].sel(sel).values))
+            label += f" (high hover ≥ {h_open:.0f} ft)"
+            ax.plot([0.0], [h_open], "^", color=color, ms=8, mec="k", mew=0.5, clip_on=False)
+            any_open = True
         if b.V_kn.size:
             ax.plot(b.V_kn, b.h_ft, "-", color=color, lw=1.6, label=label)
         else:
@@ -122,6 +130,9 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
             (Line2D([], [], ls="none", marker="*", color="0.5", mec="k", ms=10), "knee (largest speed)")]
     if any_ground:
         keys.append((Line2D([], [], ls="none", marker="v", color="0.3", ms=5), "ray unsafe to the ground"))
+    if any_open:
+        keys.append((Line2D([], [], ls="none", marker="^", color="0.5", mec="k", ms=8),
+                     "hover unsafe at least up to here (high hover not bracketed)"))
     if any_flagged:
         keys.append((Line2D([], [], ls="none", marker="s", mfc="none", mec="tab:orange", ms=8),
                      "flagged, kept (" + ", ".join(f.replace("_", " ") for f in MARKED_FLAGS) + ")"))

@@ -436,8 +436,8 @@ def study_products(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo],
         if rows:
             paper_tables.write_csv(rows, out / f"study_{name}.csv")
             md += [markdown(rows, STUDY_COLUMNS), "", f"CSV: [study_{name}.csv](study_{name}.csv)", ""]
-            text = "; ".join(f"{c.label}: {figures.spec_label(by_name[c.store].ds)}" for c in study.curves
-                             if c.store in by_name and c.label in {r['label'] for r in rows})
+            used = dict.fromkeys(r["store"] for r in rows)  # each spec named once, in the curves' order
+            text = "; ".join(figures.spec_label(by_name[name].ds) for name in used)
             paths = figures.study_figure(curves, study.title, text, out / f"study_{name}")
             files += paths
             md += [f"![{study.title}]({paths[0].name}) ([PDF]({paths[1].name}))", ""]
