@@ -11,13 +11,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from distributed import Client
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
-from model.yamlfile import YamlFileError, read_yaml
 from pipeline.hv_report import ReportOptions, StudyCurve, StudySpec, build_report
-from pipeline.spec import SpecError
+from pipeline.spec import SpecError, load_validated
 from pipeline.sweep import plan_sweep, run_sweep
 
 DEFAULT_PLAN = CONFIG_DIR / "reproduce.yaml"
@@ -81,20 +80,7 @@ class Plan(_Strict):
 
 def load_plan(path: Path | str = DEFAULT_PLAN) -> Plan:
     """The reproduce plan, validated; a bad file raises SpecError naming the file and the key."""
-    path = Path(path)
-    try:
-        raw = read_yaml(path, "reproduce plan")
-    except YamlFileError as exc:
-        raise SpecError(str(exc)) from None
-    if not isinstance(raw, dict):
-        raise SpecError(f"{path}: expected a mapping with 'specs'")
-    try:
-        return Plan.model_validate(raw)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(x) for x in err["loc"]) or "plan"
-        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
-        raise SpecError(f"{path}: {where}: {msg}") from None
+    return load_validated(path, Plan, "reproduce plan", "a mapping with 'specs'")
 
 
 def spec_paths(plan: Plan, plan_path: Path) -> dict[str, Path]:

@@ -318,15 +318,21 @@ class SweepSpec(_Strict):
 
 def load_spec(path: Path | str) -> SweepSpec:
     """Read and validate a sweep file; every problem raises SpecError with the file and the offending key."""
+    return load_validated(path, SweepSpec, "sweep file", "a mapping of sweep settings")
+
+
+def load_validated(path: Path | str, model: type[BaseModel], what: str, expected: str):
+    """A YAML file (strict loader) validated by a pydantic model; every problem raises SpecError naming the
+    file and the offending key."""
     path = Path(path)
     try:
-        raw = read_yaml(path, "sweep file")
+        raw = read_yaml(path, what)
     except YamlFileError as exc:
         raise SpecError(str(exc)) from None
     if not isinstance(raw, dict):
-        raise SpecError(f"{path}: expected a mapping of sweep settings")
+        raise SpecError(f"{path}: expected {expected}")
     try:
-        spec = SweepSpec.model_validate(raw)
+        return model.model_validate(raw)
     except ValidationError as exc:
         # In a union (a list or a range) pydantic reports every branch; the branch that matched the input's
         # type fails on a value, which is the message worth showing.
@@ -336,7 +342,6 @@ def load_spec(path: Path | str) -> SweepSpec:
         if err["type"] == "extra_forbidden":
             message = "unknown key"
         raise SpecError(f"{path}: {where}: {message}") from None
-    return spec
 
 
 def _is_type_tag(loc) -> bool:
