@@ -420,7 +420,7 @@ def study_products(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo],
         md += [f"### {study.title}", ""]
         if study.paper:
             md += [f"> Paper: “{study.paper}”", ""]
-        curves, rows, missing = [], [], []
+        curves, rows, missing, sels = [], [], [], []
         for c in study.curves:
             info = by_name.get(c.store)
             sel = _match(info.bds, c.at) if info is not None and info.kind == "diagram" else None
@@ -428,6 +428,7 @@ def study_products(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo],
                 missing.append(f"{c.label} ({c.store}" + (f", {dict(c.at)}" if c.at else "") + ")")
                 continue
             b = boundary_of(info.bds, **sel)
+            sels.append(sel)
             curves.append((c.label, b))
             rows.append({"label": c.label, "store": c.store, "boundary_status": b.status.replace("_", " "),
                          "knee_speed_kn": b.knee_speed_kn, "knee_height_ft": b.knee_height_ft,
@@ -436,8 +437,11 @@ def study_products(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo],
         if rows:
             paper_tables.write_csv(rows, out / f"study_{name}.csv")
             md += [markdown(rows, STUDY_COLUMNS), "", f"CSV: [study_{name}.csv](study_{name}.csv)", ""]
-            used = dict.fromkeys(r["store"] for r in rows)  # each spec named once, in the curves' order
-            text = "; ".join(figures.spec_label(by_name[name].ds) for name in used)
+            stores = dict.fromkeys(r["store"] for r in rows)  # each spec named once, in the curves' order
+            cases = "/".join(dict.fromkeys(str(x.get("case", "")).upper() for x in sels))
+            omegas = "/".join(dict.fromkeys(f"{float(x['omega_min']):g}" for x in sels if "omega_min" in x))
+            text = (f"{cases}, " + (rf"$\bar{{\Omega}}_{{min}}$ = {omegas}; " if omegas else "")
+                    + "; ".join(figures.spec_label(by_name[s].ds) for s in stores))
             paths = figures.study_figure(curves, study.title, text, out / f"study_{name}")
             files += paths
             md += [f"![{study.title}]({paths[0].name}) ([PDF]({paths[1].name}))", ""]
