@@ -11,7 +11,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from pipeline.reports import point_text, trim_table_text
+from pipeline.reports import point_text, sensitivity_text, trim_table_text
 from pipeline.validate import (
     Parser,
     SchedulerUnreachable,
@@ -93,10 +93,21 @@ def cmd_point(args) -> int:
         raise UsageError(str(exc)) from None
     options = PointOptions(refine=not args.no_refine, exhaustive=args.exhaustive)
     result = solve_point(vehicle, cond, structure, options)
+    sens = None
+    if args.sensitivities and result.status == "verified":
+        from model.ocp.sensitivity import point_sensitivities
+
+        sens = point_sensitivities(vehicle, cond, result.warm)
     if args.json:
-        print(json.dumps(result.to_dict() if args.trajectory else result.summary(), indent=2))
+        out = result.to_dict() if args.trajectory else result.summary()
+        if args.sensitivities:  # null where the point has no verified optimum to differentiate
+            out |= sens.to_dict() if sens is not None else {"dh0_dp": None, "dV0_dp": None,
+                                                             "sensitivity_status": "none"}
+        print(json.dumps(out, indent=2))
     else:
         print(point_text(result))
+        if sens is not None:
+            print(sensitivity_text(sens))
     return 0
 
 
@@ -421,6 +432,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exhaustive", action="store_true", help="run every start and keep the best verified")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--trajectory", action="store_true", help="with --json: include the node trajectory")
+    p.add_argument("--sensitivities", action="store_true",
+                   help="also the derivatives of h0 and V0 with respect to every parameter of the vehicle file, "
+                        "from the solution's multipliers (JSON: dh0_dp, dV0_dp, elasticities)")
     p.set_defaults(func=cmd_point)
 
     p = sub.add_parser("tables", help="the paper's Tables 2 and 3 recomputed beside the published values")

@@ -15,6 +15,7 @@ from scipy import stats
 from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure
 from model.ocp.reference import ReferenceSearch
+from model.ocp.sensitivity import SENSITIVITY_VERSION
 from model.ocp.solve import PointOptions
 from model.params import ConfigError, Vehicle, load_vehicle
 from model.version import code_fingerprint
@@ -45,6 +46,7 @@ class PointJob:
     structure: Structure
     options: PointOptions
     point_hash: int
+    sensitivities: bool = False  # also compute the point's sensitivities (model/ocp/sensitivity.py)
 
 
 @dataclass(frozen=True)
@@ -236,7 +238,7 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
         head = (ic, iw, io, idl, inn) + ((iv,) if variant_dim else ())
         shared = {"rate_scale": p.rate_scale, "i_n0_deg": i_n0, "tf_max_s": p.tf_max_s}
         ref_job = None
-        extra = dict(sweeping)
+        extra = dict(sweeping) | ({"sensitivities": SENSITIVITY_VERSION} if spec.sensitivities else {})
         if spec.reference.auto:
             ref_content = {"search": dataclasses.asdict(search), "case": case, "delay_s": delay} | shared
             ref_job = ReferenceJob(head, vehicle, case, structure, options, search, delay, shared,
@@ -250,7 +252,7 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
             except ValueError as exc:
                 raise SpecError(f"{origin}: problem: {exc}") from None
             jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, structure, options,
-                                          point_hash(vehicle, cond, structure, options, extra))
+                                          point_hash(vehicle, cond, structure, options, extra), spec.sensitivities)
         chain = Chain(start=head + (start_k,), up=[head + (k,) for k in range(start_k + 1, len(kappas))],
                       down=[head + (k,) for k in range(start_k - 1, -1, -1)], reference=ref_job)
         key = (ic, iw, io, idl, inn)

@@ -290,8 +290,20 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
         cols = [("label", "parameter set", ""), ("nominal_value", "nominal", "g"), ("value", "value used", "g"),
                 ("h0_ft", "h₀ ft", ".1f"), ("V0_kn", "V₀ kn", ".2f"), ("dh0_ft", "Δh₀ ft", "+.1f"),
                 ("dV0_kn", "ΔV₀ kn", "+.2f"), ("status", "status", "")]
+        one_solve = any(r.predicted_dh0_ft is not None for r in rows)
+        shown = [r.to_dict() | {"active_set_changed": {None: "", True: "changed", False: "same"}[r.active_set_changed]}
+                 for r in rows]
+        if one_solve:  # Table 4 from one solve beside the re-solves (sensitivities: true)
+            cols[-1:-1] = [("predicted_dh0_ft", "Δh₀ ft, first order", "+.1f"),
+                           ("predicted_dV0_kn", "ΔV₀ kn, first order", "+.2f"),
+                           ("active_set_changed", "active set", "")]
         md += [f"From {info.name} (κ = {rows[0].kappa_deg:g}°; the paper's values are withheld):", "",
-               markdown([r.to_dict() for r in rows], cols), "", f"CSV: [table4_{info.name}.csv](table4_{info.name}.csv)", ""]
+               markdown(shown, cols), ""]
+        if one_solve:
+            md += [("The first-order columns come from the nominal solve alone: its multipliers give dh₀/dp and "
+                   "dV₀/dp (model/ocp/sensitivity.py), times the step in p. Where the perturbed solution holds on "
+                   "other constraints (active set 'changed'), the prediction is not expected to reach it."), ""]
+        md += [f"CSV: [table4_{info.name}.csv](table4_{info.name}.csv)", ""]
         heads = [d for d in BASE if d in info.ds.dims]
         for at in _combos(info.bds, heads):
             mine = [r for r in rows if all(r.diagram.get(k) == v for k, v in at.items())]

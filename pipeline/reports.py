@@ -51,3 +51,19 @@ def point_text(r) -> str:
         + ", ".join(f"{a['strategy']}:{a['status']}" for a in r.attempts),
     ]
     return "\n".join(lines)
+
+
+def sensitivity_text(s, top: int = 12) -> str:
+    """The parameters that move the boundary point most, ranked by |elasticity of h0| (a Sensitivity)."""
+    order = sorted(range(len(s.parameters)), key=lambda j: -abs(s.h0_elasticity[j]) if s.h0_elasticity[j] == s.h0_elasticity[j]
+                   else -abs(s.dh0_dp[j]))
+    lines = [(f"sensitivities from the multipliers ({s.status}; active set {s.active.digest()}, "
+             f"{len(s.active.bounds) + len(s.active.constraints)} active constraints)"),
+             f"{'parameter':<22} {'value':>10} {'unit':>10} {'dh0/dp ft':>12} {'dV0/dp kn':>12} {'% h0 / % p':>11}"]
+    for j in order[:top]:
+        lines.append(f"{s.parameters[j]:<22} {s.values[j]:>10.4g} {s.units[j]:>10} {s.dh0_dp[j]:>12.4g} "
+                     f"{s.dV0_dp[j]:>12.4g} {s.h0_elasticity[j]:>11.3f}")
+    if s.weakly_active:
+        lines.append("at a bound without a multiplier (the derivative holds one way at most): "
+                     + ", ".join(s.weakly_active[:6]))
+    return "\n".join(lines)

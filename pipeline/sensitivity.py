@@ -30,6 +30,12 @@ class PerturbationRow:
     dV0_kn: float | None
     status: str
     used: bool
+    # Table 4 from one solve (stores with `sensitivities: true`): the nominal point's first-order prediction of
+    # the change, and whether this perturbed solution holds on other constraints than the nominal one (then
+    # the prediction does not reach it, however close its numbers).
+    predicted_dh0_ft: float | None = None
+    predicted_dV0_kn: float | None = None
+    active_set_changed: bool | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -57,7 +63,9 @@ def perturbation_table(ds: xr.Dataset, kappa_deg: float = 40.0) -> list[Perturba
     if "nominal" not in labels:
         raise AnalysisError("the perturbation store has no 'nominal' member")
     k = _nearest(ds[RAY].values, kappa_deg)
-    sub = ds[["h0_ft", "V0_kn", "status", "quality"]].isel({RAY: [k]}).load()
+    sensitive = "dh0_dp" in ds
+    names = ["h0_ft", "V0_kn", "status", "quality"] + (["dh0_dp", "dV0_dp", "active_set"] if sensitive else [])
+    sub = ds[names].isel({RAY: [k]}).load()
     codes = dict(zip((int(v) for v in sub["status"].attrs["flag_values"]), sub["status"].attrs["flag_meanings"].split()))
     params = ([str(p) for p in ds["perturbation_parameter"].values] if "perturbation_parameter" in ds.coords
               else [lab.split("=")[0] if "=" in lab else "none" for lab in labels])
@@ -68,11 +76,15 @@ def perturbation_table(ds: xr.Dataset, kappa_deg: float = 40.0) -> list[Perturba
     except (TypeError, ValueError):
         vehicle = {}
     heads = _heads(ds, "perturbation")
-    sub = sub.transpose(*heads, "perturbation", RAY)
+    sub = sub.transpose(*heads, "perturbation", RAY, ...)
     reasons, _ = point_reasons(sub)
     h_all, V_all, st_all = sub["h0_ft"].values, sub["V0_kn"].values, sub["status"].values
     n = labels.index("nominal")
     rows = []
+    if sensitive:
+        par = [str(x) for x in ds["parameter"].values]
+        dh_all, dV_all = sub["dh0_dp"].values, sub["dV0_dp"].values
+        act_all = sub["active_set"].values
     for idx in np.ndindex(tuple(ds.sizes[d] for d in heads)):
         at = {d: _plain(ds[d].values[i]) for d, i in zip(heads, idx)}
         ok = reasons[idx][:, 0] == 0
@@ -80,12 +92,19 @@ def perturbation_table(ds: xr.Dataset, kappa_deg: float = 40.0) -> list[Perturba
         for j, lab in enumerate(labels):
             both = ok[j] and ok[n]
             param = params[j]
-            rows.append(PerturbationRow(
-                at, float(ds[RAY].values[k]), lab, param,
-                _none(vehicle[param]) if param in vehicle else None, _none(values[j]),
+            nominal_value = _none(vehicle[param]) if param in vehicle else None
+            row = PerturbationRow(
+                at, float(ds[RAY].values[k]), lab, param, nominal_value, _none(values[j]),
                 _none(h[j]) if ok[j] else None, _none(V[j]) if ok[j] else None,
                 _none(h[j] - h[n]) if both else None, _none(V[j] - V[n]) if both else None,
-                codes.get(int(st_all[idx][j, 0]), "?"), bool(ok[j])))
+                codes.get(int(st_all[idx][j, 0]), "?"), bool(ok[j]))
+            if sensitive and ok[n] and param in par and nominal_value is not None:
+                step = float(values[j]) - nominal_value
+                row.predicted_dh0_ft = _none(dh_all[idx][n, 0, par.index(param)] * step)
+                row.predicted_dV0_kn = _none(dV_all[idx][n, 0, par.index(param)] * step)
+                if ok[j]:
+                    row.active_set_changed = bool(act_all[idx][j, 0] != act_all[idx][n, 0])
+            rows.append(row)
     return rows
 
 

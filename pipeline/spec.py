@@ -301,6 +301,9 @@ class SweepSpec(_Strict):
     continuation: Continuation = Continuation()
     trim: Trim = Trim()
     max_points: int = Field(default=DEFAULT_MAX_POINTS, ge=1)
+    # Every verified point also gets its first-order sensitivities to every vehicle parameter, from the
+    # solution's multipliers (model/ocp/sensitivity.py): dh0_dp, dV0_dp, elasticities in the store.
+    sensitivities: bool = False
 
 
     @model_validator(mode="after")

@@ -36,6 +36,9 @@ from zarr.core.sync import sync as zarr_sync
 
 from model.ocp.problem import Structure
 from model.ocp.result import STATUSES, WarmStart
+from model.ocp.sensitivity import PARAMETERS as SENSITIVITY_PARAMETERS
+from model.ocp.sensitivity import SENSITIVITY_STATUS
+from model.ocp.sensitivity import UNITS as SENSITIVITY_UNITS
 from model.ocp.transcription import nlp_dimensions
 from pipeline.grid import Grid
 from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
@@ -51,7 +54,7 @@ LAYOUT_VERSION = 2
 WARM_GROUP = "warm"
 # Content hashes (64 bits) are stored as 16 lowercase hex digits ('' for none): uint64 has no netCDF-3 type,
 # so `ds.to_netcdf` of a store would fail, and strings compare exactly in any tool.
-HASHES = ("point_hash", "reference_hash", "trim_hash")
+HASHES = ("point_hash", "reference_hash", "trim_hash", "active_set")
 STR = np.dtypes.StringDType()  # variable-length UTF-8 in Zarr v3 (a data type with a specification)
 
 # Status codes: 0 (the fill) is not_run; the rest follow the solver's vocabulary.
@@ -126,6 +129,16 @@ TRAJECTORY = {
     "thrust_total_lb": ("lbf", "total rotor thrust"),
 }
 WARM = {"warm_w": "nlp_w", "warm_lam_x": "nlp_w", "warm_lam_g": "nlp_g"}
+# With `sensitivities: true`: per point and parameter of configs/xv15.yaml (model/ocp/sensitivity.py).
+# name: (what one unit of the derivative is, long_name)
+SENSITIVITY_VARS = {
+    "drho_dp": ("1 per unit of the parameter (parameter_unit)", "derivative of the normalized ray distance rho"),
+    "dh0_dp": ("ft per unit of the parameter (parameter_unit)", "derivative of the boundary height h0 along the ray"),
+    "dV0_dp": ("kn per unit of the parameter (parameter_unit)", "derivative of the boundary speed V0 along the ray"),
+    "h0_elasticity": ("1", "percent change of h0 per percent change of the parameter (NaN where h0 < 1 ft)"),
+    "V0_elasticity": ("1", "percent change of V0 per percent change of the parameter (NaN where V0 < 1 kn)"),
+}
+SENSITIVITY_FLAGS = SENSITIVITY_STATUS  # none: not computed (point not verified); degenerate: see the variable
 TRIM_VARS = {
     "theta_deg": ("degree", "trim pitch attitude"),
     "thrust_total_lb": ("lbf", "trim total thrust"),
@@ -233,11 +246,38 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     data["trim_hash"] = (tdims[:-1], np.full(tshape[:-1], "", dtype=STR),
                          {"long_name": "content hash of the trim's parameters and speeds (16 hex digits; '': none)"})
     enc["trim_hash"] = {"fill_value": ""}
+    if grid.spec.sensitivities:
+        _sensitivity_skeleton(data, enc, coords, dims, shape, chunk)
     if grid.variant_dim == "sample":
         for name in sorted(grid.variants[0].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+def _sensitivity_skeleton(data: dict, enc: dict, coords: dict, dims, shape, chunk) -> None:
+    """The sensitivity variables: a `parameter` dimension over every parameter of the vehicle file."""
+    n = len(SENSITIVITY_PARAMETERS)
+    coords["parameter"] = ("parameter", np.array(SENSITIVITY_PARAMETERS, dtype=object),
+                           {"long_name": "vehicle parameter (configs/xv15.yaml)"})
+    coords["parameter_unit"] = ("parameter", np.array(SENSITIVITY_UNITS, dtype=object),
+                                {"long_name": "unit of the parameter"})
+    rows = _chunks(shape, 8 * n) + (n,)
+    for name, (per, long_name) in SENSITIVITY_VARS.items():
+        attrs = {"long_name": long_name} | ({"units": "1"} if per == "1" else {"comment": f"in {per}"})
+        data[name] = (dims + ("parameter",), _empty(shape + (n,), np.nan, "f8", rows), attrs)
+        enc[name] = {"chunks": rows}
+    data["sensitivity_status"] = (dims, _empty(shape, 0, np.int8, chunk), {
+        "long_name": "state of the point's sensitivities", "flag_values": np.arange(len(SENSITIVITY_FLAGS), dtype=np.int8),
+        "flag_meanings": " ".join(SENSITIVITY_FLAGS),
+        "comment": "degenerate: a constraint sits at its bound without a multiplier, so a perturbation of one sign "
+                   "changes the active set and the derivative holds one way at most; none: not verified"})
+    enc["sensitivity_status"] = {"chunks": chunk, "fill_value": 0}
+    data["active_set"] = (dims, _empty(shape, "", STR, chunk), {
+        "long_name": "digest of the constraints the solution holds on (16 hex digits; '': none)",
+        "comment": "two points of one mesh with different digests sit on different active sets: a first-order "
+                   "prediction from one does not reach the other"})
+    enc["active_set"] = {"chunks": chunk, "fill_value": ""}
 
 
 def warm_skeleton(grid: Grid) -> tuple[xr.Dataset, dict]:
@@ -555,6 +595,8 @@ class StoreWriter:
                 v = {"warm_w": r.warm.w, "warm_lam_x": r.warm.lam_x, "warm_lam_g": r.warm.lam_g}[name]
                 row[:v.size] = v
             values[name] = row
+        if "dh0_dp" in self._arrays:
+            values |= sensitivity_values(getattr(out, "sensitivity", None), self._arrays["dh0_dp"].shape[-1])
         return values
 
     def flush(self) -> None:
@@ -745,10 +787,26 @@ def _read_owner(fd: int) -> str:
         return ""
 
 
-# What a journal record holds: every per-point variable the writer sets (trims are written directly).
-JOURNALLED = (*SCALARS, "status", "ipopt_status", "start", *TRAJECTORY, *WARM)
+def sensitivity_values(sens, n: int) -> dict[str, object]:
+    """A point's sensitivity variables (NaN and status 'none' without sensitivities)."""
+    values: dict[str, object] = {name: np.full(n, np.nan) for name in SENSITIVITY_VARS}
+    if sens is None:
+        return values | {"sensitivity_status": np.int8(0), "active_set": np.uint64(0)}
+    if tuple(sens.parameters) != SENSITIVITY_PARAMETERS:
+        raise ValueError("sensitivities: not over the store's parameters")
+    for name in SENSITIVITY_VARS:
+        values[name] = np.asarray(getattr(sens, name), float)
+    return values | {"sensitivity_status": np.int8(SENSITIVITY_FLAGS.index(sens.status)),
+                     "active_set": np.uint64(int(sens.active.digest(), 16))}
+
+
+# What a journal record holds: every per-point variable the writer sets (trims are written directly); the
+# sensitivity variables where the store has them.
+SENSITIVITY_JOURNALLED = (*SENSITIVITY_VARS, "sensitivity_status", "active_set")
+JOURNALLED = (*SCALARS, "status", "ipopt_status", "start", *TRAJECTORY, *WARM, *SENSITIVITY_JOURNALLED)
 # Codes a replayed flag variable may hold: anything else would be a value no flag_meanings entry explains.
-_FLAG_RANGE = {"status": len(FLAGS), "ipopt_status": len(IPOPT_FLAGS), "start": len(START_KINDS)}
+_FLAG_RANGE = {"status": len(FLAGS), "ipopt_status": len(IPOPT_FLAGS), "start": len(START_KINDS),
+               "sensitivity_status": len(SENSITIVITY_FLAGS)}
 # A record: magic, header and payload lengths, the JSON header, the payload, CRC-32 of header and payload.
 # Raw bytes rather than JSON numbers or base64 text: a point with warm-start vectors of a few thousand floats
 # appends in about 0.1 ms this way, against 1-2 ms through json.dumps of base64 strings.
@@ -776,7 +834,8 @@ def journal_layout(arrays: dict) -> JournalLayout:
     grid = tuple(arrays["status"].shape)
     # Hashes are journalled as the integers they are (raw bytes like every other value); the flush stores hex.
     return JournalLayout(grid, {name: ("<u8" if name in HASHES else np.dtype(arrays[name].dtype).str,
-                                       tuple(arrays[name].shape[len(grid):])) for name in JOURNALLED})
+                                       tuple(arrays[name].shape[len(grid):])) for name in JOURNALLED
+                                if name in arrays or name not in SENSITIVITY_JOURNALLED})
 
 
 def encode_record(index: tuple[int, ...], values: dict, layout: JournalLayout) -> bytes:
@@ -824,7 +883,7 @@ def decode_record(header: bytes | memoryview, payload: bytes | memoryview, layou
         values[name] = np.frombuffer(payload, dtype=want_dtype, count=count, offset=offset).reshape(want_shape)
         offset += count * np.dtype(want_dtype).itemsize
     for name, n in _FLAG_RANGE.items():
-        if not 0 <= int(values[name]) < n:
+        if name in values and not 0 <= int(values[name]) < n:
             raise ValueError(f"{name}: code {int(values[name])} is not a flag value")
     return tuple(index), values
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from model.ocp.reference import ReferencePoint, find_reference
 from model.ocp.result import PointResult, WarmStart
+from model.ocp.sensitivity import Sensitivity, point_sensitivities, prepare_sensitivities
 from model.ocp.solve import Start, solve_point
 from model.trim import TrimPoint, trim_sweep
 from pipeline.grid import PointJob, ReferenceJob, TrimJob
@@ -35,6 +36,7 @@ class PointOutput:
     worker: str
     message: str = ""
     swept_back: bool = False
+    sensitivity: Sensitivity | None = None  # a verified point's, when its job asks (model/ocp/sensitivity.py)
 
 
 @dataclass
@@ -115,10 +117,22 @@ def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None
         carry = result.warm if result.warm is not None else warm
         if result.status != "verified":  # the next point starts from the last good answer and its families
             result.families = [st.warm for st in starts]
-        return PointOutput(job.index, job.point_hash, result, carry, _worker(), result.message)
+        return PointOutput(job.index, job.point_hash, result, carry, _worker(), result.message,
+                           sensitivity=_sensitivity(job, result))
     except Exception as exc:  # noqa: BLE001 - a crash is a recorded status, never a lost chain
         return PointOutput(job.index, job.point_hash, PointResult(status="crashed", solve_s=time.perf_counter() - start),
                            warm, _worker(), _crash_message(exc))
+
+
+def _sensitivity(job: PointJob, result: PointResult) -> Sensitivity | None:
+    """The point's sensitivities from its multipliers, when asked and verified; the one-off build of the
+    derivative function counts as the point's build time, like a solver's."""
+    if not job.sensitivities or result.status != "verified" or result.warm is None:
+        return None
+    start = time.perf_counter()
+    prepare_sensitivities(result.warm.structure, job.conditions.i_n0_deg is not None)
+    result.build_s += time.perf_counter() - start
+    return point_sensitivities(job.vehicle, job.conditions, result.warm)
 
 
 def solve_segment(jobs: tuple[PointJob, ...], upstream=None, reference=None, label: str = "prev"

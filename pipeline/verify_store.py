@@ -3,8 +3,8 @@
 The checks, in order: the layout version; every node's metadata on disk against the consolidated copy the
 readers use; every chunk decoded; the grid the `spec` attribute expands to (with the stored vehicle) against the
 store's coordinates; each point's hash against the one the spec and the current code give (stale points);
-statuses against values (a verified point has finite values within the problem's bounds, lies on its ray and
-passed the check; a failed one holds no boundary value; one not run holds nothing); the quality flags recomputed
+statuses against values (a verified point has finite values within the problem's bounds, lies on its ray,
+passed the check and, where the spec asks, has its sensitivities; a failed one holds no boundary value; one not run holds nothing); the quality flags recomputed
 from the values; the reference points and trims against the spec; the journal a crashed run left. Reads only:
 metadata as JSON, chunks through Zarr's codecs, attributes as JSON; nothing from the store is evaluated.
 """
@@ -329,6 +329,19 @@ class _Points:
             self.add("values", "fault", f"{WARM_GROUP}/warm_w", "verified without a stored solution"
                      " (a resumed sweep cannot warm-start from it)", verified & ~np.isfinite(warm[..., 0]))
         self.check_rays(verified, v)
+        self.check_sensitivities(verified)
+
+    def check_sensitivities(self, verified) -> None:
+        """With `sensitivities: true`: every verified point has its derivatives and a state, no other point any."""
+        if not self.grid.spec.sensitivities:
+            return
+        dh, state = self.read("dh0_dp"), self.read("sensitivity_status")
+        if dh is None or state is None:
+            return
+        self.add("values", "fault", "dh0_dp, sensitivity_status", "verified, but without its sensitivities",
+                 verified & ~((state > 0) & np.all(np.isfinite(dh), axis=-1)))
+        self.add("values", "fault", "dh0_dp, sensitivity_status", "sensitivities at a point without a verified answer",
+                 ~verified & ((state > 0) | np.any(np.isfinite(dh), axis=-1)))
 
     def check_rays(self, verified, v) -> None:
         """Each verified point at its rho on its ray from the diagram's reference point (eq. 41): the spec's

@@ -13,6 +13,7 @@ axes:
 reference: {V_c_kn: 0, h_c_ft: 40}
 # Table 4's first row, "u_max, nominal 40, values 60 and 20", is read as u_cr (eq. 15, 40 ft/s in the
 # Appendix): the touchdown bound u_max is 100 ft/s (Appendix) and inactive at this point (configs/xv15.yaml).
+sensitivities: true  # Table 4 from one solve: the first-order prediction beside the re-solves
 perturbations:
   u_cr_ft_s: [60, 20]
   K_ind: [1.20, 1.05]

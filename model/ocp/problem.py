@@ -85,12 +85,14 @@ POINT_PARAMS = ("kappa_rad", "V_c_bar", "h_c_bar", "P_case_ft_lb_s", "delay_s", 
 def point_parameters(fns, vehicle: Vehicle, cond: Conditions) -> np.ndarray:
     """The NLP's parameter input: the model vector p, then POINT_PARAMS."""
     p = fns.parameters(vehicle)
-    P = SymParams(p)
+    return np.concatenate([p, [float(x) for x in point_extras(SymParams(p), cond, cond.case == "oei")]])
+
+
+def point_extras(P: SymParams, cond, oei) -> list:
+    """POINT_PARAMS from the model vector (numbers or CasADi symbols alike) and the conditions."""
     v_scale = 100.0 / (P.Omega0_rad_s * P.R_ft)
-    P_case = P.P_OEI_ft_lb_s if cond.case == "oei" else 0.0
-    extra = [cond.kappa_deg * DEG, cond.V_c_kn * KN_TO_FT_S * v_scale, cond.h_c_ft / P.R_ft, P_case,
-             cond.delay_s, cond.rate_scale]
-    return np.concatenate([p, extra])
+    return [cond.kappa_deg * DEG, cond.V_c_kn * KN_TO_FT_S * v_scale, cond.h_c_ft / P.R_ft,
+            P.P_OEI_ft_lb_s * oei, cond.delay_s, cond.rate_scale]
 
 
 def objective(rho):
@@ -157,34 +159,42 @@ class Bounds:
 
 
 def bounds(vehicle: Vehicle, cond: Conditions) -> Bounds:
-    v = vehicle.values
-    P = SymParams(vehicle.vector())
-    sx = np.asarray(state_scale(P)).ravel()
-    sc = np.asarray(control_scale(P)).ravel()
-    inf = np.inf
+    """The bounds of a solve, as numbers."""
+    b = bound_expressions(vehicle.values, SymParams(vehicle.vector()), cond)
+    lo, hi = b.tf_tau
+    return Bounds(*(tuple(_numbers(x) for x in pair) for pair in (b.x_path, b.c_path, b.x_initial, b.c_initial,
+                                                                   b.x_final, b.c_final)),
+                  tf_tau=(float(lo), float(hi)))
+
+
+def bound_expressions(v, P: SymParams, cond, inf: float = np.inf) -> Bounds:
+    """The bounds from the parameters (numbers or CasADi symbols alike, so they can be differentiated): every
+    field a column vector. `inf` stands for 'unbounded' (a finite stand-in keeps derivatives finite)."""
     # State order (w, u, theta, q, Omega, h, x); physical bounds, scaled below.
-    x_lo = np.array([-inf, -inf, v["theta_min_deg"] * DEG, -inf, v["Omega_bar_min"] * P.Omega0_rad_s, 0.0, -inf])
-    x_hi = np.array([inf, inf, v["theta_max_deg"] * DEG, inf, v["Omega_bar_max"] * P.Omega0_rad_s, inf, inf])
-    c_lo = np.array([P.C_T_min, -1.0, v["i_n_min_deg"] * DEG])
-    c_hi = np.array([P.C_T_max, 1.0, v["i_n_max_deg"] * DEG])
+    x_lo = [-inf, -inf, v["theta_min_deg"] * DEG, -inf, v["Omega_bar_min"] * P.Omega0_rad_s, 0.0, -inf]
+    x_hi = [inf, inf, v["theta_max_deg"] * DEG, inf, v["Omega_bar_max"] * P.Omega0_rad_s, inf, inf]
+    c_lo = [P.C_T_min, -1.0, v["i_n_min_deg"] * DEG]
+    c_hi = [P.C_T_max, 1.0, v["i_n_max_deg"] * DEG]
     # At failure: q = 0, Omega = Omega_0, x = 0 (eqs. 27-30 setting); nacelle fixed or free.
-    x0_lo, x0_hi = x_lo.copy(), x_hi.copy()
-    x0_lo[[3, 4, 6]] = x0_hi[[3, 4, 6]] = [0.0, P.Omega0_rad_s, 0.0]
-    c0_lo, c0_hi = c_lo.copy(), c_hi.copy()
+    x0_lo, x0_hi = list(x_lo), list(x_hi)
+    for k, value in ((3, 0.0), (4, P.Omega0_rad_s), (6, 0.0)):
+        x0_lo[k] = x0_hi[k] = value
+    c0_lo, c0_hi = list(c_lo), list(c_hi)
     if cond.i_n0_deg is not None:
         c0_lo[2] = c0_hi[2] = cond.i_n0_deg * DEG
     # Touchdown: h = 0, theta window, u_min <= u <= u_max, w <= w_max (sink rate), nacelle >= 60 deg
     # (eqs. 43-47; u_min is ours: eq. 45 alone counts a landing flying backward as safe).
-    xf_lo, xf_hi = x_lo.copy(), x_hi.copy()
+    xf_lo, xf_hi = list(x_lo), list(x_hi)
     xf_lo[5] = xf_hi[5] = 0.0
     xf_lo[2], xf_hi[2] = v["theta_f_min_deg"] * DEG, v["theta_f_max_deg"] * DEG
     xf_lo[1], xf_hi[1], xf_hi[0] = v["u_f_min_ft_s"], v["u_f_max_ft_s"], v["w_f_max_ft_s"]
-    cf_lo, cf_hi = c_lo.copy(), c_hi.copy()
-    cf_lo[2] = max(cf_lo[2], v["i_n_f_min_deg"] * DEG)
-    tau = 1.0 / float(seconds_per_tau(P))
+    cf_lo, cf_hi = list(c_lo), list(c_hi)
+    cf_lo[2] = ca.fmax(cf_lo[2], v["i_n_f_min_deg"] * DEG)
+    sx, sc = state_scale(P), control_scale(P)
+    tau = 1.0 / seconds_per_tau(P)
 
     def scaled(lo, hi, s):
-        return lo * s, hi * s
+        return ca.vertcat(*lo) * s, ca.vertcat(*hi) * s
 
     return Bounds(
         x_path=scaled(x_lo, x_hi, sx), c_path=scaled(c_lo, c_hi, sc),
@@ -192,6 +202,10 @@ def bounds(vehicle: Vehicle, cond: Conditions) -> Bounds:
         x_final=scaled(xf_lo, xf_hi, sx), c_final=scaled(cf_lo, cf_hi, sc),
         tf_tau=(cond.tf_min_s * tau, cond.tf_max_s * tau),
     )
+
+
+def _numbers(x) -> np.ndarray:
+    return np.asarray(ca.DM(x), float).ravel()
 
 
 def start_on_ray(vehicle: Vehicle, cond: Conditions, rho: float) -> tuple[float, float]:

@@ -161,20 +161,29 @@ class HermiteSimpson:
 
     def variable_bounds(self, b: Bounds) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx: path bounds everywhere, initial bounds at node 0, terminal bounds at the last node."""
+        lo, hi = self.variable_bound_expressions(b)
+        return np.asarray(ca.DM(lo), float).ravel(), np.asarray(ca.DM(hi), float).ravel()
+
+    def variable_bound_expressions(self, b: Bounds, inf: float = np.inf):
+        """lbx, ubx as column vectors of the bounds' own kind (numbers or CasADi symbols)."""
         M = self.M
-        X_lo, X_hi = np.tile(b.x_path[0], (M, 1)).T, np.tile(b.x_path[1], (M, 1)).T
-        C_lo, C_hi = np.tile(b.c_path[0], (M, 1)).T, np.tile(b.c_path[1], (M, 1)).T
-        X_lo[:, 0], X_hi[:, 0] = b.x_initial
-        C_lo[:, 0], C_hi[:, 0] = b.c_initial
-        X_lo[:, -1], X_hi[:, -1] = np.maximum(X_lo[:, -1], b.x_final[0]), np.minimum(X_hi[:, -1], b.x_final[1])
-        C_lo[:, -1], C_hi[:, -1] = np.maximum(C_lo[:, -1], b.c_final[0]), np.minimum(C_hi[:, -1], b.c_final[1])
+
+        def column(x):
+            return ca.vec(ca.DM(x) if isinstance(x, np.ndarray) else x)
+
+        def nodes(path, initial, final, pick):
+            path, initial, final = column(path), column(initial), column(final)
+            return ca.vec(ca.horzcat(initial, ca.repmat(path, 1, M - 2), pick(path, final)))
+
         # Midpoint states stay unbounded, as they were when eliminated (compressed form): same problem.
-        Xm_lo, Xm_hi = np.full((NX, M - 1), -np.inf), np.full((NX, M - 1), np.inf)
-        lo = Unpacked(X_lo, C_lo, np.full(M, VBAR_BOUNDS[0]), np.full(M - 1, VBAR_BOUNDS[0]), Xm_lo, b.tf_tau[0],
-                      0.0)
-        hi = Unpacked(X_hi, C_hi, np.full(M, VBAR_BOUNDS[1]), np.full(M - 1, VBAR_BOUNDS[1]), Xm_hi, b.tf_tau[1],
-                      np.inf)
-        return self.pack(lo), self.pack(hi)
+        free_mid = ca.DM.ones(NX * (M - 1), 1) * inf
+        out = []
+        for k, (pick, sign) in enumerate(((ca.fmax, -1.0), (ca.fmin, 1.0))):
+            out.append(ca.vertcat(
+                nodes(b.x_path[k], b.x_initial[k], b.x_final[k], pick),
+                nodes(b.c_path[k], b.c_initial[k], b.c_final[k], pick),
+                ca.DM.ones(2 * M - 1, 1) * VBAR_BOUNDS[k], sign * free_mid, b.tf_tau[k], 0.0 if k == 0 else inf))
+        return out[0], out[1]
 
     def node_times(self, w: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Node times in seconds after the failure."""
