@@ -48,11 +48,16 @@ from model.units import DEG, KN_TO_FT_S
 SENSITIVITY_VERSION = 1
 SENSITIVITY_STATUS = ("none", "ok", "degenerate")
 UNBOUNDED = 1e30
-# A constraint counts as at its bound within GAP_TOL (normalized units, O(1) variables), and as carrying a
-# multiplier above MULTIPLIER_TOL times max(1, rho) (the objective's scale). At IPOPT's tol = 1e-8 an inactive
-# bound's multiplier is ~mu/slack, far below; an active one carries O(0.01-10).
-GAP_TOL = 1e-6
-MULTIPLIER_TOL = 1e-6
+# IPOPT ends with complementarity lam * gap ~ mu, and mu differs between solves (~2e-9 after a cold solve,
+# ~1e-11 after a warm one): a constraint with a multiplier of 1e-4 ends 2e-5 from its bound in one and 1e-7 in
+# the other. So the active set is read from the multipliers, which do not move with mu: active where
+# |lam| >= ACTIVE_MULTIPLIER * max(1, rho) (an inactive constraint's ~mu/gap stays below that wherever it is
+# more than ACTIVE_GAP from its bound); weakly active (an active-set change at hand, the derivative one-sided)
+# where the bound is met (WEAK_GAP) with a multiplier below WEAK_MULTIPLIER * max(1, rho).
+ACTIVE_MULTIPLIER = 1e-5
+ACTIVE_GAP = 1e-3
+WEAK_MULTIPLIER = 1e-6
+WEAK_GAP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -198,22 +203,27 @@ def point_sensitivities(vehicle: Vehicle, cond: Conditions, warm: WarmStart,
 
 def active_set(tr: HermiteSimpson, w, lam_x, lam_g, lbx, ubx, g) -> tuple[ActiveSet, tuple[str, ...]]:
     """The active set of a solution and the weakly active constraints (at the bound, no multiplier), named."""
-    scale = MULTIPLIER_TOL * max(1.0, abs(float(w[-1])))
+    scale = max(1.0, abs(float(w[-1])))
     fixed = lbx == ubx
-    gap_lo, gap_hi = w - lbx, ubx - w
-    at_lo, at_hi = (gap_lo <= GAP_TOL) & ~fixed, (gap_hi <= GAP_TOL) & ~fixed
-    strong_lo, strong_hi = at_lo & (-lam_x > scale), at_hi & (lam_x > scale)
     ineq = tr.lbg != tr.ubg
-    g_lo = ineq & np.isfinite(tr.lbg) & (g - tr.lbg <= GAP_TOL)
-    g_hi = ineq & np.isfinite(tr.ubg) & (tr.ubg - g <= GAP_TOL)
-    sg_lo, sg_hi = g_lo & (-lam_g > scale), g_hi & (lam_g > scale)
+
+    def classify(gap_lo, gap_hi, lam, free):
+        """(active lower, active upper, weak) masks for one kind of constraint."""
+        act_lo = free & (-lam >= ACTIVE_MULTIPLIER * scale) & (gap_lo <= ACTIVE_GAP)
+        act_hi = free & (lam >= ACTIVE_MULTIPLIER * scale) & (gap_hi <= ACTIVE_GAP)
+        weak = free & (np.abs(lam) < WEAK_MULTIPLIER * scale) & ((gap_lo <= WEAK_GAP) | (gap_hi <= WEAK_GAP))
+        return act_lo, act_hi, weak
+
+    with np.errstate(invalid="ignore"):
+        b_lo, b_hi, b_weak = classify(w - lbx, ubx - w, lam_x, ~fixed)
+        g_lo, g_hi, g_weak = classify(np.where(np.isfinite(tr.lbg), g - tr.lbg, np.inf),
+                                      np.where(np.isfinite(tr.ubg), tr.ubg - g, np.inf), lam_g, ineq)
     active = ActiveSet(
-        tuple((int(i), "lo") for i in np.flatnonzero(strong_lo)) + tuple((int(i), "hi") for i in np.flatnonzero(strong_hi)),
-        tuple((int(i), "lo") for i in np.flatnonzero(sg_lo)) + tuple((int(i), "hi") for i in np.flatnonzero(sg_hi)))
-    weak = [_variable_name(tr, int(i)) + (" (lower)" if lo else " (upper)")
-            for lo, mask in ((True, at_lo & ~strong_lo), (False, at_hi & ~strong_hi)) for i in np.flatnonzero(mask)]
-    weak += [_constraint_name(tr, int(i)) for i in np.flatnonzero((g_lo & ~sg_lo) | (g_hi & ~sg_hi))]
-    return active, tuple(weak)
+        tuple((int(i), "lo") for i in np.flatnonzero(b_lo)) + tuple((int(i), "hi") for i in np.flatnonzero(b_hi)),
+        tuple((int(i), "lo") for i in np.flatnonzero(g_lo)) + tuple((int(i), "hi") for i in np.flatnonzero(g_hi)))
+    weak = tuple(_variable_name(tr, int(i)) for i in np.flatnonzero(b_weak)) + tuple(
+        _constraint_name(tr, int(i)) for i in np.flatnonzero(g_weak))
+    return active, weak
 
 
 def _variable_name(tr: HermiteSimpson, i: int) -> str:
