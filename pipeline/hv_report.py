@@ -21,7 +21,7 @@ from pipeline import figures, paper_tables
 from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.boundary_store import open_store, write_boundary
 from pipeline.paper_tables import markdown
-from pipeline.sensitivity import monte_carlo_band, perturbation_table
+from pipeline.sensitivity import elasticity_ranking, monte_carlo_band, perturbation_table
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
 LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
@@ -328,6 +328,25 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
         (out / "characteristic_points.json").write_text(json.dumps(all_rows, indent=2) + "\n")
         md += [("CSV: [characteristic_points.csv](characteristic_points.csv), JSON: "
                "[characteristic_points.json](characteristic_points.json)"), ""]
+
+    # Sensitivities (stores with `sensitivities: true`).
+    sensitive = [i for i in infos if "dh0_dp" in i.ds]
+    if sensitive:
+        md += ["## Sensitivities from the multipliers", "",
+               ("Per diagram the parameters that move its boundary most: the largest elasticity of h₀ in absolute value (percent h₀ "
+               "per percent p) over its rays, where it peaks, and the range of dh₀/dp (ft per unit of p) over the "
+               "rays; from each point's multipliers (model/ocp/sensitivity.py), of the nominal member where the store "
+               "has variants."), ""]
+        cols = [("parameter", "parameter", ""), ("unit", "unit", ""), ("max_abs_elasticity", "largest % h₀ per % p (abs.)", ".3f"),
+                ("at_kappa_deg", "at κ deg", "g"), ("dh0_dp_min", "dh₀/dp min", ".4g"),
+                ("dh0_dp_max", "dh₀/dp max", ".4g"), ("rays", "rays", "d")]
+        for info in sensitive:
+            rows = elasticity_ranking(info.ds)
+            paper_tables.write_csv(rows, out / f"sensitivities_{info.name}.csv")
+            heads = [k for k in rows[0] if k not in {c[0] for c in cols}] if rows else []
+            md += [f"From {info.name}:", "", markdown(rows, [(h, h, "") for h in heads if info.ds.sizes.get(h, 1) > 1]
+                                                     + cols), "",
+                   f"CSV: [sensitivities_{info.name}.csv](sensitivities_{info.name}.csv)", ""]
 
     # Safe-VTOL weight.
     md += ["## Safe-VTOL weight", ""]

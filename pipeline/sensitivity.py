@@ -173,3 +173,37 @@ def monte_carlo_band(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -
 def _plain(v):
     v = np.asarray(v).item() if np.ndim(v) == 0 else v
     return str(v) if isinstance(v, str | np.str_) else v
+
+
+def elasticity_ranking(ds: xr.Dataset, top: int = 8) -> list[dict]:
+    """Per diagram of a store with sensitivities: the parameters that move its boundary most, ranked by the
+    largest |elasticity of h0| over its rays (of the nominal member where the store has variants), with the ray
+    where it peaks and its range of dh0/dp. Points without sensitivities are left out."""
+    if "dh0_dp" not in ds:
+        raise AnalysisError("the store has no sensitivities (spec: sensitivities: true)")
+    sub = ds[["h0_elasticity", "dh0_dp", "sensitivity_status"]]
+    for variant in ("perturbation", "sample"):
+        if variant in sub.dims:
+            sub = sub.isel({variant: 0})
+    heads = [d for d in sub["sensitivity_status"].dims if d != RAY]
+    sub = sub.transpose(*heads, RAY, "parameter").load()
+    params = [str(p) for p in ds["parameter"].values]
+    units = [str(u) for u in ds["parameter_unit"].values] if "parameter_unit" in ds.coords else [""] * len(params)
+    kappa = sub[RAY].values.astype(float)
+    rows = []
+    for idx in np.ndindex(tuple(sub.sizes[d] for d in heads)):
+        at = {d: _plain(sub[d].values[i]) for d, i in zip(heads, idx)}
+        ok = sub["sensitivity_status"].values[idx] > 0
+        if not ok.any():
+            continue
+        e = np.abs(np.where(ok[:, None], sub["h0_elasticity"].values[idx], np.nan))
+        d = np.where(ok[:, None], sub["dh0_dp"].values[idx], np.nan)
+        peak = np.nanmax(np.where(np.isfinite(e), e, -1.0), axis=0)
+        for j in np.argsort(-peak)[:top]:
+            if peak[j] <= 0:
+                continue
+            k = int(np.nanargmax(np.where(np.isfinite(e[:, j]), e[:, j], -1.0)))
+            rows.append({**at, "parameter": params[j], "unit": units[j], "max_abs_elasticity": float(peak[j]),
+                         "at_kappa_deg": float(kappa[k]), "dh0_dp_min": float(np.nanmin(d[:, j])),
+                         "dh0_dp_max": float(np.nanmax(d[:, j])), "rays": int(ok.sum())})
+    return rows

@@ -136,3 +136,13 @@ def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_i
     stored = ds["dh0_dp"].sel(perturbation="nominal").squeeze().values
     np.testing.assert_allclose(stored, s.dh0_dp, rtol=1e-3, atol=1e-9)
     assert verify(store).clean
+    # The report ranks the parameters by their elasticity and prints Table 4's first-order columns.
+    from pipeline.hv_report import build_report
+    from pipeline.sensitivity import elasticity_ranking
+
+    ranking = elasticity_ranking(ds)
+    assert ranking[0]["parameter"] in ("weight_lb", "R_ft", "eta_p", "P_OEI_hp", "K_ind")
+    assert ranking[0]["max_abs_elasticity"] > 1.0
+    build_report([store], tmp_path / "report")
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "## Sensitivities from the multipliers" in text and "first order" in text
