@@ -76,6 +76,17 @@ geometry:
   hs_SL_in: {value: 560.0, unit: in, source: "GTRS B-56 (reference §1.4)"}
   hs_WL_in: {value: 103.0, unit: in, source: "GTRS B-56 (reference §1.4)"}
 
+# The engine model (model/atmosphere.py): the remaining engine's power at an ambient condition is
+# P_OEI_hp x engine_min_spec_fraction x delta sqrt(theta) (1 - lapse (theta - 1)), at most P_drive_OEI_hp.
+# At sea level, standard day, it is P_OEI_hp itself (the paper's basis).
+engine:
+  engine_lapse_hot: {value: 2.0, unit: "1", source: "estimate: referred power P/(delta sqrt(theta)) of a temperature-limited turboshaft rating falls ~2 per unit theta above standard (NDARC referred-parameter form)",
+                     note: "gives 89 % of the rating at sea level, 35 C; TM X-62407 Fig. 6.2.2 has the LTC1K-4K's standard and 95 F curves as page images only: replace with the deck when available"}
+  engine_lapse_cold: {value: 1.0, unit: "1", source: "estimate: below standard temperature the referred power rises ~1 per unit theta (gas-generator speed and torque limits flatten it)",
+                      note: "gives 79 % of the rating at 7,000 ft ISA (delta 0.772, theta 0.952)"}
+  engine_min_spec_fraction: {value: 1.0, unit: "-", source: "paper basis: a nominal engine (the certification spec sets the minimum installed specification, e.g. 0.95)"}
+  P_drive_OEI_hp: {value: 1650.0, unit: hp, source: "TM X-62407 Table 4.5: one-engine-inoperative transmission input limit, helicopter and conversion (reference §1.5)"}
+
 controls:
   s_max_in: {value: 4.8, unit: in, source: "TM X-62407 Table 8.3.1 longitudinal stick travel"}
   beta_max_deg: {value: 12.0, unit: deg, source: "paper Appendix (printed 'theta_max = 12 deg'; it is beta_max, eq. 23)"}

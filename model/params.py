@@ -130,6 +130,16 @@ SCHEMA: dict[str, dict[str, Spec]] = {
 
 FLAT_SCHEMA: dict[str, Spec] = {name: spec for section in SCHEMA.values() for name, spec in section.items()}
 
+# The engine model (model/atmosphere.py): how the remaining engine's power lapses with ambient conditions. Not
+# inputs of the model functions (they reach it only through P_OEI_hp at an ambient condition), so not part of
+# the parameter vector nor of a point's hash: the power they give is.
+ENGINE_SCHEMA: dict[str, Spec] = {
+    "engine_lapse_hot": Spec("1", ge=0, le=20),
+    "engine_lapse_cold": Spec("1", ge=0, le=20),
+    "engine_min_spec_fraction": Spec("-", gt=0, le=1),
+    "P_drive_OEI_hp": Spec("hp", gt=0),
+}
+
 # Cross-parameter conditions: (names, test, message).
 _RELATIONS = (
     (("C_T_min_over_sigma", "C_T_max_over_sigma"), lambda a, b: a < b, "must be below C_T_max_over_sigma"),
@@ -157,6 +167,8 @@ class Vehicle:
     values: Mapping[str, float]
     sources: Mapping[str, str] = field(default_factory=dict)
     path: str = ""
+    engine: Mapping[str, float] = field(default_factory=dict)  # ENGINE_SCHEMA values (the file's `engine`)
+    ambient: Mapping[str, float] | None = None  # set by model.atmosphere.at_ambient: density and power applied
 
     def __getitem__(self, name: str) -> float:
         return self.values[name]
@@ -170,7 +182,7 @@ class Vehicle:
             values[name] = float(value)
         _check_values(values, origin)
         sources = dict(self.sources) | {n: f"override ({origin})" for n in overrides}
-        return Vehicle(values, sources, self.path)
+        return Vehicle(values, sources, self.path, self.engine, self.ambient)
 
     def with_weight(self, weight_lb: float) -> Vehicle:
         return self.with_overrides({"weight_lb": weight_lb}, origin="--weight")
@@ -249,15 +261,17 @@ def load_vehicle(path: Path | str = VEHICLE_CONFIG) -> Vehicle:
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: expected a mapping of sections")
     values: dict[str, float] = {}
+    engine: dict[str, float] = {}
     sources: dict[str, str] = {}
+    sections = SCHEMA | {"engine": ENGINE_SCHEMA}
     for section, entries in raw.items():
-        if section not in SCHEMA:
-            raise ConfigError(f"{path}: {section}: unknown section (expected one of {', '.join(SCHEMA)})")
+        if section not in sections:
+            raise ConfigError(f"{path}: {section}: unknown section (expected one of {', '.join(sections)})")
         if not isinstance(entries, dict):
             raise ConfigError(f"{path}: {section}: expected a mapping of parameters")
         for name, entry in entries.items():
             key = f"{section}.{name}"
-            if name not in SCHEMA[section]:
+            if name not in sections[section]:
                 raise ConfigError(f"{path}: {key}: unknown parameter")
             try:
                 parsed = _Entry.model_validate(entry)
@@ -265,16 +279,22 @@ def load_vehicle(path: Path | str = VEHICLE_CONFIG) -> Vehicle:
                 err = exc.errors()[0]
                 where = ".".join(str(x) for x in err["loc"])
                 raise ConfigError(f"{path}: {key}.{where}: {err['msg']}") from None
-            spec = SCHEMA[section][name]
+            spec = sections[section][name]
             if parsed.unit != spec.unit:
                 raise ConfigError(f"{path}: {key}.unit: expected '{spec.unit}' (got '{parsed.unit}')")
-            values[name] = parsed.value
+            if section == "engine":
+                problem = spec.check(parsed.value)
+                if problem:
+                    raise ConfigError(f"{path}: {key}: {problem}")
+                engine[name] = parsed.value
+            else:
+                values[name] = parsed.value
             sources[name] = parsed.source
-    missing = [n for n in FLAT_SCHEMA if n not in values]
+    missing = [n for n in (*FLAT_SCHEMA, *ENGINE_SCHEMA) if n not in values and n not in engine]
     if missing:
         raise ConfigError(f"{path}: {missing[0]}: missing required parameter")
     _check_values(values, str(path))
-    return Vehicle(values, sources, str(path))
+    return Vehicle(values, sources, str(path), engine)
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, float]:

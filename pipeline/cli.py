@@ -38,9 +38,38 @@ def _vehicle(args):
 
     vehicle = load_vehicle(args.config)
     vehicle = vehicle.with_overrides(parse_overrides(args.set or []))
+    ambient = _ambient(args)
+    if ambient is not None:
+        from model.atmosphere import at_ambient
+
+        vehicle = at_ambient(vehicle, ambient)
     if getattr(args, "weight", None) is not None:
         vehicle = vehicle.with_weight(args.weight)
     return vehicle
+
+
+def _ambient(args):
+    """The ambient condition of --pressure-altitude-ft / --oat-c / --isa-dev-c (None: sea level, standard)."""
+    from model.atmosphere import Ambient, AmbientError
+
+    h, oat, dev = (getattr(args, n, None) for n in ("pressure_altitude_ft", "oat_c", "isa_dev_c"))
+    if h is None and oat is None and dev is None:
+        return None
+    if oat is not None and dev is not None:
+        raise UsageError("--oat-c and --isa-dev-c: give one")
+    try:
+        return Ambient(h or 0.0, oat) if oat is not None else Ambient.standard(h or 0.0, dev or 0.0)
+    except AmbientError as exc:
+        flag = "--oat-c" if str(exc).startswith("oat_c") else "--pressure-altitude-ft"
+        raise UsageError(f"{flag}: {exc}") from None
+
+
+def _ambient_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--pressure-altitude-ft", type=float,
+                   help="pressure altitude, ft (default 0: sea level); density and one-engine power follow from "
+                        "the ISA and the engine model (configs/xv15.yaml 'engine')")
+    p.add_argument("--oat-c", type=float, help="outside air temperature, deg C (default: the ISA day's)")
+    p.add_argument("--isa-dev-c", type=float, help="deviation from the ISA temperature, deg C (instead of --oat-c)")
 
 
 def cmd_trim(args) -> int:
@@ -100,6 +129,9 @@ def cmd_point(args) -> int:
         sens = point_sensitivities(vehicle, cond, result.warm)
     if args.json:
         out = result.to_dict() if args.trajectory else result.summary()
+        if vehicle.ambient is not None:
+            out["ambient"] = dict(vehicle.ambient) | {"rho_slug_ft3": vehicle["rho_slug_ft3"],
+                                                      "P_OEI_hp": vehicle["P_OEI_hp"]}
         if args.sensitivities:  # null where the point has no verified optimum to differentiate
             out |= sens.to_dict() if sens is not None else {"dh0_dp": None, "dV0_dp": None,
                                                              "sensitivity_status": "none"}
@@ -404,6 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--weight", type=float, help="gross weight, lb (default: the config's weight_lb)")
     p.add_argument("--speeds", default="0,10,20,40", help="body-axis speeds u, kn, comma-separated")
     p.add_argument("--nacelle", type=float, default=90.0, help="nacelle angle i_n, deg (90 = helicopter)")
+    _ambient_options(p)
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per speed")
     p.set_defaults(func=cmd_trim)
 
@@ -432,6 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exhaustive", action="store_true", help="run every start and keep the best verified")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--trajectory", action="store_true", help="with --json: include the node trajectory")
+    _ambient_options(p)
     p.add_argument("--sensitivities", action="store_true",
                    help="also the derivatives of h0 and V0 with respect to every parameter of the vehicle file, "
                         "from the solution's multipliers (JSON: dh0_dp, dV0_dp, elasticities)")

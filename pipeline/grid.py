@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from model.atmosphere import at_ambient
 from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure
 from model.ocp.reference import ReferenceSearch
@@ -185,6 +186,8 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
         base = load_vehicle(vpath)
         base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
         base = base.with_overrides(extra_overrides or {}, origin="--set")
+        if spec.ambient is not None:
+            base = at_ambient(base, spec.ambient.state())
     except ConfigError as exc:
         raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
 

@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from model.atmosphere import Ambient, AmbientError
 from model.params import VEHICLE_CONFIG, ConfigError
 from model.yamlfile import YamlFileError, read_yaml
 from pipeline.validate import LIMITS, MAX_NODES
@@ -287,6 +288,30 @@ class Trim(_Strict):
 
 
 
+class AmbientSpec(_Strict):
+    """The air every point of the sweep flies in: pressure altitude and outside air temperature (or its
+    deviation from ISA; neither: the ISA day). model/atmosphere.py turns it into density and engine power."""
+
+    pressure_altitude_ft: Finite = 0.0
+    oat_c: Finite | None = None
+    isa_dev_c: Finite | None = None
+
+    @model_validator(mode="after")
+    def _physical(self):
+        if self.oat_c is not None and self.isa_dev_c is not None:
+            raise ValueError("oat_c and isa_dev_c: give one (the other follows from the pressure altitude)")
+        try:
+            self.state()
+        except AmbientError as exc:
+            raise ValueError(str(exc)) from None
+        return self
+
+    def state(self) -> Ambient:
+        if self.oat_c is not None:
+            return Ambient(self.pressure_altitude_ft, self.oat_c)
+        return Ambient.standard(self.pressure_altitude_ft, self.isa_dev_c or 0.0)
+
+
 class SweepSpec(_Strict):
     name: str = Field(min_length=1)
     description: str = ""
@@ -304,6 +329,8 @@ class SweepSpec(_Strict):
     # Every verified point also gets its first-order sensitivities to every vehicle parameter, from the
     # solution's multipliers (model/ocp/sensitivity.py): dh0_dp, dV0_dp, elasticities in the store.
     sensitivities: bool = False
+    # Not sea level on a standard day: every point's density and one-engine power from model/atmosphere.py.
+    ambient: AmbientSpec | None = None
 
 
     @model_validator(mode="after")

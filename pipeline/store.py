@@ -248,6 +248,13 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     enc["trim_hash"] = {"fill_value": ""}
     if grid.spec.sensitivities:
         _sensitivity_skeleton(data, enc, coords, dims, shape, chunk)
+    if grid.vehicle.ambient is not None:  # scalar coordinates: the air of every point
+        a = grid.vehicle.ambient
+        for name, units, long_name in (("pressure_altitude_ft", "ft", "pressure altitude"),
+                                       ("oat_c", "degC", "outside air temperature"),
+                                       ("isa_dev_c", "K", "deviation from the ISA temperature"),
+                                       ("density_altitude_ft", "ft", "density altitude (derived)")):
+            coords[name] = ((), float(a[name]), {"units": units, "long_name": long_name})
     if grid.variant_dim == "sample":
         for name in sorted(grid.variants[0].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
