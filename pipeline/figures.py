@@ -62,8 +62,15 @@ def caption(ds: xr.Dataset, at: Mapping) -> str:
         parts.append(f"{int(at['nodes'])} nodes")
     if "delay_s" in at:
         parts.append(f"pilot delay {float(at['delay_s']):g} s")
+    if "pressure_altitude_ft" in at:
+        parts.append(f"pressure altitude {float(at['pressure_altitude_ft']):,.0f} ft")
+    if "oat_c" in at:
+        parts.append(f"OAT {float(at['oat_c']):g} °C")
+    if "isa_dev_c" in at:
+        parts.append(f"ISA{float(at['isa_dev_c']):+g} °C")
     for k, v in at.items():
-        if k not in ("case", "omega_min", "weight_lb", "nodes", "delay_s"):
+        if k not in ("case", "omega_min", "weight_lb", "nodes", "delay_s", "pressure_altitude_ft", "oat_c",
+                     "isa_dev_c"):
             parts.append(f"{k} {v}")
     return ", ".join(parts) + "; " + spec_label(ds)
 

@@ -52,7 +52,7 @@ class PointJob:
 
 @dataclass(frozen=True)
 class TrimJob:
-    index: tuple[int, ...]  # (weight, variant)
+    index: tuple[int, ...]  # its place in the store's trim variables: Grid.trim_dims
     vehicle: Vehicle
     speeds_kn: tuple[float, ...]
     trim_hash: int = 0
@@ -105,10 +105,17 @@ class Grid:
     h_c_ft: np.ndarray  # (case, weight); NaN where 'auto'
 
     largest: dict[int, Structure] = field(default_factory=dict)  # per nodes value: finest reachable mesh
+    ambient_dims: tuple[str, ...] = ()  # the spec's ambient axes (after BASE_DIMS)
+    ambient: dict = field(default_factory=dict)  # index over ambient_dims -> model.atmosphere.Ambient (or None)
 
     @property
     def dims(self) -> tuple[str, ...]:
-        return BASE_DIMS + ((self.variant_dim,) if self.variant_dim else ()) + ("kappa_deg",)
+        return BASE_DIMS + self.ambient_dims + ((self.variant_dim,) if self.variant_dim else ()) + ("kappa_deg",)
+
+    @property
+    def trim_dims(self) -> tuple[str, ...]:
+        """The dimensions of a trim (before its speed): weight, the ambient axes, the variant."""
+        return ("weight_lb",) + self.ambient_dims + ((self.variant_dim,) if self.variant_dim else ())
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -186,8 +193,9 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
         base = load_vehicle(vpath)
         base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
         base = base.with_overrides(extra_overrides or {}, origin="--set")
-        if spec.ambient is not None:
-            base = at_ambient(base, spec.ambient.state())
+        ambient = spec.ambient_states()
+        # The grid's vehicle stays the sea-level one (stored as the sweep's vehicle); its points fly at theirs.
+        bases = {ia: base if state is None else at_ambient(base, state) for ia, state in ambient.items()}
     except ConfigError as exc:
         raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
 
@@ -198,6 +206,10 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
     if variant_dim:
         coords[variant_dim] = [v.label for v in members] if variant_dim == "perturbation" else list(
             range(len(members)))
+    ambient_dims = a.ambient_dims()
+    for d in ambient_dims:
+        coords[d] = list(getattr(a, d))
+    ambient_index = list(ambient)
 
     h_c = np.empty((len(a.case), len(a.weight_lb)))
     for (ic, case), (iw, weight) in itertools.product(enumerate(a.case), enumerate(a.weight_lb)):
@@ -206,14 +218,14 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
         except KeyError as exc:
             raise SpecError(f"{origin}: reference.{exc.args[0]}: missing (one height per case and weight)") from None
 
-    vehicles: dict[tuple[int, int, int], Vehicle] = {}
-    for (iw, weight), (io, omega), (iv, var) in itertools.product(enumerate(a.weight_lb), enumerate(a.omega_min),
-                                                                   enumerate(members)):
+    vehicles: dict[tuple, Vehicle] = {}
+    for (iw, weight), (io, omega), ia, (iv, var) in itertools.product(enumerate(a.weight_lb), enumerate(a.omega_min),
+                                                                       ambient_index, enumerate(members)):
         where = (f"monte_carlo.parameters (sample {iv})" if variant_dim == "sample"
                  else f"perturbations.{var.parameter}" if var.parameter else "axes")
         try:
-            v = base.with_overrides({"weight_lb": weight, "Omega_bar_min": omega}, origin=f"{origin}: axes")
-            vehicles[iw, io, iv] = v.with_overrides(var.overrides, origin=f"{origin}: {where}")
+            v = bases[ia].with_overrides({"weight_lb": weight, "Omega_bar_min": omega}, origin=f"{origin}: axes")
+            vehicles[iw, io, ia, iv] = v.with_overrides(var.overrides, origin=f"{origin}: {where}")
         except ConfigError as exc:
             raise SpecError(str(exc)) from None
 
@@ -228,17 +240,17 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
     roots: dict[tuple[int, ...], tuple[int, ...]] = {}
     largest: dict[int, Structure] = {}
     start_k = int(np.argmin([abs(k - spec.continuation.start_kappa_deg) for k in kappas]))
-    for ic, iw, io, idl, inn, iv in itertools.product(*(range(len(coords[d])) for d in BASE_DIMS),
-                                                       range(len(members))):
+    for ic, iw, io, idl, inn, ia, iv in itertools.product(*(range(len(coords[d])) for d in BASE_DIMS),
+                                                           ambient_index, range(len(members))):
         case, weight, delay, nodes = a.case[ic], a.weight_lb[iw], a.delay_s[idl], a.nodes[inn]
-        vehicle = vehicles[iw, io, iv]
+        vehicle = vehicles[iw, io, ia, iv]
         try:
             structure = Structure(nodes=nodes, delay_nodes=p.delay_nodes if delay > 0 else 0,
                                   constant_nacelle=p.constant_nacelle)
         except ValueError as exc:
             raise SpecError(f"{origin}: axes.nodes: {exc}") from None
         largest[nodes] = options.largest_mesh(dataclasses.replace(structure, delay_nodes=p.delay_nodes))
-        head = (ic, iw, io, idl, inn) + ((iv,) if variant_dim else ())
+        head = (ic, iw, io, idl, inn) + ia + ((iv,) if variant_dim else ())
         shared = {"rate_scale": p.rate_scale, "i_n0_deg": i_n0, "tf_max_s": p.tf_max_s}
         ref_job = None
         extra = dict(sweeping) | ({"sensitivities": SENSITIVITY_VERSION} if spec.sensitivities else {})
@@ -258,14 +270,16 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
                                           point_hash(vehicle, cond, structure, options, extra), spec.sensitivities)
         chain = Chain(start=head + (start_k,), up=[head + (k,) for k in range(start_k + 1, len(kappas))],
                       down=[head + (k,) for k in range(start_k - 1, -1, -1)], reference=ref_job)
-        key = (ic, iw, io, idl, inn)
+        key = (ic, iw, io, idl, inn) + ia
         if iv == 0:
             roots[key] = chain.start
         else:
             chain.root = roots[key]
         chains.append(chain)
 
-    trims = [TrimJob((iw, iv), vehicles[iw, 0, iv], tuple(spec.trim.speeds_kn),
-                     _hash({"parameters": dict(vehicles[iw, 0, iv].values), "speeds_kn": spec.trim.speeds_kn}))
-             for iw in range(len(a.weight_lb)) for iv in range(len(members))]
-    return Grid(spec, spec_path, base, coords, variant_dim, members, jobs, chains, trims, h_c, largest)
+    # A trim's index is its place in the store: (weight, the ambient axes, the variant if any).
+    trims = [TrimJob((iw, *ia) + ((iv,) if variant_dim else ()), vehicles[iw, 0, ia, iv], tuple(spec.trim.speeds_kn),
+                     _hash({"parameters": dict(vehicles[iw, 0, ia, iv].values), "speeds_kn": spec.trim.speeds_kn}))
+             for iw in range(len(a.weight_lb)) for ia in ambient_index for iv in range(len(members))]
+    return Grid(spec, spec_path, base, coords, variant_dim, members, jobs, chains, trims, h_c, largest,
+                ambient_dims, ambient)

@@ -25,7 +25,7 @@ from pipeline.sensitivity import elasticity_ranking, monte_carlo_band, perturbat
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
 LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
-BASE = ("case", "weight_lb", "omega_min", "delay_s", "nodes")
+BASE = ("case", "weight_lb", "omega_min", "delay_s", "nodes", "pressure_altitude_ft", "oat_c", "isa_dev_c")
 
 
 @dataclass(frozen=True)

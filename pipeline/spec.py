@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Annotated, Literal
@@ -36,6 +37,9 @@ def _within(values, limit: str) -> None:
             raise ValueError(f"{v:g}: {problem}")
 
 
+AMBIENT_DIMS = ("pressure_altitude_ft", "oat_c", "isa_dev_c")
+
+
 class Range(_Strict):
     """`count` values from `start` to `stop` inclusive (an alternative to a list)."""
 
@@ -57,14 +61,47 @@ class Axes(_Strict):
     omega_min: list[Finite] = Field(min_length=1)
     delay_s: list[Finite] = Field(default=[0.0], min_length=1)
     nodes: list[int] = Field(default=[11], min_length=1)
+    # Ambient axes (model/atmosphere.py); each one given adds a dimension. Without a temperature axis every
+    # point flies on the ISA day of its pressure altitude.
+    pressure_altitude_ft: list[Finite] | None = Field(default=None, min_length=1)
+    oat_c: list[Finite] | None = Field(default=None, min_length=1)
+    isa_dev_c: list[Finite] | None = Field(default=None, min_length=1)
 
 
-    @field_validator("case", "weight_lb", "omega_min", "delay_s", "nodes")
+    @field_validator("case", "weight_lb", "omega_min", "delay_s", "nodes", "pressure_altitude_ft", "oat_c",
+                     "isa_dev_c")
     @classmethod
     def _distinct(cls, v):
-        if len(set(v)) != len(v):
+        if v is not None and len(set(v)) != len(v):
             raise ValueError("values must be distinct")
         return v
+
+    @model_validator(mode="after")
+    def _ambient(self):
+        if self.oat_c is not None and self.isa_dev_c is not None:
+            raise ValueError("oat_c and isa_dev_c: give one temperature axis")
+        self.ambient_states({})  # every combination physical
+        return self
+
+    def ambient_dims(self) -> tuple[str, ...]:
+        return tuple(d for d in AMBIENT_DIMS if getattr(self, d) is not None)
+
+    def ambient_states(self, fixed: dict) -> dict[tuple[int, ...], Ambient]:
+        """Per index of the ambient axes, the ambient state (the scalar `ambient` of the spec where an axis is
+        not given); AmbientError, as a ValueError naming the axis, for an impossible one."""
+        dims = self.ambient_dims()
+        values = [getattr(self, d) for d in dims]
+        out = {}
+        for idx in itertools.product(*(range(len(v)) for v in values)):
+            at = fixed | {d: v[i] for d, v, i in zip(dims, values, idx)}
+            try:
+                if at.get("oat_c") is not None:
+                    out[idx] = Ambient(at.get("pressure_altitude_ft", 0.0), at["oat_c"])
+                else:
+                    out[idx] = Ambient.standard(at.get("pressure_altitude_ft", 0.0), at.get("isa_dev_c") or 0.0)
+            except AmbientError as exc:
+                raise ValueError(str(exc)) from None
+        return out
 
     @field_validator("kappa_deg")
     @classmethod
@@ -340,7 +377,17 @@ class SweepSpec(_Strict):
         for name, values in (self.perturbations or {}).items():
             if not values:
                 raise ValueError(f"perturbations.{name}: empty axis")
+        if self.ambient is not None and self.axes.ambient_dims():
+            raise ValueError("ambient: not with the ambient axes (axes.pressure_altitude_ft, oat_c, isa_dev_c);"
+                             " give the fixed values as one-value axes")
         return self
+
+    def ambient_states(self) -> dict[tuple[int, ...], Ambient]:
+        """The ambient state per index of the ambient axes ({(): state} without axes; None: sea level, as the
+        paper, untouched)."""
+        if self.ambient is not None:
+            return {(): self.ambient.state()}
+        return self.axes.ambient_states({}) if self.axes.ambient_dims() else {(): None}
 
     def vehicle_path(self, spec_path: Path) -> Path:
         return VEHICLE_CONFIG if self.vehicle is None else (spec_path.parent / self.vehicle).resolve()
@@ -385,7 +432,8 @@ _TYPE_TAGS = {"Range", "Distribution", "float", "int", "str", "bool", "list", "d
 def grid_size(spec: SweepSpec) -> int:
     """Points of the grid (cases x weights x omega_min x delays x nodes x variants x kappas)."""
     a = spec.axes
+    ambient = math.prod(len(getattr(a, d)) for d in a.ambient_dims())
     variants = (1 + sum(len(v) for v in spec.perturbations.values()) if spec.perturbations
                 else spec.monte_carlo.samples if spec.monte_carlo else 1)
-    return math.prod((len(a.case), len(a.weight_lb), len(a.omega_min), len(a.delay_s), len(a.nodes), variants,
-                      len(a.kappas())))
+    return math.prod((len(a.case), len(a.weight_lb), len(a.omega_min), len(a.delay_s), len(a.nodes), ambient,
+                      variants, len(a.kappas())))

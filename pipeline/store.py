@@ -235,7 +235,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     enc["reference_hash"] = {"fill_value": ""}
     data["h_high_open"] = (heads, np.zeros(hshape, np.int8),
                            {"long_name": "1 where unsafe up to the highest height searched (h_high a lower bound)"})
-    tdims = ("weight_lb",) + ((grid.variant_dim,) if grid.variant_dim else ()) + ("trim_speed_kn",)
+    tdims = grid.trim_dims + ("trim_speed_kn",)
     tshape = tuple(len(coords[d][1]) for d in tdims)
     for name, (units, long_name) in TRIM_VARS.items():
         data[f"trim_{name}"] = (tdims, np.full(tshape, np.nan), {"units": units, "long_name": long_name})
@@ -248,18 +248,36 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     enc["trim_hash"] = {"fill_value": ""}
     if grid.spec.sensitivities:
         _sensitivity_skeleton(data, enc, coords, dims, shape, chunk)
-    if grid.vehicle.ambient is not None:  # scalar coordinates: the air of every point
-        a = grid.vehicle.ambient
-        for name, units, long_name in (("pressure_altitude_ft", "ft", "pressure altitude"),
-                                       ("oat_c", "degC", "outside air temperature"),
-                                       ("isa_dev_c", "K", "deviation from the ISA temperature"),
-                                       ("density_altitude_ft", "ft", "density altitude (derived)")):
-            coords[name] = ((), float(a[name]), {"units": units, "long_name": long_name})
+    _ambient_coordinates(grid, coords)
     if grid.variant_dim == "sample":
         for name in sorted(grid.variants[0].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
+
+
+AMBIENT_COORDS = {"pressure_altitude_ft": ("ft", "pressure altitude"),
+                  "oat_c": ("degC", "outside air temperature"),
+                  "isa_dev_c": ("K", "deviation from the ISA temperature"),
+                  "density_altitude_ft": ("ft", "density altitude (derived from the pressure altitude and OAT)")}
+
+
+def _ambient_coordinates(grid: Grid, coords: dict) -> None:
+    """The air of the points: each ambient axis a dimension, the other ambient numbers coordinates over those
+    axes (scalars for a spec's fixed `ambient`); nothing at all for a sea-level, standard sweep without one."""
+    states = grid.ambient
+    if not states or all(v is None for v in states.values()):
+        return
+    dims = grid.ambient_dims
+    shape = tuple(len(grid.coords[d]) for d in dims)
+    for name, (units, long_name) in AMBIENT_COORDS.items():
+        if name in dims:
+            coords[name] = (name, np.asarray(grid.coords[name], float), {"units": units, "long_name": long_name})
+            continue
+        values = np.empty(shape)
+        for idx, state in states.items():
+            values[idx] = getattr(state, name)
+        coords[name] = (dims, values if dims else float(values), {"units": units, "long_name": long_name})
 
 
 def _sensitivity_skeleton(data: dict, enc: dict, coords: dict, dims, shape, chunk) -> None:
@@ -483,7 +501,7 @@ def open_arrays(path: Path, mode: str, consolidated: bool | None = None) -> dict
 class StoredState:
     point_hash: np.ndarray
     status: np.ndarray  # codes
-    trim_hash: np.ndarray  # (weight[, variant])
+    trim_hash: np.ndarray  # (weight, ambient axes, variant if any)
     rho: np.ndarray
     swept_back: np.ndarray
     reference_hash: np.ndarray  # per diagram (point dimensions but kappa)
@@ -504,7 +522,7 @@ def read_state(path: Path, journal: bool = False) -> StoredState:
     def arr(name):
         return np.asarray(g[name][...])
 
-    state = StoredState(hash_ints(g["point_hash"][...]), arr("status"), trim if trim.ndim == 2 else trim[:, None],
+    state = StoredState(hash_ints(g["point_hash"][...]), arr("status"), trim,
                         arr("rho"), arr("swept_back"), hash_ints(g["reference_hash"][...]), arr("reference_status"),
                         arr("h_c_ft"), arr("V_c_kn"), arr("h_low_ft"), arr("h_high_ft"), arr("h_high_open"))
     if journal:
@@ -553,8 +571,6 @@ class StoreWriter:
         self._arrays = open_arrays(self.path, "r+")
         self._layout = journal_layout(self._arrays)
         self.n_node = self._arrays["t_s"].shape[-1]
-        # Trims have a variant dimension only when the sweep has one.
-        self._trim_has_variant = len(self._arrays["trim_status"].shape) == 3
         self.flush_interval_s, self.max_pending = flush_interval_s, max_pending
         self._pending: list[tuple[tuple[int, ...], dict]] = []
         self._last_flush = time.monotonic()
@@ -702,7 +718,7 @@ class StoreWriter:
 
     def write_trim(self, out) -> None:
         a = self._arrays
-        idx = out.index if self._trim_has_variant else out.index[:1]
+        idx = out.index  # (weight, ambient axes, variant): the store's trim dimensions
         a["trim_hash"][idx] = hash_hex(out.trim_hash)
         for name in TRIM_VARS:
             a[f"trim_{name}"][idx] = [getattr(p, name) for p in out.points] if out.points else np.nan

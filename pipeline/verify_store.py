@@ -421,18 +421,15 @@ class _Points:
             return
         have = hash_ints(stored)
         for job in self.grid.trims:
-            idx = job.index if have.ndim == 2 else job.index[:1]
+            idx = job.index
             where = ", ".join(f"{k} {v}" for k, v in self.coords_trim(job.index).items())
             if np.all(trim_status[idx] == TRIM_CODE["not_run"]) or have[idx] == 0:
                 self.add("trims", "missing", "trim_status", f"the trim at {where} is not run")
             elif have[idx] != np.uint64(job.trim_hash):
                 self.add("trims", "stale", "trim_hash", f"the trim at {where} is stale")
 
-    def coords_trim(self, index: tuple[int, int]) -> dict:
-        out = {"weight_lb": _plain(self.grid.coords["weight_lb"][index[0]])}
-        if self.grid.variant_dim:
-            out[self.grid.variant_dim] = _plain(self.grid.coords[self.grid.variant_dim][index[1]])
-        return out
+    def coords_trim(self, index: tuple[int, ...]) -> dict:
+        return {d: _plain(self.grid.coords[d][i]) for d, i in zip(self.grid.trim_dims, index)}
 
 
 def _check_journal(path: Path, report: Report) -> None:
