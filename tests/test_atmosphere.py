@@ -123,3 +123,34 @@ def test_hv_point_takes_the_ambient_condition_and_says_what_it_made_of_it():
     bad = subprocess.run([sys.executable, "-m", "pipeline.cli", "point", "--oat-c", "99"], check=False, cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "--oat-c" in bad.stderr
+
+
+def test_ambient_axes_sweep_into_dimensions_of_the_store(tmp_path):
+    import numpy as np
+    import xarray as xr
+
+    from pipeline.engine import connect
+    from pipeline.sweep import run_sweep
+    from pipeline.verify_store import verify
+
+    spec = {"name": "ambient_axes", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
+                                             "kappa_deg": [40, 70], "nodes": [11],
+                                             "pressure_altitude_ft": [0, 4000], "isa_dev_c": [0, 20]},
+            "reference": {"V_c_kn": 0, "h_c_ft": 40}, "solver": {"branch_search": False, "max_nodes": 11},
+            "trim": {"speeds_kn": [0]}}
+    path, store = tmp_path / "amb.yaml", tmp_path / "amb.zarr"
+    path.write_text(yaml.safe_dump(spec))
+    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
+        first = run_sweep(path, store, client, progress=False)
+        again = run_sweep(path, store, client, progress=False)
+    assert first.counts["verified"] == 8 and again.computed == 0 and again.trims == 0
+    ds = xr.open_zarr(store)
+    assert ds["h0_ft"].dims[5:7] == ("pressure_altitude_ft", "isa_dev_c")
+    assert ds["pressure_altitude_ft"].attrs["units"] == "ft" and ds["isa_dev_c"].attrs["units"] == "K"
+    d_alt = ds["density_altitude_ft"].values
+    assert d_alt[0, 0] == pytest.approx(0.0, abs=1) and d_alt[1, 1] > d_alt[1, 0] > d_alt[0, 1] > 0
+    h = ds["h0_ft"].squeeze().values  # (altitude, isa_dev, kappa)
+    assert np.all(h[1] > h[0]) and np.all(h[:, 1] > h[:, 0])  # higher and hotter: a higher boundary
+    hover = ds["trim_power_required_hp"].squeeze().values
+    assert hover[1, 1] > hover[0, 0]  # more power to hover in thinner air
+    assert verify(store).clean
