@@ -377,6 +377,44 @@ def _dashboard_option(p: argparse.ArgumentParser) -> None:
                         " 0.0.0.0:PORT opens it to the network; port 0: any free port)")
 
 
+def cmd_wat(args) -> int:
+    """The WAT limit: the safe-VTOL weight per pressure altitude and temperature (pipeline/wat.py)."""
+    from pipeline.engine import connect
+    from pipeline.wat import WatPlan, table_rows, wat_limits, write
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers: at least 1")
+    if not args.low < args.high:
+        raise UsageError(f"--low {args.low:g}: must be below --high {args.high:g}")
+    try:
+        plan = WatPlan(args.case, tuple(numbers(args.pressure_altitudes, "--pressure-altitudes",
+                                                "pressure_altitude_ft")),
+                       tuple(numbers(args.isa_dev, "--isa-dev", "isa_dev_c")), args.omega_min, args.nodes,
+                       args.low, args.high, args.tolerance)
+        plan.ambients()  # every combination physical before any cluster starts
+    except ValueError as exc:
+        raise UsageError(f"--pressure-altitudes/--isa-dev: {exc}") from None
+    vehicle = _vehicle(args)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a directory")
+    with connect(args.scheduler, args.workers, _dashboard(args.dashboard_address), args.connect_timeout) as client:
+        ds = wat_limits(vehicle, plan, client)
+    files = write(ds, out)
+    rows = table_rows(ds)
+    if args.json:
+        print(json.dumps({"rows": rows, "files": [str(f) for f in files], "wall_s": ds.attrs["wall_s"]}, indent=2))
+        return 0
+    print(f"{args.case.upper()} WAT limit (safe-VTOL weight), {ds.attrs['wall_s']:.0f} s")
+    print(f"{'PA ft':>7} {'ISA dev':>8} {'OAT C':>6} {'DA ft':>7} {'P_OEI hp':>9} {'weight lb':>10}  status")
+    for r in rows:
+        w = f"{r['safe_weight_lb']:,.0f}" if r["safe_weight_lb"] is not None else "-"
+        print(f"{r['pressure_altitude_ft']:7.0f} {r['isa_dev_c']:+8.0f} {r['oat_c']:6.1f} {r['density_altitude_ft']:7.0f} "
+              f"{r['P_OEI_hp']:9.0f} {w:>10}  {r['status']}")
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
 def cmd_calibration_study(args) -> int:
     """Candidate nominal sets scored against Tables 1-3 and the paper's findings (pipeline/calibration_study.py)."""
     from pipeline.calibration_study import load_study, markdown, run_study
@@ -579,6 +617,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="solve the rows of Tables 2-3 that no store holds (slow)")
     p.add_argument("--no-write", action="store_true", help="do not write the stores' 'boundary' groups")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("wat", help="the WAT limit: the safe-VTOL weight against pressure altitude and temperature"
+                                    " (table, chart, Zarr store)")
+    _common(p)
+    p.add_argument("--out", required=True, help="directory for wat_CASE.zarr, .csv, .png and .pdf")
+    p.add_argument("--case", default="oei", choices=["oei", "aei"], help="one engine inoperative or all engines")
+    p.add_argument("--pressure-altitudes", default="0,2000,4000,7000", help="pressure altitudes, ft, comma-separated")
+    p.add_argument("--isa-dev", default="0,20", help="deviations from the ISA temperature, deg C, comma-separated")
+    p.add_argument("--omega-min", type=float, help="Omega_bar_min (default: the config's)")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
+    p.add_argument("--low", type=float, default=9000.0, help="low end of each weight search, lb")
+    p.add_argument("--high", type=float, default=13000.0, help="high end of each weight search, lb")
+    p.add_argument("--tolerance", type=float, default=25.0, help="bracket width of each search, lb")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded cluster)")
+    _connect_timeout_option(p)
+    p.add_argument("--workers", type=int, help="workers of the embedded cluster (default: one per core)")
+    _dashboard_option(p)
+    p.add_argument("--json", action="store_true", help="print the table and the files as JSON")
+    p.set_defaults(func=cmd_wat)
 
     p = sub.add_parser("reproduce", help="the paper reproduced: every paper spec swept (reusing the stores), "
                                          "the safe-VTOL searches, then the whole report")

@@ -343,3 +343,33 @@ def study_figure(curves: Sequence[tuple[str, Boundary]], title: str, caption_tex
     ax.set_title(title)
     _caption(fig, caption_text)
     return save(fig, stem)
+
+
+def wat_figure(ds: xr.Dataset, stem: Path) -> list[Path]:
+    """The flight manual's altitude-weight limit chart (a WAT chart): pressure altitude against the largest
+    weight whose H-V diagram has no unsafe hover height, one line per temperature; above a line's weight the
+    H-V chart's avoid area exists. Ends of searches that did not bracket the limit are marked, not drawn."""
+    fig = Figure(figsize=(5.2, 4.6))
+    ax = fig.add_subplot()
+    h = ds["pressure_altitude_ft"].values
+    codes = ds["status"].attrs["flag_meanings"].split()
+    colors = colormaps["plasma"](np.linspace(0.1, 0.8, ds.sizes["isa_dev_c"]))
+    for j, dev in enumerate(ds["isa_dev_c"].values):
+        w = ds["safe_weight_lb"].values[:, j]
+        lo, hi = ds["bracket_low_lb"].values[:, j], ds["bracket_high_lb"].values[:, j]
+        ok = np.isfinite(w)
+        ax.plot(w[ok], h[ok], "o-", color=colors[j], label=f"ISA{dev:+g} °C")
+        ax.errorbar(w[ok], h[ok], xerr=[w[ok] - lo[ok], hi[ok] - w[ok]], fmt="none", ecolor=colors[j], capsize=2)
+        for i in np.flatnonzero(~ok):
+            ax.annotate(codes[int(ds["status"].values[i, j])].replace("_", " "), (0.02, h[i]),
+                        xycoords=("axes fraction", "data"), fontsize=6, color=colors[j])
+    ax.set_xlabel("gross weight, lb")
+    ax.set_ylabel("pressure altitude, ft")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, title="temperature", title_fontsize=7)
+    ax.set_title(f"{ds.attrs.get('case', '').upper()} altitude–weight limit for vertical operations", fontsize=9)
+    fig.subplots_adjust(bottom=0.2)
+    _caption(fig, "Largest weight at which an engine failure in hover lands safely from every height (bisection "
+                  "on weight with hover checks; bars: the bracket). Heavier: the H-V chart has an avoid area in "
+                  "hover. Engine model and basis: configs/xv15.yaml 'engine'.")
+    return save(fig, stem)

@@ -261,13 +261,18 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
                                               options, {"reference": ref_content}))
             extra["reference"] = ref_content
         for ik, kappa in enumerate(kappas):
+            ray_delay, ray_structure = delay, structure
+            if p.delay_rule is not None:  # the delay of the ray's branch
+                ray_delay = p.delay_rule.delay_s(kappa)
+                ray_structure = dataclasses.replace(structure, delay_nodes=p.delay_nodes if ray_delay > 0 else 0)
             try:
                 cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=float(h_c[ic, iw]),
-                                  V_c_kn=spec.reference.V_c_kn, delay_s=delay, **shared)
+                                  V_c_kn=spec.reference.V_c_kn, delay_s=ray_delay, **shared)
             except ValueError as exc:
                 raise SpecError(f"{origin}: problem: {exc}") from None
-            jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, structure, options,
-                                          point_hash(vehicle, cond, structure, options, extra), spec.sensitivities)
+            jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, ray_structure, options,
+                                          point_hash(vehicle, cond, ray_structure, options, extra),
+                                          spec.sensitivities)
         chain = Chain(start=head + (start_k,), up=[head + (k,) for k in range(start_k + 1, len(kappas))],
                       down=[head + (k,) for k in range(start_k - 1, -1, -1)], reference=ref_job)
         key = (ic, iw, io, idl, inn) + ia

@@ -254,10 +254,32 @@ class MonteCarlo(_Strict):
     parameters: dict[str, Distribution] = Field(min_length=1)
 
 
+class DelayRule(_Strict):
+    """Pilot delay by branch, as certification practice applies it: `upper_s` on the rays of the upper
+    (high-hover) branch, kappa >= split_kappa_deg, `lower_s` below (the low-hover branch, near the ground,
+    where the pilot is already acting). `basis` records where the numbers come from."""
+
+    upper_s: Finite = 1.0
+    lower_s: Finite = 0.0
+    split_kappa_deg: Finite = Field(default=0.0, ge=-90.0, le=90.0)
+    basis: str = Field(default="civil: 1 s on the upper branch, none on the lower (military practice: 2 s)",
+                       min_length=1)
+
+    @field_validator("upper_s", "lower_s")
+    @classmethod
+    def _delays(cls, v):
+        _within([v], "delay_s")
+        return v
+
+    def delay_s(self, kappa_deg: float) -> float:
+        return self.upper_s if kappa_deg >= self.split_kappa_deg else self.lower_s
+
+
 class Problem(_Strict):
     """Options of the boundary-point problem shared by every point of the sweep."""
 
     delay_nodes: int = Field(default=4, ge=2, le=MAX_NODES)
+    delay_rule: DelayRule | None = None  # the delay per ray by branch (then axes.delay_s stays [0])
     nacelle_at_failure_deg: Finite | Literal["free"] = 90.0
     constant_nacelle: bool = False
     rate_scale: Finite = 1.0
@@ -377,6 +399,8 @@ class SweepSpec(_Strict):
         for name, values in (self.perturbations or {}).items():
             if not values:
                 raise ValueError(f"perturbations.{name}: empty axis")
+        if self.problem.delay_rule is not None and self.axes.delay_s != [0.0]:
+            raise ValueError("problem.delay_rule: sets the delay per ray; leave axes.delay_s out (or [0])")
         if self.ambient is not None and self.axes.ambient_dims():
             raise ValueError("ambient: not with the ambient axes (axes.pressure_altitude_ft, oat_c, isa_dev_c);"
                              " give the fixed values as one-value axes")

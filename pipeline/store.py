@@ -249,6 +249,12 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     if grid.spec.sensitivities:
         _sensitivity_skeleton(data, enc, coords, dims, shape, chunk)
     _ambient_coordinates(grid, coords)
+    rule = grid.spec.problem.delay_rule
+    if rule is not None:  # the delay each ray was solved with (the delay_s dimension holds 0)
+        coords["pilot_delay_s"] = ("kappa_deg", np.array([rule.delay_s(k) for k in grid.coords["kappa_deg"]]),
+                                   {"units": "s", "long_name": "pilot delay of the ray's branch (problem.delay_rule)",
+                                    "comment": f"upper branch (kappa >= {rule.split_kappa_deg:g} deg) {rule.upper_s:g} s,"
+                                               f" lower {rule.lower_s:g} s; basis: {rule.basis}"})
     if grid.variant_dim == "sample":
         for name in sorted(grid.variants[0].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),

@@ -69,6 +69,8 @@ LIMITS: dict[str, Limit] = {
     "workers": Limit("", "worker processes", ge=1, le=1024),
     "timeout_s": Limit("s", "connect timeout", gt=0.0, le=3600.0),
     "tolerance_lb": Limit("lb", "bracket width", gt=0.0, le=10_000.0),
+    "pressure_altitude_ft": Limit("ft", "pressure altitude", ge=-2000.0, le=36_089.0),  # model/atmosphere.py
+    "isa_dev_c": Limit("K", "deviation from the ISA temperature", ge=-60.0, le=60.0),
 }
 
 # argparse destination -> its limit, wherever the option appears (None values are "not given").

@@ -295,8 +295,10 @@ class _Points:
         verified, ground = status == CODE["verified"], status == CODE["ground"]
         finite = {n: np.isfinite(x) for n, x in v.items() if n != "h_ft"}
         delay_axis = self.grid.dims.index("delay_s")  # the flight time includes the pilot delay
+        rule = self.grid.spec.problem.delay_rule
         tf_max = self.grid.spec.problem.tf_max_s + np.asarray(self.grid.coords["delay_s"], float).reshape(
-            (1,) * delay_axis + (-1,) + (1,) * (len(self.grid.dims) - delay_axis - 1))
+            (1,) * delay_axis + (-1,) + (1,) * (len(self.grid.dims) - delay_axis - 1)) + (
+            max(rule.upper_s, rule.lower_s) if rule is not None else 0.0)
         self.add("values", "fault", "h0_ft, V0_kn, rho, tf_s", "verified, but not all finite",
                  verified & ~(finite["h0_ft"] & finite["V0_kn"] & finite["rho"] & finite["tf_s"]))
         with np.errstate(invalid="ignore"):
