@@ -330,8 +330,15 @@ def cmd_report(args) -> int:
     """Figures, Tables 1-4, characteristic points and what was left out, for stores, into --out (Markdown)."""
     from pipeline.hv_report import ReportOptions, build_report
 
+    for path in args.wat or []:
+        from pipeline.wat import open_wat
+
+        try:
+            open_wat(path)
+        except ValueError as exc:
+            raise UsageError(f"--wat {exc}") from None
     options = ReportOptions(solve_tables=args.solve_tables, safe_weight=args.safe_weight,
-                            write_back=not args.no_write)
+                            write_back=not args.no_write, wat_paths=tuple(args.wat or ()))
     report = build_report(args.stores, args.out, _vehicle(args), options)
     print(f"wrote {report} and its figures and tables in {report.parent}")
     return 0
@@ -616,6 +623,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--solve-tables", action="store_true",
                    help="solve the rows of Tables 2-3 that no store holds (slow)")
     p.add_argument("--no-write", action="store_true", help="do not write the stores' 'boundary' groups")
+    p.add_argument("--wat", action="append", metavar="WAT_STORE",
+                   help="a WAT store of hv wat (repeatable): its table, and its chart beside the flight-manual charts")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("wat", help="the WAT limit: the safe-VTOL weight against pressure altitude and temperature"

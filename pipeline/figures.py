@@ -373,3 +373,85 @@ def wat_figure(ds: xr.Dataset, stem: Path) -> list[Path]:
                   "on weight with hover checks; bars: the bracket). Heavier: the H-V chart has an avoid area in "
                   "hover. Engine model and basis: configs/xv15.yaml 'engine'.")
     return save(fig, stem)
+
+
+def _sigma(ds: xr.Dataset, at: Mapping) -> tuple[float, str]:
+    """Density ratio of a diagram's air and how it reads (sea level, standard, where the store has none)."""
+    from model.atmosphere import Ambient
+
+    def value(name):
+        if name in at:
+            return float(at[name])
+        if name in ds.coords and ds[name].ndim == 0:
+            return float(ds[name].values)
+        return None
+
+    h, oat, dev = value("pressure_altitude_ft"), value("oat_c"), value("isa_dev_c")
+    if h is None and oat is None and dev is None:
+        return 1.0, "sea level, standard day"
+    a = Ambient(h or 0.0, oat) if oat is not None else Ambient.standard(h or 0.0, dev or 0.0)
+    return a.sigma, (f"pressure altitude {a.pressure_altitude_ft:,.0f} ft, OAT {a.oat_c:.0f} °C "
+                     f"(ISA{a.isa_dev_c:+.0f}), density altitude {a.density_altitude_ft:,.0f} ft")
+
+
+def manual_chart(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, wat: xr.Dataset | None = None
+                 ) -> list[Path]:
+    """The H-V chart as a flight manual prints it: height above ground against indicated airspeed, the avoid
+    area of every weight shaded, the low hover, high hover and knee of the heaviest labelled, the surface and the
+    case stated; with the WAT (altitude-weight) chart beside it when one is given."""
+    sigma, air = _sigma(ds, fixed)
+    root = np.sqrt(sigma)
+    fig = Figure(figsize=(10.5 if wat is not None else 6.5, 5.4))
+    ax = fig.add_subplot(1, 2 if wat is not None else 1, 1)
+    weights = sorted(float(w) for w in bds["weight_lb"].values)
+    colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
+    labelled = False
+    for w, color in reversed(list(zip(weights, colors))):  # heaviest (largest area) first, lighter on top
+        b = boundary_of(bds, **{**fixed, "weight_lb": w})
+        if not b.V_kn.size:
+            ax.plot([], [], color=color, label=f"{w:,.0f} lb: no avoid area")
+            continue
+        V = b.V_kn * root  # KIAS ~ KEAS = KTAS sqrt(sigma)
+        ax.fill(np.r_[V, 0.0], np.r_[b.h_ft, b.h_ft[-1]], color=color, alpha=0.25, lw=0)  # closed along V = 0
+        ax.plot(V, b.h_ft, "-", color=color, lw=1.5, label=f"{w:,.0f} lb")
+        if not labelled:
+            labelled = True
+            for name, (x, y) in (("high hover", (0.0, b.high_hover_ft)), ("low hover", (0.0, b.low_hover_ft)),
+                                 ("knee", (b.knee_speed_kn * root, b.knee_height_ft))):
+                if np.isfinite(x) and np.isfinite(y):
+                    ax.annotate(f"{name} {y:.0f} ft" + (f", {x:.0f} KIAS" if name == "knee" else ""), (x, y),
+                                xytext=(6, 4), textcoords="offset points", fontsize=7)
+                    ax.plot([x], [y], "k.", ms=4)
+    ax.set_xlabel("indicated airspeed, KIAS")
+    ax.set_ylabel("height above ground, ft AGL")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, title="gross weight", title_fontsize=7, loc="upper right")
+    case = str(fixed.get("case", "")).upper()
+    ax.set_title(f"Height–velocity diagram, {case} — AVOID the shaded area", fontsize=9)
+    if wat is not None:
+        ax2 = fig.add_subplot(1, 2, 2)
+        _wat_axes(ax2, wat)
+    fig.subplots_adjust(bottom=0.24, left=0.09, right=0.97, wspace=0.3)
+    case_text = {"OEI": "one engine inoperative, the other at its rating (model/atmosphere.py)",
+                 "AEI": "all engines inoperative"}.get(case, case)
+    _caption(fig, f"{case_text}; {air}. Smooth, level, hard surface; zero wind; landing within the touchdown limits "
+                  f"of eqs. 43-47. KIAS = KTAS·√σ: position error and compressibility neglected. "
+                  + ("Right: the altitude–weight limit of vertical operations (above a line's weight the chart "
+                     "has an avoid area in hover). " if wat is not None else "") + spec_label(ds))
+    return save(fig, stem)
+
+
+def _wat_axes(ax, ds: xr.Dataset) -> None:
+    h = ds["pressure_altitude_ft"].values
+    colors = colormaps["plasma"](np.linspace(0.1, 0.8, ds.sizes["isa_dev_c"]))
+    for j, dev in enumerate(ds["isa_dev_c"].values):
+        w = ds["safe_weight_lb"].values[:, j]
+        ok = np.isfinite(w)
+        ax.plot(w[ok], h[ok], "o-", color=colors[j], label=f"ISA{dev:+g} °C")
+    ax.set_xlabel("gross weight, lb")
+    ax.set_ylabel("pressure altitude, ft")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, title="temperature", title_fontsize=7)
+    ax.set_title(f"{ds.attrs.get('case', '').upper()} altitude–weight limit, vertical operations", fontsize=9)

@@ -60,6 +60,7 @@ class ReportOptions:
     # Records computed elsewhere (hv reproduce runs the searches on the cluster): used instead of searching.
     safe_weight_records: Sequence[Mapping] | None = None
     studies: Mapping[str, StudySpec] = field(default_factory=dict)
+    wat_paths: Sequence[str | Path] = ()  # WAT stores (hv wat): a table, and the chart beside each manual chart
 
 
 @dataclass
@@ -133,6 +134,21 @@ def write_points(bds: xr.Dataset, out: Path, stem: str = "characteristic_points"
     m = out / f"{stem}.md"
     m.write_text(characteristic_markdown(rows) + "\n")
     return [j, c, m]
+
+
+def manual_products(info: StoreInfo, out: Path, wats: Mapping[str, xr.Dataset]) -> tuple[list[Path], list[str]]:
+    """The flight-manual H-V chart (KIAS, avoid areas shaded) per combination of the non-weight axes, with the
+    WAT chart of its case beside it where one was given."""
+    bds = info.bds
+    files, lines = [], []
+    varying = [d for d in BASE if d != "weight_lb" and d in bds.dims and bds.sizes[d] > 1]
+    for fixed in _combos(bds, [d for d in BASE if d != "weight_lb"]):
+        tag = _slug({k: fixed[k] for k in varying})
+        stem = out / f"{info.name}_manual{'_' + tag if tag else ''}"
+        paths = figures.manual_chart(info.ds, bds, fixed, stem, wats.get(str(fixed.get("case"))))
+        files += paths
+        lines.append(f"![flight-manual H–V chart, {info.name} {tag}]({paths[0].name}) ([PDF]({paths[1].name}))")
+    return files, lines
 
 
 def diagram_products(info: StoreInfo, out: Path) -> tuple[list[Path], list[str]]:
@@ -348,6 +364,29 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
                                                      + cols), "",
                    f"CSV: [sensitivities_{info.name}.csv](sensitivities_{info.name}.csv)", ""]
 
+    # WAT limits (hv wat).
+    wats = {}
+    if options.wat_paths:
+        from pipeline.wat import open_wat, table_rows
+
+        md += ["## WAT limit: the safe-VTOL weight against pressure altitude and temperature", ""]
+        cols = [("pressure_altitude_ft", "pressure altitude ft", ".0f"), ("isa_dev_c", "ISA dev °C", "+.0f"),
+                ("oat_c", "OAT °C", ".1f"), ("density_altitude_ft", "density altitude ft", ".0f"),
+                ("P_OEI_hp", "P_OEI hp", ".0f"), ("safe_weight_lb", "WAT limit lb", ",.0f"),
+                ("bracket_low_lb", "safe at lb", ",.0f"), ("bracket_high_lb", "unsafe at lb", ",.0f"),
+                ("status", "status", "")]
+        for path in options.wat_paths:
+            wat = open_wat(path)
+            case = str(wat.attrs.get("case", ""))
+            wats[case] = wat
+            rows = table_rows(wat)
+            paper_tables.write_csv(rows, out / f"wat_{case}.csv")
+            paths = figures.wat_figure(wat, out / f"wat_{case}")
+            files += paths
+            md += [f"{case.upper()} (from {path}):", "", markdown(rows, cols), "",
+                   f"![WAT chart {case}]({paths[0].name}) ([PDF]({paths[1].name})); CSV: [wat_{case}.csv](wat_{case}.csv)",
+                   ""]
+
     # Safe-VTOL weight.
     md += ["## Safe-VTOL weight", ""]
     if options.safe_weight_records is not None:
@@ -378,6 +417,9 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     for info in infos:
         if info.kind == "diagram":
             f, lines = diagram_products(info, out)
+            files += f
+            figure_lines += lines
+            f, lines = manual_products(info, out, wats)
             files += f
             figure_lines += lines
         elif info.kind == "monte_carlo":

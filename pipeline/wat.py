@@ -33,6 +33,7 @@ class WatPlan:
     low_lb: float = 9000.0
     high_lb: float = 13000.0
     tolerance_lb: float = 25.0
+    window_lb: float = 1000.0  # each bisection's range, from the top of the whole range down
 
     def ambients(self) -> dict[tuple[int, int], Ambient]:
         return {(i, j): Ambient.standard(h, d) for (i, h), (j, d) in
@@ -40,11 +41,25 @@ class WatPlan:
 
 
 def _search_task(vehicle: Vehicle, ambient: Ambient, plan: WatPlan) -> dict:
-    """One search at one ambient condition (runs on a worker; never raises: a crash is a record)."""
+    """One ambient condition's limit: bisections in windows of `window_lb` from the top of the range down, until
+    one brackets the limit (runs on a worker; never raises: a crash is a record).
+
+    From the top down, because the largest safe weight is wanted and a hover check that does not verify counts
+    as unsafe: far below the limit the 11-node checks of the highest hovers (descents of 20 s and more) may stop
+    at IPOPT's iteration limit, and one bisection over the whole range would then read 'unsafe throughout'
+    (seen at sea level from 9,000 lb)."""
     try:
-        rec = search(at_ambient(vehicle, ambient), plan.case, plan.omega_min, plan.nodes, plan.low_lb, plan.high_lb,
-                     plan.tolerance_lb)
-        return rec.to_dict()
+        moved = at_ambient(vehicle, ambient)
+        high, windows = plan.high_lb, 0
+        while True:
+            low = max(plan.low_lb, high - plan.window_lb)
+            rec = search(moved, plan.case, plan.omega_min, plan.nodes, low, high, plan.tolerance_lb)
+            windows += 1
+            if rec.status != "unsafe_throughout" or low <= plan.low_lb:
+                break
+            high = low
+        rec.searched_lb = [plan.low_lb, plan.high_lb]
+        return rec.to_dict() | {"windows": windows}
     except Exception as exc:  # noqa: BLE001
         return {"status": "crashed", "message": f"{type(exc).__name__}: {exc}".splitlines()[0]}
 
@@ -133,3 +148,15 @@ def write(ds: xr.Dataset, out: Path) -> list[Path]:
     partial.rename(store)
     csv = write_csv(table_rows(ds), out / f"{name}.csv")
     return [store, csv, *wat_figure(ds, out / name)]
+
+
+def open_wat(path: str | Path) -> xr.Dataset:
+    """A WAT store written by `hv wat` (SpecError-like ValueError with the path if it is not one)."""
+    path = Path(path)
+    try:
+        ds = xr.open_zarr(path)
+    except Exception as exc:  # noqa: BLE001 - any unreadable store is one message
+        raise ValueError(f"{path}: not a readable Zarr store ({type(exc).__name__})") from None
+    if "safe_weight_lb" not in ds or "case" not in ds.attrs:
+        raise ValueError(f"{path}: not a WAT store (written by hv wat)")
+    return ds.load()
