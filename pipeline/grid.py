@@ -125,8 +125,12 @@ def reference_search(spec: SweepSpec) -> ReferenceSearch:
     return ReferenceSearch(tuple(r.heights_ft), r.tolerance_ft, tuple(r.speeds_kn))
 
 
-def variants(spec: SweepSpec, origin: str) -> tuple[str | None, list[Variant]]:
-    """The variant dimension's name and its members."""
+NOMINAL_SAMPLE = 0  # a Monte Carlo sweep's sample 0 is the nominal parameter set (the draws follow it)
+
+
+def variants(spec: SweepSpec, origin: str, base: Vehicle | None = None) -> tuple[str | None, list[Variant]]:
+    """The variant dimension's name and its members. A Monte Carlo sweep's members are the nominal set (the
+    base vehicle's values of the sampled parameters) and then the draws, so that sample i > 0 is the draw i-1."""
     if spec.perturbations:
         out = [Variant("nominal", {})]
         for name, values in spec.perturbations.items():
@@ -139,8 +143,10 @@ def variants(spec: SweepSpec, origin: str) -> tuple[str | None, list[Variant]]:
         mc = spec.monte_carlo
         rng = np.random.default_rng(mc.seed)
         draws = {name: _draw(mc.parameters[name], mc.samples, rng) for name in sorted(mc.parameters)}
-        return "sample", [Variant(f"sample {i}", {n: float(d[i]) for n, d in draws.items()})
-                          for i in range(mc.samples)]
+        known = base.values if base is not None else {}
+        nominal = Variant("nominal", {n: float(known[n]) for n in draws if n in known})  # unknown: refused below
+        return "sample", [nominal] + [Variant(f"sample {i + 1}", {n: float(d[i]) for n, d in draws.items()})
+                                      for i in range(mc.samples)]
     return None, [Variant("nominal", {})]
 
 
@@ -187,7 +193,7 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
         raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
 
     a = spec.axes
-    variant_dim, members = variants(spec, origin)
+    variant_dim, members = variants(spec, origin, base)
     coords: dict[str, list] = {"case": list(a.case), "weight_lb": list(a.weight_lb), "omega_min": list(a.omega_min),
                                "delay_s": list(a.delay_s), "nodes": list(a.nodes), "kappa_deg": a.kappas()}
     if variant_dim:

@@ -91,10 +91,15 @@ def perturbation_table(ds: xr.Dataset, kappa_deg: float = 40.0) -> list[Perturba
 
 def monte_carlo_band(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -> xr.Dataset:
     """Per diagram and ray of a Monte Carlo store: the quantiles of the samples' boundary points along the ray
-    (by distance from the reference point; the points left out of a boundary are left out here too), and the
+    (by distance from the reference point; the points left out of a boundary are left out here too, and so is
+    the nominal member where the store marks one, `sample_is_nominal`), and the
     smooth curves through them between the outermost rays (curve_V_kn / curve_h_ft per quantile)."""
     if "sample" not in ds.dims:
         raise AnalysisError("not a Monte Carlo store (no 'sample' dimension)")
+    if "sample_is_nominal" in ds.coords:  # the nominal member (sample 0) is no draw: left out of the quantiles
+        ds = ds.isel(sample=np.flatnonzero(np.asarray(ds["sample_is_nominal"].values) == 0))
+        if ds.sizes["sample"] == 0:
+            raise AnalysisError("the Monte Carlo store holds no drawn sample")
     heads = _heads(ds, "sample")
     sub = ds[[n for n in ("h0_ft", "V0_kn", "status", "quality", "h_c_ft", "V_c_kn") if n in ds]]
     sub = sub.transpose(*heads, "sample", RAY, ...).load()

@@ -210,10 +210,33 @@ class Distribution(_Strict):
         return self
 
 
+class StopWhenStable(_Strict):
+    """Stop submitting samples once the band is stable: after every `batch` samples (in sample order) the
+    5/50/95 % quantiles of every ray are compared with those of the batch before; when no quantile moved more
+    than tolerance_ft in height and tolerance_kn in speed on any ray, no further sample is submitted."""
+
+    batch: int = Field(ge=5)
+    tolerance_ft: Finite = Field(gt=0)
+    tolerance_kn: Finite = Field(gt=0)
+
+
 class MonteCarlo(_Strict):
+    """`samples` parameter sets drawn from `parameters`, after the nominal one: the `sample` dimension has
+    samples + 1 members and sample 0 is the nominal set (coordinate `sample_is_nominal`), the expansion point
+    of the linearized band and the seed of every sample's chain; the quantiles leave it out."""
+
     samples: int = Field(ge=1)
     seed: int = Field(default=0, ge=0)  # numpy's generators take seeds >= 0
     parameters: dict[str, Distribution] = Field(min_length=1)
+    stop_when_stable: StopWhenStable | None = None
+
+    @model_validator(mode="after")
+    def _batches(self):
+        s = self.stop_when_stable
+        if s is not None and 2 * s.batch > self.samples:
+            raise ValueError(f"stop_when_stable.batch: {s.batch} leaves fewer than two batches in {self.samples}"
+                             f" samples (nothing to compare)")
+        return self
 
 
 class Problem(_Strict):
@@ -273,6 +296,9 @@ class Continuation(_Strict):
     # no point improves; points still failing then start from their verified neighbours in weight.
     sweep_back: bool = True
     weight_rescue: bool = True
+    # Chains beyond the nominal ones are submitted while fewer than this many points are in flight, topped up
+    # as they finish: the client's memory and the scheduler's graph do not grow with the number of samples.
+    max_points_in_flight: int = Field(default=512, ge=1)
 
 
 
@@ -349,13 +375,13 @@ def _is_type_tag(loc) -> bool:
     return isinstance(loc, str) and ("[" in loc or loc in _TYPE_TAGS)
 
 
-_TYPE_TAGS = {"Range", "Distribution", "float", "int", "str", "bool", "list", "dict", "constrained-float"}
+_TYPE_TAGS = {"Range", "Distribution", "StopWhenStable", "float", "int", "str", "bool", "list", "dict", "constrained-float"}
 
 
 def grid_size(spec: SweepSpec) -> int:
     """Points of the grid (cases x weights x omega_min x delays x nodes x variants x kappas)."""
     a = spec.axes
     variants = (1 + sum(len(v) for v in spec.perturbations.values()) if spec.perturbations
-                else spec.monte_carlo.samples if spec.monte_carlo else 1)
+                else spec.monte_carlo.samples + 1 if spec.monte_carlo else 1)  # the nominal member first
     return math.prod((len(a.case), len(a.weight_lb), len(a.omega_min), len(a.delay_s), len(a.nodes), variants,
                       len(a.kappas())))

@@ -37,7 +37,7 @@ from zarr.core.sync import sync as zarr_sync
 from model.ocp.problem import Structure
 from model.ocp.result import STATUSES, WarmStart
 from model.ocp.transcription import nlp_dimensions
-from pipeline.grid import Grid
+from pipeline.grid import BASE_DIMS, NOMINAL_SAMPLE, Grid
 from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
 from pipeline.spec import SpecError
 from pipeline.store_integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
@@ -173,7 +173,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     coords["trim_speed_kn"] = ("trim_speed_kn", np.array(speeds), _attrs("trim_speed_kn"))
     data: dict = {}
     enc: dict = {}
-    chunk = _chunks(shape, 8)
+    chunk = _chunks(shape, 8, _caps(grid))
     for name, (units, long_name, dtype) in SCALARS.items():
         if name in HASHES:
             data[name] = (dims, _empty(shape, "", STR, chunk), {"long_name": long_name})
@@ -192,7 +192,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "flag_values": np.arange(len(IPOPT_FLAGS), dtype=np.int8), "flag_meanings": " ".join(IPOPT_FLAGS)})
     enc["ipopt_status"] = {"chunks": chunk, "fill_value": 0}
     for name, (units, long_name) in TRAJECTORY.items():
-        rows = _chunks(shape, 8 * n_node) + (n_node,)
+        rows = _chunks(shape, 8 * n_node, _caps(grid)) + (n_node,)
         data[name] = (dims + ("node",), _empty(shape + (n_node,), np.nan, "f8", rows),
                       {"units": units, "long_name": long_name})
         enc[name] = {"chunks": rows}
@@ -234,9 +234,13 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
                          {"long_name": "content hash of the trim's parameters and speeds (16 hex digits; '': none)"})
     enc["trim_hash"] = {"fill_value": ""}
     if grid.variant_dim == "sample":
-        for name in sorted(grid.variants[0].overrides):
+        for name in sorted(grid.variants[-1].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
+        coords["sample_is_nominal"] = ("sample", (np.arange(len(grid.variants)) == NOMINAL_SAMPLE).astype(np.int8),
+                                       {"long_name": "1 for the nominal parameter set (sample 0), 0 for a draw",
+                                        "comment": "the nominal member seeds every chain and is the expansion point"
+                                                   " of the linearized band; the Monte Carlo quantiles leave it out"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
 
 
@@ -250,7 +254,7 @@ def warm_skeleton(grid: Grid) -> tuple[xr.Dataset, dict]:
     data, enc = {}, {}
     for name, dim in WARM.items():
         n = n_w if dim == "nlp_w" else n_g
-        rows = _chunks(shape, 8 * n) + (n,)
+        rows = _chunks(shape, 8 * n, _caps(grid)) + (n,)
         data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
                       {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
         enc[name] = {"chunks": rows}
@@ -279,19 +283,28 @@ def hash_ints(stored) -> np.ndarray:
 
 
 CHUNK_BYTES = 4 << 20
+# Along a Monte Carlo store's `sample` dimension at most this many samples a chunk: samples are solved in
+# order, so a batch of writes touches a chunk or two per variable instead of rewriting one chunk that holds
+# every sample, and the chunks of finished samples are final while the store grows.
+SAMPLE_CHUNK = 64
 
 
-def _chunks(shape: tuple[int, ...], bytes_per_point: int) -> tuple[int, ...]:
+def _chunks(shape: tuple[int, ...], bytes_per_point: int, caps: dict[int, int] | None = None) -> tuple[int, ...]:
     """Chunk shape over the point dimensions: the whole kappa axis, then as many chains as fit in CHUNK_BYTES,
-    filling the innermost dimensions first. Few, larger chunks keep each batch of writes to a few operations
-    per variable (each Zarr chunk operation costs the client about a millisecond)."""
+    filling the innermost dimensions first (at most caps[axis] along an axis). Few, larger chunks keep each
+    batch of writes to a few operations per variable (each Zarr chunk operation costs the client about a
+    millisecond)."""
     room = max(1, CHUNK_BYTES // max(1, bytes_per_point * shape[-1]))
     out = [shape[-1]]
-    for size in reversed(shape[:-1]):
-        take = max(1, min(size, room))
+    for axis in reversed(range(len(shape) - 1)):
+        take = max(1, min(shape[axis], room, (caps or {}).get(axis, shape[axis])))
         out.append(take)
         room = max(1, room // take)
     return tuple(reversed(out))
+
+
+def _caps(grid: Grid) -> dict[int, int]:
+    return {len(BASE_DIMS): SAMPLE_CHUNK} if grid.variant_dim == "sample" else {}
 
 
 def _empty(shape, fill, dtype, chunks):

@@ -13,7 +13,7 @@ import json
 import sys
 import time
 import uuid
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -23,6 +23,7 @@ from distributed import Client, Future, as_completed
 from model.ocp.reference import ReferencePoint
 from model.ocp.result import PointResult
 from model.version import code_fingerprint
+from pipeline import uncertainty
 from pipeline.engine import worker_threads
 from pipeline.grid import Chain, Grid, build_grid
 from pipeline.quality import QUALITY_FLAGS
@@ -77,6 +78,7 @@ class SweepSummary:
     stale: int = 0  # stored results whose hash no longer matched (solved again)
     finished: str = ""  # UTC, ISO 8601
     startup_s: float = 0.0  # starting the cluster before the run (set by `hv sweep`; not in wall_s)
+    stopped_early: dict = field(default_factory=dict)  # monte_carlo.stop_when_stable: where and why it stopped
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -90,11 +92,14 @@ class SweepSummary:
     def text(self) -> str:
         counts = ", ".join(f"{k} {v}" for k, v in self.counts.items() if v)
         flags = ", ".join(f"{k} {v}" for k, v in self.quality.items() if v) or "none"
+        stop = (f"\n  stopped early: the band was stable after {self.stopped_early['samples']} samples"
+                f" ({self.stopped_early['not_submitted']} samples not submitted)" if self.stopped_early else "")
         return (f"{self.store}: {self.points} points; computed {self.computed}, reused {self.reused}; "
                 f"trims {self.trims}; reference searches {self.references}; improved by the sweep back "
                 f"{self.improved}, rescued in weight {self.rescued}\n  status: {counts}\n  quality flags: {flags}\n"
                 f"  wall {self.wall_s:.1f} s, summed solve {self.solve_s:.1f} s (+ solver builds {self.build_s:.1f} s)"
-                f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %")
+                f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %"
+                f"{stop}")
 
 
 # What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
@@ -241,6 +246,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         prepare(store_path, grid, attrs)
         writer = StoreWriter(store_path)
     run.writer = writer
+    run.top_up()
     try:
         run.collect()
         if grid.spec.continuation.weight_rescue:
@@ -263,14 +269,17 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
         failures=run.failure_list(), quality=quality, improved=run.improved, rescued=run.rescued,
         references=run.references_done, stale=len(stale_points(grid, state)),
-        finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+        finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), stopped_early=run.stopped)
     record = {"id": run.run_id, "finished": summary.finished, "force": force,
               **{k: getattr(summary, k) for k in ("points", "stale", "reused", "computed", "wall_s", "solve_s",
                                                    "workers", "improved", "rescued", "references")},
               "failed": len(summary.failures), "summary": summary.line(),
-              "counts": counts, "quality": quality, "failures": summary.failures[:200]}
+              "counts": counts, "quality": quality, "failures": summary.failures[:200],
+              "stopped_early": run.stopped}
     writer.write_fixed_references(grid)  # with the spec attribute it goes with (h_c may have changed)
     writer.finish(record, attrs)
+    if grid.variant_dim == "sample":  # the bands, their convergence and comparison, as the store's `band` group
+        uncertainty.write_band(store_path)
     return summary
 
 
@@ -299,6 +308,22 @@ class _Run:
         self.solve_s = self.build_s = 0.0
         self.trims_done = self.improved = self.rescued = self.references_done = 0
         self.messages: dict = {}
+        # Bounded memory: chains beyond the nominal ones wait here and are submitted in a window of points in
+        # flight; without a sweep back nothing later needs a written point's trajectory or solution (a rescue in
+        # weight reads its neighbour back from the store), so only a slim record of it is kept.
+        self.window = grid.spec.continuation.max_points_in_flight
+        self.keep_outputs = grid.spec.continuation.sweep_back
+        self.pending: deque = deque()
+        self.in_flight = 0
+        self.roots = {c.root for c in grid.chains if c.root is not None}  # seed chains later submitted
+        self._root_warm: dict = {}
+        self.sample_axis = len(grid.dims) - 2 if grid.variant_dim == "sample" else None
+        mc = grid.spec.monte_carlo
+        self.stop = mc.stop_when_stable if mc is not None else None
+        self.chains_left = Counter(c.head[self.sample_axis] for c in grid.chains) if self.sample_axis else Counter()
+        self.done_prefix = 0  # samples 1..done_prefix have every point arrived (or reused)
+        self.checked: list = []  # (samples, band) at each batch boundary of stop_when_stable
+        self.stopped: dict = {}
 
     # Submission ---------------------------------------------------------------------------------------------
     def reference_of(self, chain: Chain):
@@ -326,6 +351,10 @@ class _Run:
             return None
         h = self.handles[prev]
         if isinstance(h, tuple):  # a reused neighbour seeds from its stored solution
+            if prev in self.roots:  # read once for all the chains it seeds
+                if prev not in self._root_warm:
+                    self._root_warm[prev] = read_warm(self.store_path, h[1], self.constant_nacelle)
+                return self._root_warm[prev]
             return read_warm(self.store_path, h[1], self.constant_nacelle)
         return h
 
@@ -337,8 +366,11 @@ class _Run:
                                  self.reference_of(chain), label, pure=False,
                                  key=f"hv-points-{self.run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
         self.segments[fut] = (indices, prev, upstream if isinstance(upstream, Future) else None, label, chain)
+        self.in_flight += len(indices)
         for i in indices:
             self.handles[i] = fut
+        if self.queue is not None:
+            self.queue.add(fut)
         return fut
 
     def walk(self, points: list, prev, chain: Chain, label: str) -> None:
@@ -361,19 +393,67 @@ class _Run:
             self.submit(run, prev, chain, label)
 
     def submit_all(self) -> None:
+        """The nominal chains (they seed the others) and the trims now; the other chains in sample order as
+        the window allows (`top_up`)."""
         grid = self.grid
-        for chain in sorted(grid.chains, key=lambda c: c.root is not None):  # nominal chains first: they seed others
-            todo = [i for i in chain.in_kappa_order() if i not in self.reusable]
-            self.waiting[chain.head] = set(todo)
-            self.walk([chain.start], chain.root, chain, "nominal")
-            for branch in (chain.up, chain.down):
-                self.walk(branch, chain.start, chain, "prev")
-            if not todo:
-                self.maybe_sweep_back(chain)
+        for chain in grid.chains:
+            if chain.root is None:
+                self.submit_chain(chain)
+            else:
+                self.pending.append(chain)
+        if self.sample_axis is not None:
+            self.pending = deque(sorted(self.pending, key=lambda c: (c.head[self.sample_axis], c.head)))
         st = self.state
         self.trims = {self.client.submit(trim_task, t, key=f"hv-trim-{self.run_id}-{'-'.join(map(str, t.index))}",
                                          pure=False): t
                       for t in grid.trims if self.force or st is None or st.trim_hash[t.index] != np.uint64(t.trim_hash)}
+
+    def submit_chain(self, chain: Chain) -> None:
+        todo = [i for i in chain.in_kappa_order() if i not in self.reusable]
+        self.waiting[chain.head] = set(todo)
+        self.walk([chain.start], chain.root, chain, "nominal")
+        for branch in (chain.up, chain.down):
+            self.walk(branch, chain.start, chain, "prev")
+        if not todo:
+            self.chain_done(chain)
+
+    def top_up(self) -> None:
+        """Submit waiting chains while fewer than `max_points_in_flight` points are in flight."""
+        while self.pending and self.in_flight < self.window and not self.stopped:
+            self.submit_chain(self.pending.popleft())
+
+    def chain_done(self, chain: Chain) -> None:
+        """Every point of the chain has arrived (or was reused): its sweep back, then the bookkeeping of a
+        sample (the early stop is judged at each batch of samples complete in order)."""
+        self.waiting.pop(chain.head, None)
+        self.maybe_sweep_back(chain)
+        if not self.keep_outputs:
+            for i in chain.in_kappa_order():
+                if i not in self.roots:
+                    self.handles.pop(i, None)
+        if self.sample_axis is None:
+            return
+        self.chains_left[chain.head[self.sample_axis]] -= 1
+        n = len(self.grid.variants) - 1
+        while self.done_prefix < n and self.chains_left[self.done_prefix + 1] == 0:
+            self.done_prefix += 1
+            if self.stop is not None and self.done_prefix % self.stop.batch == 0 and not self.stopped:
+                self.judge_stability(self.done_prefix)
+
+    def judge_stability(self, samples: int) -> None:
+        """monte_carlo.stop_when_stable: the band of the first `samples` draws against the batch before."""
+        self.writer.flush()
+        band = uncertainty.band_of_first(uncertainty.open_for_band(self.store_path), samples)
+        self.checked.append((samples, band))
+        if len(self.checked) < 2:
+            return
+        move_ft, move_kn = uncertainty.band_moves(self.checked[-2][1], band)
+        if move_ft <= self.stop.tolerance_ft and move_kn <= self.stop.tolerance_kn:
+            not_submitted = len({c.head[self.sample_axis] for c in self.pending})
+            self.stopped = {"samples": samples, "compared_with": self.checked[-2][0], "move_ft": move_ft,
+                            "move_kn": move_kn, "tolerance_ft": self.stop.tolerance_ft,
+                            "tolerance_kn": self.stop.tolerance_kn, "not_submitted": not_submitted}
+            self.pending.clear()
 
     def maybe_sweep_back(self, chain: Chain) -> None:
         """Once every point of a chain has arrived: sweep it back (unless it has nothing new and was swept)."""
@@ -438,26 +518,29 @@ class _Run:
             # Collateral of a dead upstream segment (tasks never raise; a worker died): submitted again,
             # from the upstream's own resubmission if it had one, else cold.
             self.dead.add(fut)
-            self.queue.add(self.submit(indices, prev, chain, label, tag=f"-retry{len(self.dead)}"))
+            self.in_flight -= len(indices)
+            self.submit(indices, prev, chain, label, tag=f"-retry{len(self.dead)}")
             return
         else:  # its own worker process died, repeatedly (the scheduler retries elsewhere first)
             self.dead.add(fut)
             message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
             outputs = [PointOutput(i, self.grid.jobs[i].point_hash, PointResult(status="crashed"), None, "", message)
                        for i in indices]
+        self.in_flight -= len(indices)
         for out in outputs:
             self.write(out)
             self.bar.update(out.result.status)
-        if fut not in self.dead:
+        if fut not in self.dead and not self.roots.intersection(indices):  # a root seeds chains not yet submitted
             fut.release()
         waiting = self.waiting[chain.head]
         waiting.difference_update(indices)
         if not waiting:
-            self.maybe_sweep_back(chain)
+            self.chain_done(chain)
+        self.top_up()
 
     def write(self, out: PointOutput, count: bool = True) -> None:
         self.writer.write_point(out)
-        self.latest[out.index] = out
+        self.latest[out.index] = out if self.keep_outputs else _slim(out)
         if count:
             self.computed_points.add(out.index)
             self.solve_s += out.result.solve_s
@@ -470,6 +553,7 @@ class _Run:
         kappa and other coordinates), round after round while any is rescued; rescued chains are swept back."""
         w_axis = self.grid.dims.index("weight_lb")
         n_w = len(self.grid.coords["weight_lb"])
+        self.writer.flush()  # slim records' solutions are read back from the store
         for _ in range(max(n_w - 1, 0)):
             failed = [i for i in sorted(self.computed_points)
                       if self.latest[i].result.status not in ("verified", "ground", "no_region")]
@@ -514,6 +598,9 @@ class _Run:
                 other = idx[:w_axis] + (j,) + idx[w_axis + 1:]
                 out = self.latest.get(other)
                 if out is not None and out.result.status == "verified":
+                    if out.carry is None and not self.keep_outputs:  # a slim record: its solution is stored
+                        warm = read_warm(self.store_path, other, self.constant_nacelle)
+                        return StoredPoint(other, "verified", out.result.rho, warm) if warm is not None else None
                     return out
                 if out is None and self.state is not None and self.state.status[other] == CODE["verified"]:
                     return self.stored_point(other)
@@ -527,6 +614,33 @@ class _Run:
                 out.append({"status": r.result.status, "message": r.message, "worker": r.worker,
                             **{d: _coord(self.grid, d, i) for d, i in zip(self.grid.dims, idx)}})
         return out
+
+
+@dataclass(slots=True)
+class _Outcome:
+    status: str
+    rho: float
+    improved: bool
+    start: str = ""
+
+
+@dataclass(slots=True)
+class _Written:
+    """What the run keeps of a written point it will not warm-start from (no trajectory, no solutions): the
+    fields of a PointOutput its bookkeeping reads, in a few hundred bytes."""
+
+    index: tuple
+    result: _Outcome
+    worker: str
+    message: str
+    swept_back: bool
+    carry: None = None
+
+
+def _slim(out: PointOutput) -> _Written:
+    r = out.result
+    return _Written(out.index, _Outcome(r.status, float(r.rho), bool(r.improved)), out.worker, out.message,
+                    bool(out.swept_back))
 
 
 def _coord(grid: Grid, dim: str, i: int):

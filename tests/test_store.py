@@ -94,8 +94,13 @@ def test_monte_carlo_store_records_the_samples(tmp_path):
     store = tmp_path / "mc.zarr"
     prepare(store, grid, store_attrs(grid, "f" * 64, "h" * 64))
     ds = xr.open_zarr(store)
-    assert ds.sizes["sample"] == 5 and list(ds["sample"].values) == list(range(5))
+    # The nominal member first (sample 0, marked), then the 5 draws.
+    assert ds.sizes["sample"] == 6 and list(ds["sample"].values) == list(range(6))
+    assert list(ds.sample_is_nominal.values) == [1, 0, 0, 0, 0, 0]
     assert np.allclose(ds.sample_eta_p.values, [v.overrides["eta_p"] for v in grid.variants])
+    assert ds.sample_eta_p.values[0] == grid.vehicle.values["eta_p"]
+    # Chunked along sample (at most SAMPLE_CHUNK samples a chunk), the whole kappa axis in each.
+    assert ds.h0_ft.encoding["chunks"][5] <= 64 and ds.h0_ft.encoding["chunks"][-1] == ds.sizes["kappa_deg"]
     assert json.loads(ds.attrs["spec"])["monte_carlo"]["seed"] == 1
     assert ds.attrs["code_fingerprint"] == "f" * 64
 

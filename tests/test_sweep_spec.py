@@ -124,9 +124,11 @@ def test_monte_carlo_samples_are_reproducible_and_within_bounds(tmp_path):
         "eta_p": {"distribution": "uniform", "low": 0.9, "high": 1.0}}})
     p = write(tmp_path, spec)
     g1, g2 = build_grid(load_spec(p), p), build_grid(load_spec(p), p)
-    draws = np.array([[v.overrides[n] for n in ("K_ind", "c_d", "eta_p")] for v in g1.variants])
-    assert np.array_equal(draws, [[v.overrides[n] for n in ("K_ind", "c_d", "eta_p")] for v in g2.variants])
+    assert g1.variants[0].label == "nominal"  # sample 0: the vehicle's own values, then the draws
+    assert g1.variants[0].overrides == {n: g1.vehicle.values[n] for n in ("K_ind", "c_d", "eta_p")}
+    draws = np.array([[v.overrides[n] for n in ("K_ind", "c_d", "eta_p")] for v in g1.variants[1:]])
+    assert np.array_equal(draws, [[v.overrides[n] for n in ("K_ind", "c_d", "eta_p")] for v in g2.variants[1:]])
     assert draws[:, 0].min() >= 1.05 and draws[:, 0].max() <= 1.2
     assert draws[:, 1].min() >= 0.01 and draws[:, 1].max() <= 0.03
     assert abs(np.mean(draws[:, 1]) - 0.015) < 0.001 and abs(np.mean(draws[:, 2]) - 0.95) < 0.01
-    assert g1.variant_dim == "sample" and g1.shape[-2] == 200
+    assert g1.variant_dim == "sample" and g1.shape[-2] == 201
