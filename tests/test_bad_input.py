@@ -36,6 +36,16 @@ GOOD_SPEC = {
 BAD_SPECS = {
     "seed": lambda s: s.update(monte_carlo={"samples": 2, "seed": -1, "parameters": {
         "K_ind": {"distribution": "uniform", "low": 1.1, "high": 1.2}}}),
+    "stop_batch": lambda s: s.update(monte_carlo={"samples": 10, "parameters": {
+        "K_ind": {"distribution": "uniform", "low": 1.1, "high": 1.2}},
+        "stop_when_stable": {"batch": 6, "tolerance_ft": 1.0, "tolerance_kn": 1.0}}),
+    "stop_tolerance": lambda s: s.update(monte_carlo={"samples": 10, "parameters": {
+        "K_ind": {"distribution": "uniform", "low": 1.1, "high": 1.2}},
+        "stop_when_stable": {"batch": 5, "tolerance_ft": -1.0, "tolerance_kn": 1.0}}),
+    "stop_unknown": lambda s: s.update(monte_carlo={"samples": 10, "parameters": {
+        "K_ind": {"distribution": "uniform", "low": 1.1, "high": 1.2}},
+        "stop_when_stable": {"batch": 5, "tolerance_ft": 1.0, "tolerance_kn": 1.0, "patience": 3}}),
+    "in_flight_zero": lambda s: s.update(continuation={"max_points_in_flight": 0}),
     "axis_twice": "name: bad\naxes:\n  case: [oei]\n  weight_lb: [13000]\n  weight_lb: [14000]\n"
                   "  omega_min: [0.78]\n  kappa_deg: [30, 40]\n",
     "weight_huge": lambda s: s["axes"].update(weight_lb=[1.0e300]),
@@ -112,6 +122,14 @@ CASES = [
     ("sweep-spec-directory", ["sweep", "{adir}", "--store", "{s.zarr}"], "is a directory"),
     ("sweep-spec-missing", ["sweep", "{missing.yaml}", "--store", "{s.zarr}"], "file not found"),
     ("sweep-seed-negative", ["sweep", "{bad:seed}", "--store", "{s.zarr}"], "monte_carlo.seed"),
+    ("sweep-stop-batch", ["sweep", "{bad:stop_batch}", "--store", "{s.zarr}"],
+     "monte_carlo: stop_when_stable.batch: 6 leaves fewer than two batches in 10 samples"),
+    ("sweep-stop-tolerance", ["sweep", "{bad:stop_tolerance}", "--store", "{s.zarr}"],
+     "monte_carlo.stop_when_stable.tolerance_ft"),
+    ("sweep-stop-unknown", ["sweep", "{bad:stop_unknown}", "--store", "{s.zarr}"],
+     "monte_carlo.stop_when_stable.patience: unknown key"),
+    ("sweep-in-flight-zero", ["sweep", "{bad:in_flight_zero}", "--store", "{s.zarr}"],
+     "continuation.max_points_in_flight"),
     ("sweep-axis-twice", ["sweep", "{bad:axis_twice}", "--store", "{s.zarr}"], "duplicated key 'weight_lb'"),
     ("sweep-weight-1e300", ["sweep", "{bad:weight_huge}", "--store", "{s.zarr}"], "axes.weight_lb"),
     ("sweep-weight-negative", ["sweep", "{bad:weight_negative}", "--store", "{s.zarr}"], "axes.weight_lb"),
