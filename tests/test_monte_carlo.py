@@ -18,7 +18,14 @@ from pipeline.spec import load_spec
 from pipeline.store import SAMPLE_CHUNK, StoreWriter, prepare, store_attrs
 from pipeline.synthetic import SCALE_FT_PER_KN, ellipse, ray_points, synthetic_store
 from pipeline.tasks import PointOutput
-from pipeline.uncertainty import band_dataset, band_moves, convergence, convergence_steps, linearized_band, moments
+from pipeline.uncertainty import (
+    band_dataset,
+    band_moves,
+    convergence,
+    convergence_steps,
+    linearized_band,
+    moments,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 AXES = {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40], "nodes": [11]}
