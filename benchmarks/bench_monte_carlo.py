@@ -82,11 +82,11 @@ def agreement(fast: dict, paper: dict) -> str:
     import numpy as np
     import xarray as xr
 
-    a, b = xr.open_zarr(fast["store"]), xr.open_zarr(paper["store"])
-    ok = (a.status == 1) & (b.status == 1)
-    dh = np.abs((a.h0_ft - b.h0_ft).where(ok)).max().item()
-    dV = np.abs((a.V0_kn - b.V0_kn).where(ok)).max().item()
-    rel = np.abs((a.rho - b.rho) / b.rho).where(ok).max().item()
+    a, b = xr.open_zarr(fast["store"], chunks=None), xr.open_zarr(paper["store"], chunks=None)
+    ok = ((a.status == 1) & (b.status == 1)).values
+    dh = float(np.max(np.abs(a.h0_ft.values - b.h0_ft.values)[ok]))
+    dV = float(np.max(np.abs(a.V0_kn.values - b.V0_kn.values)[ok]))
+    rel = float(np.max(np.abs((a.rho.values - b.rho.values) / b.rho.values)[ok]))
     return (f"fast vs paper-style settings on {fast['samples']} samples + nominal ({int(ok.sum())} points verified"
             f" in both): max |dh0| {dh:.2f} ft, max |dV0| {dV:.2f} kn, max |drho|/rho {100 * rel:.2f} %;"
             f" paper-style {paper['wall_s']:.0f} s vs fast {fast['wall_s']:.0f} s on {fast['workers']} workers")
