@@ -72,7 +72,8 @@ def child(samples: int, workers: int, paper_style: bool) -> dict:
 
 def run_child(samples: int, workers: int, paper_style: bool = False) -> dict:
     cmd = [sys.executable, __file__, "--child", str(samples), str(workers), str(int(paper_style))]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=os.environ | {"PYTHONPATH": str(ROOT)})
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=os.environ | {"PYTHONPATH": str(ROOT)},
+                          check=False)
     if proc.returncode:
         sys.exit(f"child {cmd[3:]} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])

@@ -21,7 +21,7 @@ from pipeline import figures, paper_tables
 from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.boundary_store import open_store, write_boundary
 from pipeline.paper_tables import markdown
-from pipeline.sensitivity import monte_carlo_band, perturbation_table
+from pipeline.sensitivity import elasticity_ranking, monte_carlo_band, perturbation_table
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
 LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
@@ -290,8 +290,20 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
         cols = [("label", "parameter set", ""), ("nominal_value", "nominal", "g"), ("value", "value used", "g"),
                 ("h0_ft", "h₀ ft", ".1f"), ("V0_kn", "V₀ kn", ".2f"), ("dh0_ft", "Δh₀ ft", "+.1f"),
                 ("dV0_kn", "ΔV₀ kn", "+.2f"), ("status", "status", "")]
+        one_solve = any(r.predicted_dh0_ft is not None for r in rows)
+        shown = [r.to_dict() | {"active_set_changed": {None: "", True: "changed", False: "same"}[r.active_set_changed]}
+                 for r in rows]
+        if one_solve:  # Table 4 from one solve beside the re-solves (sensitivities: true)
+            cols[-1:-1] = [("predicted_dh0_ft", "Δh₀ ft, first order", "+.1f"),
+                           ("predicted_dV0_kn", "ΔV₀ kn, first order", "+.2f"),
+                           ("active_set_changed", "active set", "")]
         md += [f"From {info.name} (κ = {rows[0].kappa_deg:g}°; the paper's values are withheld):", "",
-               markdown([r.to_dict() for r in rows], cols), "", f"CSV: [table4_{info.name}.csv](table4_{info.name}.csv)", ""]
+               markdown(shown, cols), ""]
+        if one_solve:
+            md += [("The first-order columns come from the nominal solve alone: its multipliers give dh₀/dp and "
+                   "dV₀/dp (model/ocp/sensitivity.py), times the step in p. Where the perturbed solution holds on "
+                   "other constraints (active set 'changed'), the prediction is not expected to reach it."), ""]
+        md += [f"CSV: [table4_{info.name}.csv](table4_{info.name}.csv)", ""]
         heads = [d for d in BASE if d in info.ds.dims]
         for at in _combos(info.bds, heads):
             mine = [r for r in rows if all(r.diagram.get(k) == v for k, v in at.items())]
@@ -316,6 +328,25 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
         (out / "characteristic_points.json").write_text(json.dumps(all_rows, indent=2) + "\n")
         md += [("CSV: [characteristic_points.csv](characteristic_points.csv), JSON: "
                "[characteristic_points.json](characteristic_points.json)"), ""]
+
+    # Sensitivities (stores with `sensitivities: true`).
+    sensitive = [i for i in infos if "dh0_dp" in i.ds]
+    if sensitive:
+        md += ["## Sensitivities from the multipliers", "",
+               ("Per diagram the parameters that move its boundary most: the largest elasticity of h₀ in absolute value (percent h₀ "
+               "per percent p) over its rays, where it peaks, and the range of dh₀/dp (ft per unit of p) over the "
+               "rays; from each point's multipliers (model/ocp/sensitivity.py), of the nominal member where the store "
+               "has variants."), ""]
+        cols = [("parameter", "parameter", ""), ("unit", "unit", ""), ("max_abs_elasticity", "largest % h₀ per % p (abs.)", ".3f"),
+                ("at_kappa_deg", "at κ deg", "g"), ("dh0_dp_min", "dh₀/dp min", ".4g"),
+                ("dh0_dp_max", "dh₀/dp max", ".4g"), ("rays", "rays", "d")]
+        for info in sensitive:
+            rows = elasticity_ranking(info.ds)
+            paper_tables.write_csv(rows, out / f"sensitivities_{info.name}.csv")
+            heads = [k for k in rows[0] if k not in {c[0] for c in cols}] if rows else []
+            md += [f"From {info.name}:", "", markdown(rows, [(h, h, "") for h in heads if info.ds.sizes.get(h, 1) > 1]
+                                                     + cols), "",
+                   f"CSV: [sensitivities_{info.name}.csv](sensitivities_{info.name}.csv)", ""]
 
     # Safe-VTOL weight.
     md += ["## Safe-VTOL weight", ""]
