@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import sys
 import time
 import uuid
@@ -24,6 +25,7 @@ from model.ocp.reference import ReferencePoint
 from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline import uncertainty
+from pipeline.boundary import AnalysisError
 from pipeline.engine import worker_threads
 from pipeline.grid import Chain, Grid, build_grid
 from pipeline.quality import QUALITY_FLAGS
@@ -50,6 +52,8 @@ from pipeline.tasks import (
     sweep_back,
     trim_task,
 )
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -279,7 +283,10 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     writer.write_fixed_references(grid)  # with the spec attribute it goes with (h_c may have changed)
     writer.finish(record, attrs)
     if grid.variant_dim == "sample":  # the bands, their convergence and comparison, as the store's `band` group
-        uncertainty.write_band(store_path)
+        try:
+            uncertainty.write_band(store_path)
+        except AnalysisError as exc:  # the results are stored; only the analysis is missing, and says why
+            log.warning("%s: no 'band' group written: %s", store_path, exc)
     return summary
 
 

@@ -59,7 +59,7 @@ def open_for_band(path: str | Path) -> xr.Dataset:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ds = xr.open_zarr(path, chunks=None)
-    ds = ds[[n for n in _BAND_VARS if n in ds]].load()
+    ds = ds[[n for n in ds.data_vars if n in _BAND_VARS or n.startswith("sample_")]].load()
     return ds.assign(quality=(ds["status"].dims, quality_flags(ds),
                               {"flag_masks": QUALITY_MASKS, "flag_meanings": " ".join(QUALITY_FLAGS)}))
 
