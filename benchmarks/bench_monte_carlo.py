@@ -21,6 +21,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -32,6 +33,10 @@ SPEC = ROOT / "configs" / "sweeps" / "monte_carlo_1000.yaml"
 
 def _peak_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _at(values: list[float], fraction: float) -> float:
+    return values[min(int(fraction * len(values)), len(values) - 1)] if values else float("nan")
 
 
 def _spec(tmp: Path, samples: int, paper_style: bool = False) -> Path:
@@ -55,17 +60,28 @@ def child(samples: int, workers: int, paper_style: bool) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="bench_mc_"))
     spec = _spec(tmp, samples, paper_style)
     store = tmp / "mc.zarr"
+    samples_rss: list[float] = []
+    done = threading.Event()
+
+    def sample() -> None:  # the client's RSS each second: does it level off while the run goes on?
+        while not done.wait(1.0):
+            samples_rss.append(int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20)
+
     with connect(workers=workers, dashboard_address="127.0.0.1:0") as client:
         before = _peak_mib()
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
         cpu0, t0 = time.process_time(), time.perf_counter()
         summary = run_sweep(spec, store, client, progress=False)
         cpu, wall = time.process_time() - cpu0, time.perf_counter() - t0
+        done.set()
         workers_mib = sorted(v / 1024.0 for v in client.run(
             lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss).values())
     out = {"samples": samples, "workers": workers, "paper_style": paper_style, "points": summary.computed,
            "wall_s": wall, "points_per_min": 60.0 * summary.computed / wall, "client_cpu_s": cpu,
            "client_cpu_ms_per_point": 1000.0 * cpu / max(summary.computed, 1), "client_peak_mib": _peak_mib(),
            "client_peak_before_run_mib": before, "worker_peak_mib": workers_mib, "counts": summary.counts,
+           "client_rss_mid_mib": _at(samples_rss, 0.5), "client_rss_90_mib": _at(samples_rss, 0.9),
            "store": str(store)}
     return out
 
@@ -105,12 +121,12 @@ def main() -> None:
     runs = [run_child(args.samples[0], 1)] + [run_child(n, 2) for n in args.samples]
     print(f"{SPEC.name}: {os.cpu_count()} cores; each row a fresh process, cluster and store")
     print(f"{'samples':>7} {'workers':>7} {'points':>6} {'wall s':>7} {'pts/min':>8} {'client CPU ms/pt':>16} "
-          f"{'client peak MiB':>15} {'(before run)':>12} {'worker peaks MiB':>18}  statuses")
+          f"{'client peak MiB':>15} {'(before run)':>12} {'rss mid/90%':>11} {'worker peaks MiB':>18}  statuses")
     for r in runs:
         counts = ", ".join(f"{k} {v}" for k, v in r["counts"].items() if v)
         print(f"{r['samples']:>7} {r['workers']:>7} {r['points']:>6} {r['wall_s']:>7.1f} {r['points_per_min']:>8.1f} "
               f"{r['client_cpu_ms_per_point']:>16.1f} {r['client_peak_mib']:>15.0f} "
-              f"{r['client_peak_before_run_mib']:>12.0f} {' '.join(f'{w:.0f}' for w in r['worker_peak_mib']):>18}  {counts}")
+              f"{r['client_peak_before_run_mib']:>12.0f} {r['client_rss_mid_mib']:>5.0f}/{r['client_rss_90_mib']:<5.0f} {' '.join(f'{w:.0f}' for w in r['worker_peak_mib']):>18}  {counts}")
     one, two = runs[0], runs[1]
     print(f"speed-up 2 vs 1 worker ({one['samples']} samples): {two['points_per_min'] / one['points_per_min']:.2f}x")
     if len(runs) > 2:
