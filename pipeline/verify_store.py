@@ -295,8 +295,10 @@ class _Points:
         verified, ground = status == CODE["verified"], status == CODE["ground"]
         finite = {n: np.isfinite(x) for n, x in v.items() if n != "h_ft"}
         delay_axis = self.grid.dims.index("delay_s")  # the flight time includes the pilot delay
+        rule = self.grid.spec.problem.delay_rule
         tf_max = self.grid.spec.problem.tf_max_s + np.asarray(self.grid.coords["delay_s"], float).reshape(
-            (1,) * delay_axis + (-1,) + (1,) * (len(self.grid.dims) - delay_axis - 1))
+            (1,) * delay_axis + (-1,) + (1,) * (len(self.grid.dims) - delay_axis - 1)) + (
+            max(rule.upper_s, rule.lower_s) if rule is not None else 0.0)
         self.add("values", "fault", "h0_ft, V0_kn, rho, tf_s", "verified, but not all finite",
                  verified & ~(finite["h0_ft"] & finite["V0_kn"] & finite["rho"] & finite["tf_s"]))
         with np.errstate(invalid="ignore"):
@@ -421,18 +423,15 @@ class _Points:
             return
         have = hash_ints(stored)
         for job in self.grid.trims:
-            idx = job.index if have.ndim == 2 else job.index[:1]
+            idx = job.index
             where = ", ".join(f"{k} {v}" for k, v in self.coords_trim(job.index).items())
             if np.all(trim_status[idx] == TRIM_CODE["not_run"]) or have[idx] == 0:
                 self.add("trims", "missing", "trim_status", f"the trim at {where} is not run")
             elif have[idx] != np.uint64(job.trim_hash):
                 self.add("trims", "stale", "trim_hash", f"the trim at {where} is stale")
 
-    def coords_trim(self, index: tuple[int, int]) -> dict:
-        out = {"weight_lb": _plain(self.grid.coords["weight_lb"][index[0]])}
-        if self.grid.variant_dim:
-            out[self.grid.variant_dim] = _plain(self.grid.coords[self.grid.variant_dim][index[1]])
-        return out
+    def coords_trim(self, index: tuple[int, ...]) -> dict:
+        return {d: _plain(self.grid.coords[d][i]) for d, i in zip(self.grid.trim_dims, index)}
 
 
 def _check_journal(path: Path, report: Report) -> None:
