@@ -40,7 +40,7 @@ from model.ocp.sensitivity import PARAMETERS as SENSITIVITY_PARAMETERS
 from model.ocp.sensitivity import SENSITIVITY_STATUS
 from model.ocp.sensitivity import UNITS as SENSITIVITY_UNITS
 from model.ocp.transcription import nlp_dimensions
-from pipeline.grid import Grid
+from pipeline.grid import NOMINAL_SAMPLE, Grid
 from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
 from pipeline.spec import SpecError
 from pipeline.store_integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
@@ -186,7 +186,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     coords["trim_speed_kn"] = ("trim_speed_kn", np.array(speeds), _attrs("trim_speed_kn"))
     data: dict = {}
     enc: dict = {}
-    chunk = _chunks(shape, 8)
+    chunk = _chunks(shape, 8, _caps(grid))
     for name, (units, long_name, dtype) in SCALARS.items():
         if name in HASHES:
             data[name] = (dims, _empty(shape, "", STR, chunk), {"long_name": long_name})
@@ -205,7 +205,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "flag_values": np.arange(len(IPOPT_FLAGS), dtype=np.int8), "flag_meanings": " ".join(IPOPT_FLAGS)})
     enc["ipopt_status"] = {"chunks": chunk, "fill_value": 0}
     for name, (units, long_name) in TRAJECTORY.items():
-        rows = _chunks(shape, 8 * n_node) + (n_node,)
+        rows = _chunks(shape, 8 * n_node, _caps(grid)) + (n_node,)
         data[name] = (dims + ("node",), _empty(shape + (n_node,), np.nan, "f8", rows),
                       {"units": units, "long_name": long_name})
         enc[name] = {"chunks": rows}
@@ -247,7 +247,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
                          {"long_name": "content hash of the trim's parameters and speeds (16 hex digits; '': none)"})
     enc["trim_hash"] = {"fill_value": ""}
     if grid.spec.sensitivities:
-        _sensitivity_skeleton(data, enc, coords, dims, shape, chunk)
+        _sensitivity_skeleton(data, enc, coords, dims, shape, chunk, _caps(grid))
     _ambient_coordinates(grid, coords)
     rule = grid.spec.problem.delay_rule
     if rule is not None:  # the delay each ray was solved with (the delay_s dimension holds 0)
@@ -256,9 +256,13 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
                                     "comment": f"upper branch (kappa >= {rule.split_kappa_deg:g} deg) {rule.upper_s:g} s,"
                                                f" lower {rule.lower_s:g} s; basis: {rule.basis}"})
     if grid.variant_dim == "sample":
-        for name in sorted(grid.variants[0].overrides):
+        for name in sorted(grid.variants[-1].overrides):
             data[f"sample_{name}"] = ("sample", np.array([v.overrides[name] for v in grid.variants]),
                                       {"long_name": f"Monte Carlo value of {name}"})
+        coords["sample_is_nominal"] = ("sample", (np.arange(len(grid.variants)) == NOMINAL_SAMPLE).astype(np.int8),
+                                       {"long_name": "1 for the nominal parameter set (sample 0), 0 for a draw",
+                                        "comment": "the nominal member seeds every chain and is the expansion point"
+                                                   " of the linearized band; the Monte Carlo quantiles leave it out"})
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
 
 
@@ -286,14 +290,14 @@ def _ambient_coordinates(grid: Grid, coords: dict) -> None:
         coords[name] = (dims, values if dims else float(values), {"units": units, "long_name": long_name})
 
 
-def _sensitivity_skeleton(data: dict, enc: dict, coords: dict, dims, shape, chunk) -> None:
+def _sensitivity_skeleton(data: dict, enc: dict, coords: dict, dims, shape, chunk, caps: dict) -> None:
     """The sensitivity variables: a `parameter` dimension over every parameter of the vehicle file."""
     n = len(SENSITIVITY_PARAMETERS)
     coords["parameter"] = ("parameter", np.array(SENSITIVITY_PARAMETERS, dtype=object),
                            {"long_name": "vehicle parameter (configs/xv15.yaml)"})
     coords["parameter_unit"] = ("parameter", np.array(SENSITIVITY_UNITS, dtype=object),
                                 {"long_name": "unit of the parameter"})
-    rows = _chunks(shape, 8 * n) + (n,)
+    rows = _chunks(shape, 8 * n, caps) + (n,)
     for name, (per, long_name) in SENSITIVITY_VARS.items():
         attrs = {"long_name": long_name} | ({"units": "1"} if per == "1" else {"comment": f"in {per}"})
         data[name] = (dims + ("parameter",), _empty(shape + (n,), np.nan, "f8", rows), attrs)
@@ -321,7 +325,7 @@ def warm_skeleton(grid: Grid) -> tuple[xr.Dataset, dict]:
     data, enc = {}, {}
     for name, dim in WARM.items():
         n = n_w if dim == "nlp_w" else n_g
-        rows = _chunks(shape, 8 * n) + (n,)
+        rows = _chunks(shape, 8 * n, _caps(grid)) + (n,)
         data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
                       {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
         enc[name] = {"chunks": rows}
@@ -350,19 +354,28 @@ def hash_ints(stored) -> np.ndarray:
 
 
 CHUNK_BYTES = 4 << 20
+# Along a Monte Carlo store's `sample` dimension at most this many samples a chunk: samples are solved in
+# order, so a batch of writes touches a chunk or two per variable instead of rewriting one chunk that holds
+# every sample, and the chunks of finished samples are final while the store grows.
+SAMPLE_CHUNK = 64
 
 
-def _chunks(shape: tuple[int, ...], bytes_per_point: int) -> tuple[int, ...]:
+def _chunks(shape: tuple[int, ...], bytes_per_point: int, caps: dict[int, int] | None = None) -> tuple[int, ...]:
     """Chunk shape over the point dimensions: the whole kappa axis, then as many chains as fit in CHUNK_BYTES,
-    filling the innermost dimensions first. Few, larger chunks keep each batch of writes to a few operations
-    per variable (each Zarr chunk operation costs the client about a millisecond)."""
+    filling the innermost dimensions first (at most caps[axis] along an axis). Few, larger chunks keep each
+    batch of writes to a few operations per variable (each Zarr chunk operation costs the client about a
+    millisecond)."""
     room = max(1, CHUNK_BYTES // max(1, bytes_per_point * shape[-1]))
     out = [shape[-1]]
-    for size in reversed(shape[:-1]):
-        take = max(1, min(size, room))
+    for axis in reversed(range(len(shape) - 1)):
+        take = max(1, min(shape[axis], room, (caps or {}).get(axis, shape[axis])))
         out.append(take)
         room = max(1, room // take)
     return tuple(reversed(out))
+
+
+def _caps(grid: Grid) -> dict[int, int]:
+    return {grid.dims.index("sample"): SAMPLE_CHUNK} if grid.variant_dim == "sample" else {}
 
 
 def _empty(shape, fill, dtype, chunks):
