@@ -175,14 +175,22 @@ class Vehicle:
 
     def with_overrides(self, overrides: Mapping[str, float], origin: str = "--set") -> Vehicle:
         """A copy with some parameters replaced, validated exactly like the file."""
-        values = dict(self.values)
+        values, engine = dict(self.values), dict(self.engine)
         for name, value in overrides.items():
+            if name in ENGINE_SCHEMA:  # the engine model's constants (not model inputs)
+                problem = ENGINE_SCHEMA[name].check(float(value))
+                if problem:
+                    raise ConfigError(f"{origin}: {name}: {problem}")
+                if self.ambient is not None:
+                    raise ConfigError(f"{origin}: {name}: the ambient condition is already applied (set it before)")
+                engine[name] = float(value)
+                continue
             if name not in FLAT_SCHEMA:
                 raise ConfigError(f"{origin}: unknown parameter '{name}'")
             values[name] = float(value)
         _check_values(values, origin)
         sources = dict(self.sources) | {n: f"override ({origin})" for n in overrides}
-        return Vehicle(values, sources, self.path, self.engine, self.ambient)
+        return Vehicle(values, sources, self.path, engine, self.ambient)
 
     def with_weight(self, weight_lb: float) -> Vehicle:
         return self.with_overrides({"weight_lb": weight_lb}, origin="--weight")
@@ -305,7 +313,7 @@ def parse_overrides(items: Iterable[str]) -> dict[str, float]:
         name = name.strip()
         if not sep or not name:
             raise ConfigError(f"--set {item}: expected NAME=VALUE")
-        if name not in FLAT_SCHEMA:
+        if name not in FLAT_SCHEMA and name not in ENGINE_SCHEMA:
             raise ConfigError(f"--set {item}: unknown parameter '{name}'")
         try:
             out[name] = float(text)

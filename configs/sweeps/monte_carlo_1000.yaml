@@ -42,3 +42,5 @@ monte_carlo:
 solver: {branch_search: false, max_wall_time_s: 30}
 continuation: {start_kappa_deg: 40, points_per_task: 5, sweep_back: false, max_points_in_flight: 256}
 trim: {speeds_kn: [0]}
+# The linearized band (the nominal sample's sensitivities and the parameters' covariance) beside the sampled one.
+sensitivities: true

@@ -1,0 +1,24 @@
+# The certification view (14 CFR 27.87 / 29.87, CS 27/29.87): the height-speed envelope from sea level to
+# 7,000 ft, at Fig. 7's weights, on a standard and a hot (ISA+20 C) day, as ambient axes
+# (model/atmosphere.py: ISA, the referred engine lapse and the one-engine drive limit of configs/xv15.yaml).
+# The remaining engine at the minimum installed specification: 95 % of the rating (a common basis; the
+# paper's nominal engine is 100 %). Pilot delay by branch: civil practice, 1 s on the upper (high-hover)
+# branch, none on the lower one (military practice uses 2 s: set upper_s).
+name: certification_aei
+description: "Certification: AEI H-V envelope, Fig. 7's weights, 0-7,000 ft, ISA and ISA+20, min-spec engine, civil delay rule"
+overrides: {engine_min_spec_fraction: 0.95}
+axes:
+  case: [aei]
+  weight_lb: [11000, 12000, 13000, 14000, 15000]
+  omega_min: [0.6]
+  kappa_deg: {start: -85, stop: 85, count: 18}
+  nodes: [11]
+  pressure_altitude_ft: [0, 2000, 4000, 7000]
+  isa_dev_c: [0, 20]
+reference:
+  V_c_kn: 0
+  h_c_ft: auto
+problem:
+  delay_rule: {upper_s: 1.0, lower_s: 0.0, split_kappa_deg: 0, basis: "civil: 1 s on the upper branch, none on the lower (14 CFR 29.87 practice)"}
+continuation:
+  start_kappa_deg: 20

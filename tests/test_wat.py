@@ -1,0 +1,78 @@
+"""The WAT limit (hv wat, pipeline/wat.py) on a real cluster, its store and chart, and the flight-manual chart
+of the report beside it."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+from matplotlib.image import imread
+
+from pipeline.wat import WatPlan, open_wat, table_rows, wat_limits, write
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _drawn(path) -> bool:
+    img = imread(path)[..., :3]
+    return float(img.var()) > 1e-3
+
+
+@pytest.fixture(scope="module")
+def wat_store(vehicle, tmp_path_factory):
+    from pipeline.engine import connect
+
+    # One air (4,000 ft ISA), a narrow range around its limit (10,555 lb measured with 25 lb tolerance).
+    plan = WatPlan("oei", (4000.0,), (0.0,), None, 11, 10400.0, 10700.0, 100.0)
+    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
+        ds = wat_limits(vehicle, plan, client)
+    out = tmp_path_factory.mktemp("wat")
+    return write(ds, out), out
+
+
+def test_the_wat_limit_at_4000_ft_is_bracketed_below_the_sea_level_one(wat_store):
+    _files, out = wat_store
+    ds = xr.open_zarr(out / "wat_oei.zarr")  # plain xarray reads it
+    assert ds["safe_weight_lb"].dims == ("pressure_altitude_ft", "isa_dev_c")
+    (row,) = table_rows(open_wat(out / "wat_oei.zarr"))
+    assert row["status"] == "bracketed"
+    assert 10400 < row["bracket_low_lb"] < row["bracket_high_lb"] <= row["bracket_low_lb"] + 100
+    assert row["safe_weight_lb"] < 11953  # the sea-level, standard-day limit's bracket starts there
+    assert row["P_OEI_hp"] < 1250 and row["density_altitude_ft"] == pytest.approx(4000, abs=1)
+    assert (out / "wat_oei.csv").read_text().count("\n") == 2
+    assert _drawn(out / "wat_oei.png")
+
+
+def test_the_report_draws_the_manual_chart_beside_the_wat_chart(small_store, wat_store, tmp_path):
+    from pipeline.hv_report import ReportOptions, build_report
+
+    _, out = wat_store
+    _spec, store = small_store
+    report = build_report([store], tmp_path / "r", options=ReportOptions(write_back=False,
+                                                                         wat_paths=(out / "wat_oei.zarr",)))
+    text = report.read_text()
+    assert "## WAT limit" in text and "flight-manual H–V chart" in text
+    charts = sorted((tmp_path / "r").glob("*_manual*.png"))
+    assert charts and all(_drawn(c) for c in charts)
+    assert np.isfinite(xr.open_zarr(out / "wat_oei.zarr")["safe_weight_lb"].values).all()
+
+
+@pytest.mark.parametrize("args, word", [
+    (["--pressure-altitudes", "90000"], "--pressure-altitudes"),
+    (["--isa-dev", "99"], "--isa-dev"),
+    (["--low", "13000", "--high", "12000"], "--low"),
+])
+def test_hv_wat_refuses_bad_input_in_one_line_before_any_cluster(args, word, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "wat", "--out", str(tmp_path / "w"), *args],
+                         check=False, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and word in out.stderr
+    assert not (tmp_path / "w").exists()
+
+
+def test_hv_report_refuses_a_wat_option_that_is_no_wat_store(small_store, tmp_path):
+    _, store = small_store
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "report", str(store), "--out", str(tmp_path / "r"),
+                          "--wat", str(store)], check=False, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "--wat" in out.stderr and "not a WAT store" in out.stderr
