@@ -55,7 +55,7 @@ def test_report_on_synthetic_stores(synthetic, tmp_path):
         assert (out / csv).stat().st_size > 50 and f"]({csv})" in md
     pngs = re.findall(r"\]\(([^)]+\.png)\)", md)
     assert set(pngs) == {"diagrams_hv.png", "diagrams_landings_path.png", "diagrams_landings_states.png",
-                         "table4_tornado.png", "mc_band.png"}
+                         "diagrams_manual.png", "table4_tornado.png", "mc_band.png"}
     for png in pngs:
         assert not_blank(out / png), png
         assert (out / png).with_suffix(".pdf").stat().st_size > 5000
