@@ -15,7 +15,7 @@ from scipy import stats
 from model.atmosphere import at_ambient
 from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure
-from model.ocp.reference import ReferenceSearch
+from model.ocp.reference import ReferenceSearch, UpperBranch
 from model.ocp.sensitivity import SENSITIVITY_VERSION
 from model.ocp.solve import PointOptions
 from model.params import ConfigError, Vehicle, load_vehicle
@@ -68,9 +68,10 @@ class ReferenceJob:
     structure: Structure
     options: PointOptions
     search: ReferenceSearch
-    delay_s: float
+    delay_s: float  # the scan's, h_c's and the low end's (under a delay rule: the lower branch's)
     conditions: dict  # the other Conditions fields shared by the chain (rate_scale, i_n0_deg, tf_max_s)
     reference_hash: int
+    upper: UpperBranch | None = None  # the high end's own delay, under a delay rule
 
 
 @dataclass
@@ -257,20 +258,28 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
             raise SpecError(f"{origin}: axes.nodes: {exc}") from None
         largest[nodes] = options.largest_mesh(dataclasses.replace(structure, delay_nodes=p.delay_nodes))
         head = (ic, iw, io, idl, inn) + ia + ((iv,) if variant_dim else ())
+
+        def branch_structure(delay_s: float, structure: Structure = structure) -> Structure:
+            return dataclasses.replace(structure, delay_nodes=p.delay_nodes if delay_s > 0 else 0)
         shared = {"rate_scale": p.rate_scale, "i_n0_deg": i_n0, "tf_max_s": p.tf_max_s}
         ref_job = None
         extra = dict(sweeping) | ({"sensitivities": SENSITIVITY_VERSION} if spec.sensitivities else {})
         if spec.reference.auto:
+            ref_delay, ref_structure, upper = delay, structure, None
             ref_content = {"search": dataclasses.asdict(search), "case": case, "delay_s": delay} | shared
-            ref_job = ReferenceJob(head, vehicle, case, structure, options, search, delay, shared,
-                                   point_hash(vehicle, Conditions(case=case, delay_s=delay, **shared), structure,
-                                              options, {"reference": ref_content}))
+            if p.delay_rule is not None:  # the hover interval's high end at the upper branch's delay
+                ref_delay, ref_structure = p.delay_rule.lower_s, branch_structure(p.delay_rule.lower_s)
+                upper = UpperBranch(branch_structure(p.delay_rule.upper_s), p.delay_rule.upper_s)
+                ref_content |= {"delay_s": ref_delay, "upper_delay_s": upper.delay_s}
+            ref_job = ReferenceJob(head, vehicle, case, ref_structure, options, search, ref_delay, shared,
+                                   point_hash(vehicle, Conditions(case=case, delay_s=ref_delay, **shared),
+                                              ref_structure, options, {"reference": ref_content}), upper)
             extra["reference"] = ref_content
         for ik, kappa in enumerate(kappas):
             ray_delay, ray_structure = delay, structure
             if p.delay_rule is not None:  # the delay of the ray's branch
                 ray_delay = p.delay_rule.delay_s(kappa)
-                ray_structure = dataclasses.replace(structure, delay_nodes=p.delay_nodes if ray_delay > 0 else 0)
+                ray_structure = branch_structure(ray_delay)
             try:
                 cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=float(h_c[ic, iw]),
                                   V_c_kn=spec.reference.V_c_kn, delay_s=ray_delay, **shared)

@@ -217,7 +217,7 @@ def reference_task(job: ReferenceJob) -> ReferenceOutput:
     start = time.perf_counter()
     try:
         ref = find_reference(job.vehicle, job.case, job.structure, job.options, job.search, job.delay_s,
-                             **job.conditions)
+                             job.upper, **job.conditions)
         return ReferenceOutput(job.index, ref, job.reference_hash, seconds=time.perf_counter() - start)
     except Exception as exc:  # noqa: BLE001
         return ReferenceOutput(job.index, ReferencePoint("crashed"), job.reference_hash, _crash_message(exc),

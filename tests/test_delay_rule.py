@@ -23,6 +23,11 @@ def test_the_rule_sets_each_rays_delay_and_is_refused_beside_a_delay_axis(tmp_pa
     by_kappa = {j.conditions.kappa_deg: j for j in grid.jobs.values()}
     assert by_kappa[40].conditions.delay_s == 1.0 and by_kappa[40].structure.delay_nodes == 4
     assert by_kappa[-40].conditions.delay_s == 0.0 and by_kappa[-40].structure.delay_nodes == 0
+    auto = tmp_path / "auto.yaml"  # h_c auto: the search's high end at the upper delay, the rest at the lower
+    auto.write_text(yaml.safe_dump(SPEC | {"reference": {"V_c_kn": 0, "h_c_ft": "auto"}}))
+    ref = build_grid(load_spec(auto), auto).chains[0].reference
+    assert ref.delay_s == 0.0 and ref.structure.delay_nodes == 0
+    assert ref.upper.delay_s == 1.0 and ref.upper.structure.delay_nodes == 4
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(SPEC | {"axes": SPEC["axes"] | {"delay_s": [0.0, 0.5]}}))
     with pytest.raises(SpecError, match="bad.yaml: .*delay_rule"):

@@ -4,6 +4,7 @@ interval [low hover, high hover], by hover checks (is a start in hover at height
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from model.ocp.problem import Conditions, Structure
@@ -28,6 +29,15 @@ class ReferenceSearch:
     # Where no scanned height proves safe above the unsafe ones: the rays of the continuation to the high end.
     continuation_kappas_deg: tuple[float, ...] = (45.0, 65.0, 80.0, 85.0, 89.0)
     family_tf_ratio: float = 1.5
+
+
+@dataclass(frozen=True)
+class UpperBranch:
+    """The high hover end's own pilot delay, where a delay rule gives the upper branch a longer one than the
+    lower (certification practice: 1 s high up, none near the ground): its structure and delay (s)."""
+
+    structure: Structure
+    delay_s: float
 
 
 @dataclass
@@ -68,7 +78,8 @@ def start_is_safe(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structu
 
 
 def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
-                   search: ReferenceSearch | None = None, delay_s: float = 0.0, **conditions) -> ReferencePoint:
+                   search: ReferenceSearch | None = None, delay_s: float = 0.0, upper: UpperBranch | None = None,
+                   **conditions) -> ReferencePoint:
     """h_c in the middle of the unsafe hover interval; where hover is safe at every height, the same along the
     first small-speed line that has an unsafe interval (V_c there); else no region.
 
@@ -79,6 +90,12 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     the low end; unsafe, the interval reaches the ground (h_low = 0). With no safe height above h_u (AEI: long
     descents from high up do not verify on a coarse mesh) the high end is found by continuation in kappa up to
     89 deg; where that chain breaks, its last verified point is a lower bound of h_high (open_top).
+
+    `upper`, where given (a delay rule), moves the high end to the upper branch's delay: the unsafe hover
+    interval is then [low end at `delay_s`, high end at the upper delay], the ends the rays of each branch meet
+    at kappa = -+90 deg. h_c stays in the middle of the interval at `delay_s`, unsafe at both delays (a delay
+    only takes landings away), so that the rays of both branches start from an unsafe point. The upper walk
+    starts above the high end at `delay_s` (unsafe below it at the longer delay too).
     """
     checks: list[Check] = []
     options, search = options or PointOptions(), search or ReferenceSearch()
@@ -102,13 +119,7 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
             continue
         # Walk out from h_u to the nearest safe height each way (a landing that converged but failed its check at
         # this mesh also ends the walk: it starts the ray); the last unsafe height is where the ray starts.
-        base_hi, safe_above = h_u, None
-        for h in (h for h in heights if h > h_u):
-            c = check(h)
-            if c.safe or c.warm is not None:
-                safe_above = c
-                break
-            base_hi = h
+        base_hi, safe_above = _walk_up(heights, h_u, check)
         base_lo, safe_below = h_u, None
         for h in [h for h in heights if h < h_u][::-1] + [1.0]:
             c = check(h)
@@ -116,31 +127,70 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
                 safe_below = c
                 break
             base_lo = h
+        here = UpperBranch(structure, delay_s)
 
-        def end(bracket: Check, kappa: float, h_u: float = h_u, V: float = V) -> float:
+        def end(bracket: Check, kappa: float, h_u: float = h_u, V: float = V, branch: UpperBranch = here) -> float:
             """The end bracketed by a verified safe start: the ray from the last unsafe height, warm from it."""
             w = bracket.warm.w.copy()
             w[-1] = abs(bracket.h_ft - h_u) / vehicle["R_ft"]  # the same landing, as a start on this ray
             start = Start("bracket", dataclasses.replace(bracket.warm, w=w))
-            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=delay_s, **conditions)
-            r = solve_point(vehicle, cond, structure, ray, starts=(start,))
+            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=branch.delay_s,
+                              **conditions)
+            r = solve_point(vehicle, cond, branch.structure, ray, starts=(start,))
             return r.h0_ft if r.status == "verified" else bracket.h_ft
 
-        if safe_above is not None and safe_above.safe:
-            h_high, exact = end(safe_above, 89.0, base_hi), True
-        else:
+        def high_end(base_hi: float, safe_above: Check | None, verdicts: dict, branch: UpperBranch = here,
+                     h_u: float = h_u, V: float = V) -> tuple[float, bool]:
+            if safe_above is not None and safe_above.safe:
+                return end(safe_above, 89.0, base_hi, branch=branch), True
             # No height of the scan proved safe above h_u: a long descent from high up fails its check on this
             # mesh (a check capped unproven only counts as unsafe). The ray problem itself then, by continuation
             # in kappa from the highest height proven unsafe.
             base = max((h for h, c in verdicts.items() if h <= base_hi and c.status == "infeasible"), default=h_u)
-            h_high, exact = _continued_end(vehicle, case, structure, ray, search, base, V, delay_s, conditions)
+            return _continued_end(vehicle, case, branch.structure, ray, search, base, V, branch.delay_s,
+                                  conditions)
+
+        h_high, exact = high_end(base_hi, safe_above, verdicts)
         h_low = end(safe_below, -89.0, base_lo) if safe_below is not None else 0.0
+        h_c = 0.5 * (h_low + _within_scan(h_high, heights))
+        if upper is not None and upper != here:
+            check_up, up_verdicts = _checker(vehicle, case, V, upper, fixed, conditions, checks)
+            base_up, safe_up = _walk_up(heights, max([h for h in heights if h <= h_high] + [h_u]), check_up)
+            h_high, exact = high_end(base_up, safe_up, verdicts | up_verdicts, upper)
         open_top = not (exact and h_high <= heights[-1])  # also NaN: no safe start found above
-        if not h_high <= heights[-1]:
-            h_high = heights[-1]
-        return ReferencePoint("hover" if V == 0.0 else "off_hover", 0.5 * (h_low + h_high), V, h_low, h_high,
-                              open_top, checks)
+        h_high = _within_scan(h_high, heights)
+        return ReferencePoint("hover" if V == 0.0 else "off_hover", h_c, V, h_low, h_high, open_top, checks)
     return ReferencePoint("no_region", checks=checks)
+
+
+def _within_scan(h_ft: float, heights: list[float]) -> float:
+    """A high end at most the top of the scan (also for NaN: no safe start found above)."""
+    return heights[-1] if math.isnan(h_ft) or h_ft > heights[-1] else h_ft
+
+
+def _walk_up(heights: list[float], h_u: float, check) -> tuple[float, Check | None]:
+    """Up the scan from the unsafe h_u: (the last unsafe height, the first start above it that is safe or at
+    least converged)."""
+    base = h_u
+    for h in (h for h in heights if h > h_u):
+        c = check(h)
+        if c.safe or c.warm is not None:
+            return base, c
+        base = h
+    return base, None
+
+
+def _checker(vehicle: Vehicle, case: str, V: float, branch: UpperBranch, fixed: PointOptions, conditions: dict,
+             checks: list[Check]):
+    """Cached checks at another branch's delay than the scan's (each joins `checks`), and their verdicts."""
+    verdicts: dict[float, Check] = {}
+
+    def check(h: float) -> Check:
+        if h not in verdicts:
+            verdicts[h] = start_is_safe(vehicle, case, h, V, branch.structure, fixed, branch.delay_s, **conditions)
+            checks.append(verdicts[h])
+        return verdicts[h]
+    return check, verdicts
 
 
 def _continued_end(vehicle: Vehicle, case: str, structure: Structure, ray: PointOptions, search: ReferenceSearch,
