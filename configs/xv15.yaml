@@ -78,7 +78,8 @@ geometry:
 
 # The engine model (model/atmosphere.py): the remaining engine's power at an ambient condition is
 # P_OEI_hp x engine_min_spec_fraction x delta sqrt(theta) (1 - lapse (theta - 1)), at most P_drive_OEI_hp.
-# At sea level, standard day, it is P_OEI_hp itself (the paper's basis).
+# At sea level, standard day, it is P_OEI_hp itself (the paper's basis). Before the failure both engines
+# give 2 P_takeoff_hp, lapsed the same way, at most P_drive_AEO_hp (a start needing more is not flyable).
 engine:
   engine_lapse_hot: {value: 2.0, unit: "1", source: "estimate: referred power P/(delta sqrt(theta)) of a temperature-limited turboshaft rating falls ~2 per unit theta above standard (NDARC referred-parameter form)",
                      note: "gives 89 % of the rating at sea level, 35 C; TM X-62407 Fig. 6.2.2 has the LTC1K-4K's standard and 95 F curves as page images only: replace with the deck when available"}
@@ -86,6 +87,9 @@ engine:
                       note: "gives 79 % of the rating at 7,000 ft ISA (delta 0.772, theta 0.952)"}
   engine_min_spec_fraction: {value: 1.0, unit: "-", source: "paper basis: a nominal engine (the certification spec sets the minimum installed specification, e.g. 0.95)"}
   P_drive_OEI_hp: {value: 1650.0, unit: hp, source: "TM X-62407 Table 4.5: one-engine-inoperative transmission input limit, helicopter and conversion (reference §1.5)"}
+  P_takeoff_hp: {value: 1550.0, unit: hp, source: "TM X-62407 §6.2: LTC1K-4K takeoff (10 min) rating, each engine, sea level standard (reference §1.5)",
+                 note: "the all-engines power before the failure (model/atmosphere.py power_available_aeo_hp), lapsed like P_OEI_hp; a start needing more is not a flight condition"}
+  P_drive_AEO_hp: {value: 2920.0, unit: hp, source: "TM X-62407 Table 4.5: 1,460 shp per rotor mast, 'total T.O. power available = 2,920 shp' (reference §1.5)"}
 
 controls:
   s_max_in: {value: 4.8, unit: in, source: "TM X-62407 Table 8.3.1 longitudinal stick travel"}

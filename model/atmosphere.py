@@ -118,6 +118,17 @@ def power_available_oei(rating_hp: float, ambient: Ambient, engine: Mapping[str,
     return PowerAvailable(hp, limit, min(hp, limit), "drive" if limit < hp else "engine")
 
 
+def power_available_aeo_hp(vehicle) -> float:
+    """Both engines before the failure, at the vehicle's ambient condition (sea level, standard, if none): the
+    takeoff rating of each, lapsed and at the minimum-specification fraction, capped by the drive system's
+    all-engines limit. A start that needs more power than this is not a flight condition."""
+    e = vehicle.engine
+    ambient = Ambient() if vehicle.ambient is None else Ambient(vehicle.ambient["pressure_altitude_ft"],
+                                                               vehicle.ambient["oat_c"])
+    hp = 2.0 * e["P_takeoff_hp"] * e["engine_min_spec_fraction"] * engine_power_ratio(ambient.delta, ambient.theta, e)
+    return min(hp, e["P_drive_AEO_hp"])
+
+
 def at_ambient(vehicle, ambient: Ambient):
     """The vehicle (its file's values: sea level, standard) at an ambient condition: density rho0 sigma and the
     one-engine power of the engine model. At sea level, standard, with a nominal engine: the vehicle itself."""

@@ -138,6 +138,8 @@ ENGINE_SCHEMA: dict[str, Spec] = {
     "engine_lapse_cold": Spec("1", ge=0, le=20),
     "engine_min_spec_fraction": Spec("-", gt=0, le=1),
     "P_drive_OEI_hp": Spec("hp", gt=0),
+    "P_takeoff_hp": Spec("hp", gt=0),
+    "P_drive_AEO_hp": Spec("hp", gt=0),
 }
 
 # Cross-parameter conditions: (names, test, message).

@@ -22,7 +22,7 @@ from pipeline.boundary import RAY, AnalysisError, Boundary, boundary_of, flag_na
 from pipeline.quality import BIT
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
-MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent")
+MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent", "over_power")
 LANDING_VARS = ("t_s", "h_ft", "x_ft", "u_ft_s", "w_ft_s", "theta_deg", "Omega_bar", "C_T", "i_n_deg", "stick",
                 "power_required_hp", "power_available_hp")
 ROLES = ("high hover", "knee", "low hover")

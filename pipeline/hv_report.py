@@ -212,7 +212,8 @@ def left_out_markdown(infos: Sequence[StoreInfo]) -> str:
                  "time_limit, solver_error, crashed; no_region: the diagram has no unsafe region at all), then the "
                  "quality flags backward, ground_contact, spike, and reference_safe (the reference point itself is "
                  "safe: the ray says nothing of the boundary). Flagged points that were kept (tf_at_bound, "
-                 "family_change, mesh_dependent) are marked on the figures.")
+                 "family_change, mesh_dependent, over_power: the start needs more power than both engines give, "
+                 "not a flight condition) are marked on the figures.")
     return "\n".join(lines)
 
 

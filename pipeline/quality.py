@@ -24,6 +24,7 @@ QUALITY_FLAGS = (
     "backward",  # touchdown moving backward (u_f < -1 ft/s)
     "not_verified",  # no verified answer (status other than verified, ground, no_region)
     "no_region",  # the reference search found no unsafe start: nothing to bound
+    "over_power",  # the start needs more power than both engines give there: not a flight condition
 )
 QUALITY_MASKS = np.array([1 << i for i in range(len(QUALITY_FLAGS))], dtype=np.int16)
 BIT = dict(zip(QUALITY_FLAGS, (int(m) for m in QUALITY_MASKS)))
@@ -70,6 +71,12 @@ def quality_flags(ds: xr.Dataset) -> np.ndarray:
             if not 1 / FAMILY_RATIO <= ratio <= FAMILY_RATIO:
                 q[idx + (a,)] |= BIT["family_change"]
                 q[idx + (i,)] |= BIT["family_change"]
+
+    # The start itself: level flight at (V0, h0) within the all-engines power available (stores that hold it).
+    if "power_available_aeo_hp" in ds:
+        available = ds["power_available_aeo_hp"].broadcast_like(ds["status"]).transpose(*ds["status"].dims)
+        with np.errstate(invalid="ignore"):
+            set_("over_power", verified & (ds["power_required_hp"].isel(node=0).values > available.values))
 
     # The landing itself: interior nodes above the ground, touchdown not backward.
     h, u = ds["h_ft"].values, ds["u_ft_s"].values

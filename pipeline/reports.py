@@ -7,27 +7,35 @@ from collections.abc import Sequence
 from pipeline.targets import paper_targets, row_at
 
 
-def trim_table_text(points: Sequence) -> str:
-    """Trim points (objects with TrimPoint's fields) beside Table 1 (or the GTRS points at 40-100 kn)."""
+def trim_table_text(points: Sequence, power_available_hp: float | None = None, paper: bool = True) -> str:
+    """Trim points (objects with TrimPoint's fields) beside Table 1 (or the GTRS points at 40-100 kn) where
+    `paper` (sea level, standard day: the paper's basis); with `power_available_hp` (both engines), the rows
+    that need more are marked: no level flight there."""
     weight = points[0].weight_lb if points else float("nan")
+    note = ("" if not paper else "" if weight == paper_targets()["table1"]["weight_lb"]
+            else "  (Table 1 is for 13,000 lb)")
     lines = [
-        (f"Steady level flight, W = {weight:,.0f} lb, nacelle {points[0].i_n_deg:.0f} deg"
-         + ("" if weight == paper_targets()["table1"]["weight_lb"] else "  (Table 1 is for 13,000 lb)")),
+        f"Steady level flight, W = {weight:,.0f} lb, nacelle {points[0].i_n_deg:.0f} deg{note}",
         (f"{'u kn':>6} {'w kn':>7} {'theta':>7} {'2T lb':>8} {'stick':>6} {'P_req hp':>9} {'status':<13}"
-         f" | {'paper:':<6} {'w kn':>6} {'theta':>7} {'2T lb':>7} {'stick':>6}"),
+         + (f" | {'paper:':<6} {'w kn':>6} {'theta':>7} {'2T lb':>7} {'stick':>6}" if paper else "")),
     ]
     for p in points:
-        ref = row_at("table1", "speed_kn", p.speed_kn)
+        over = power_available_hp is not None and p.power_required_hp > power_available_hp
         ours = (f"{p.speed_kn:6.1f} {p.w_kn:7.2f} {p.theta_deg:7.2f} {p.thrust_total_lb:8.0f} {p.stick:6.3f}"
-                f" {p.power_required_hp:9.0f} {p.status:<13}")
+                f" {p.power_required_hp:9.0f} {p.status + (' OVER POWER' if over else ''):<13}")
+        ref = row_at("table1", "speed_kn", p.speed_kn) if paper else None
         if ref:
             theirs = (f" | {'T1':<6} {ref['w_kn']:6.2f} {ref['theta_deg']:7.2f} {ref['thrust_total_lb']:7.0f}"
                       f" {ref['stick']:6.2f}")
-        elif gtrs := row_at("gtrs_trim", "speed_kn", p.speed_kn):
+        elif paper and (gtrs := row_at("gtrs_trim", "speed_kn", p.speed_kn)):
             theirs = f" | {'GTRS':<6} {'':>6} {gtrs['theta_deg']:7.2f}   (delta_e {gtrs['delta_e_deg']:.2f} deg)"
         else:
-            theirs = " |"
+            theirs = " |" if paper else ""
         lines.append(ours + theirs)
+    if power_available_hp is not None:
+        over = any(p.power_required_hp > power_available_hp for p in points)
+        lines.append(f"all-engines power available {power_available_hp:,.0f} hp (takeoff rating, lapsed, at most the"
+                     f" drive limit)" + ("; OVER POWER: more than that, not a flight condition" if over else ""))
     return "\n".join(lines)
 
 

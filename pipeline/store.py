@@ -34,6 +34,7 @@ import xarray as xr
 import zarr
 from zarr.core.sync import sync as zarr_sync
 
+from model.atmosphere import power_available_aeo_hp
 from model.ocp.problem import Structure
 from model.ocp.result import STATUSES, WarmStart
 from model.ocp.sensitivity import PARAMETERS as SENSITIVITY_PARAMETERS
@@ -243,6 +244,12 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
         "long_name": "outcome of the trim", "flag_values": np.arange(len(TRIM_FLAGS), dtype=np.int8),
         "flag_meanings": " ".join(TRIM_FLAGS)})
     enc["trim_status"] = {"fill_value": 0}
+    aeo = np.full(tshape[:-1], np.nan)
+    for job in grid.trims:
+        aeo[job.index] = power_available_aeo_hp(job.vehicle)
+    data["power_available_aeo_hp"] = (tdims[:-1], aeo, {
+        "units": "hp", "long_name": "all-engines power available before the failure (takeoff rating, lapsed)",
+        "comment": "a start needing more (power_required_hp at node 0) is flagged over_power in `quality`"})
     data["trim_hash"] = (tdims[:-1], np.full(tshape[:-1], "", dtype=STR),
                          {"long_name": "content hash of the trim's parameters and speeds (16 hex digits; '': none)"})
     enc["trim_hash"] = {"fill_value": ""}
@@ -733,6 +740,8 @@ class StoreWriter:
             ds = xr.open_zarr(self.path, consolidated=False)
             q = quality_flags(ds)
         self._arrays["quality"][...] = q
+        self._arrays["quality"].attrs.update({"flag_masks": QUALITY_MASKS.tolist(),
+                                              "flag_meanings": " ".join(QUALITY_FLAGS)})  # older stores: new flags
         return {name: int(np.count_nonzero(q & mask)) for name, mask in zip(QUALITY_FLAGS, QUALITY_MASKS)}
 
     def write_trim(self, out) -> None:

@@ -9,7 +9,14 @@ from pathlib import Path
 import pytest
 import yaml
 
-from model.atmosphere import Ambient, AmbientError, at_ambient, engine_power_ratio, power_available_oei
+from model.atmosphere import (
+    Ambient,
+    AmbientError,
+    at_ambient,
+    engine_power_ratio,
+    power_available_aeo_hp,
+    power_available_oei,
+)
 from model.ocp.problem import Conditions, Structure
 from model.ocp.solve import solve_point
 from pipeline.grid import build_grid
@@ -65,6 +72,15 @@ def test_the_engine_lapse_against_its_sources(vehicle):
     assert half.P_OEI_hp == pytest.approx(0.95 * hot)
 
 
+def test_the_all_engines_power_before_the_failure(vehicle):
+    # Sea level, standard: 2 x 1,550 shp takeoff rating, held to the drive system's 2,920 shp (TM X-62407).
+    assert power_available_aeo_hp(vehicle) == vehicle.engine["P_drive_AEO_hp"] == 2920.0
+    hot_high = at_ambient(vehicle, Ambient.standard(7000, 20))
+    ratio = engine_power_ratio(Ambient.standard(7000, 20).delta, Ambient.standard(7000, 20).theta, vehicle.engine)
+    assert power_available_aeo_hp(hot_high) == pytest.approx(2 * 1550.0 * ratio) and ratio < 0.75
+    assert power_available_aeo_hp(hot_high) < 2920.0
+
+
 def test_sea_level_standard_moves_nothing(vehicle, tmp_path):
     same = at_ambient(vehicle, Ambient())
     assert dict(same.values) == dict(vehicle.values)
@@ -98,6 +114,15 @@ def test_a_spec_ambient_is_validated_and_reaches_every_point(tmp_path):
     ds, _ = skeleton(grid, {})
     assert float(ds["pressure_altitude_ft"]) == 4000 and ds["oat_c"].attrs["units"] == "degC"
     assert float(ds["density_altitude_ft"]) == pytest.approx(job.vehicle.ambient["density_altitude_ft"])
+
+
+def test_hv_trim_at_an_ambient_condition_marks_the_level_flight_both_engines_cannot_give():
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "trim", "--weight", "15000", "--speeds", "0,40",
+                          "--pressure-altitude-ft", "7000", "--isa-dev-c", "20"], check=True, cwd=ROOT,
+                         capture_output=True, text=True, timeout=120).stdout
+    hover, forty = (line for line in out.splitlines() if line.strip().startswith(("0.0", "40.0")))
+    assert "OVER POWER" in hover and "OVER POWER" not in forty
+    assert "T1" not in out and "all-engines power available 2,314 hp" in out  # no sea-level Table 1 beside it
 
 
 def test_at_14000_lb_oei_the_boundary_rises_with_altitude_and_with_temperature(vehicle):
@@ -153,4 +178,6 @@ def test_ambient_axes_sweep_into_dimensions_of_the_store(tmp_path):
     assert np.all(h[1] > h[0]) and np.all(h[:, 1] > h[:, 0])  # higher and hotter: a higher boundary
     hover = ds["trim_power_required_hp"].squeeze().values
     assert hover[1, 1] > hover[0, 0]  # more power to hover in thinner air
+    aeo = ds["power_available_aeo_hp"].squeeze().values  # (altitude, isa_dev): less in thinner, hotter air
+    assert aeo[0, 0] == 2920.0 and aeo[1, 1] < aeo[1, 0] < aeo[0, 0]
     assert verify(store).clean

@@ -71,3 +71,14 @@ def test_mesh_dependence_beyond_two_percent():
     ds["fine_mesh_change"][0, 2] = 0.05
     q = quality_flags(ds)
     assert flags_at(q, 2) == {"mesh_dependent"}
+
+
+def test_a_start_needing_more_power_than_both_engines_give_is_flagged():
+    ds = diagram([5, 10, 14, 12, 8, 2], [3, 4, 5, 6, 7, 8])
+    power = np.tile(np.linspace(2000.0, 500.0, 5), (6, 1))
+    power[:, 0] = [2500, 2300, 2100, 1900, 2300, 2600]  # node 0: level flight at (V0, h0) before the failure
+    ds["power_required_hp"] = (("weight_lb", "kappa_deg", "node"), power[None])
+    assert not quality_counts(quality_flags(ds))["over_power"]  # a store without the power available: no flag
+    ds["power_available_aeo_hp"] = (("weight_lb",), [2200.0])
+    q = quality_flags(ds)
+    assert [("over_power" in flags_at(q, k)) for k in range(6)] == [True, True, False, False, True, True]
