@@ -73,14 +73,18 @@ def _ambient_options(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_trim(args) -> int:
+    from model.atmosphere import power_available_aeo_hp
     from model.trim import trim_sweep
 
     speeds = numbers(args.speeds, "--speeds", "speed_kn")
-    points = trim_sweep(_vehicle(args), speeds, args.nacelle)
+    vehicle = _vehicle(args)
+    points = trim_sweep(vehicle, speeds, args.nacelle)
     if args.json:
         print(json.dumps([p.to_dict() for p in points], indent=2))
     else:
-        print(trim_table_text(points))
+        paper = vehicle.ambient is None or (vehicle.ambient["pressure_altitude_ft"] == 0.0
+                                            and vehicle.ambient["oat_c"] == 15.0)
+        print(trim_table_text(points, power_available_aeo_hp(vehicle), paper))
     return 0
 
 
@@ -301,8 +305,9 @@ def cmd_inside(args) -> int:
     """Is an engine failure at (--speed, --height) inside the store's H-V diagram for --weight (and --case ...)?"""
     from pipeline.membership import inside
 
+    ambient = {"pressure_altitude_ft": args.pressure_altitude_ft, "oat_c": args.oat_c, "isa_dev_c": args.isa_dev_c}
     m = inside(args.store, args.weight, args.speed, args.height, args.case, args.omega_min, args.delay, args.nodes,
-               args.variant)
+               args.variant, ambient=ambient)
     if args.json:
         print(json.dumps(m.to_dict(), indent=2))
     else:
@@ -599,6 +604,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--delay", type=float, help="pilot delay, s (needed when the store has several)")
     p.add_argument("--nodes", type=int, help="nodes (needed when the store has several)")
     p.add_argument("--variant", help="perturbation label (default nominal) or Monte Carlo sample index")
+    p.add_argument("--pressure-altitude-ft", type=float, help="pressure altitude, ft (a store with several)")
+    p.add_argument("--oat-c", type=float, help="outside air temperature, deg C (a store with an oat_c axis)")
+    p.add_argument("--isa-dev-c", type=float, help="deviation from ISA, deg C (a store with an isa_dev_c axis)")
     p.add_argument("--json", action="store_true", help="print a JSON object (its 'inside' is the answer)")
     p.set_defaults(func=cmd_inside)
 

@@ -15,7 +15,8 @@ from pipeline.boundary_store import boundary_for
 
 # The diagram's coordinates and the command-line option that chooses each.
 OPTIONS = {"case": "--case", "weight_lb": "--weight", "omega_min": "--omega-min", "delay_s": "--delay",
-           "nodes": "--nodes", "perturbation": "--variant", "sample": "--variant"}
+           "nodes": "--nodes", "perturbation": "--variant", "sample": "--variant",
+           "pressure_altitude_ft": "--pressure-altitude-ft", "oat_c": "--oat-c", "isa_dev_c": "--isa-dev-c"}
 
 
 @dataclass
@@ -77,12 +78,14 @@ def select_diagram(bds: xr.Dataset, choices: Mapping[str, object]) -> dict:
 
 def inside(store: str | Path, weight_lb: float, speed_kn: float, height_ft: float, case: str | None = None,
            omega_min: float | None = None, delay_s: float | None = None, nodes: int | None = None,
-           variant: str | None = None, options: BoundaryOptions = DEFAULT_OPTIONS) -> Membership:
+           variant: str | None = None, options: BoundaryOptions = DEFAULT_OPTIONS,
+           ambient: Mapping[str, float | None] | None = None) -> Membership:
     """Is an engine failure at (speed_kn, height_ft) inside the unsafe region of the store's diagram for these
-    coordinates? From the store's `boundary` group when it is current, else from its rays."""
+    coordinates? From the store's `boundary` group when it is current, else from its rays. `ambient`: values
+    of the store's ambient axes (pressure_altitude_ft, oat_c or isa_dev_c), where it has several."""
     bds, source = boundary_for(store, options)
     choices = {"case": case, "weight_lb": weight_lb, "omega_min": omega_min, "delay_s": delay_s, "nodes": nodes,
-               "perturbation": variant, "sample": _sample(variant)}
+               "perturbation": variant, "sample": _sample(variant)} | dict(ambient or {})
     sel = select_diagram(bds, choices)
     b = boundary_of(bds, **sel)
     answer = bool(covers(b, speed_kn, height_ft))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.boundary import BoundaryOptions, analyze, boundary_of, characteristic_rows
+from pipeline.boundary import AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.boundary_store import analyze_store, boundary_for, open_boundary, open_store
 from pipeline.membership import covers, inside
 from pipeline.quality import BIT
@@ -189,3 +189,16 @@ def test_analysis_reads_no_trajectories(tmp_path):
     close(r["knee_speed_kn"], 30.0, 0.005)
     with pytest.raises(Exception):  # noqa: B017 - whatever zarr's codec raises on garbage
         ds["h_ft"].load()
+
+
+def test_an_ambient_axis_is_chosen_by_its_own_option():
+    from pipeline.membership import select_diagram
+
+    bds = xr.Dataset({"boundary_status": (("weight_lb", "pressure_altitude_ft", "isa_dev_c"), np.zeros((1, 2, 1)))},
+                     coords={"weight_lb": [14000.0], "pressure_altitude_ft": [0.0, 4000.0], "isa_dev_c": [20.0]})
+    with pytest.raises(AnalysisError, match="^--pressure-altitude-ft: the store has several"):
+        select_diagram(bds, {"weight_lb": 14000})
+    with pytest.raises(AnalysisError, match="^--pressure-altitude-ft 3000: not in the store"):
+        select_diagram(bds, {"weight_lb": 14000, "pressure_altitude_ft": 3000})
+    assert select_diagram(bds, {"weight_lb": 14000, "pressure_altitude_ft": 4000}) == {
+        "weight_lb": 14000.0, "pressure_altitude_ft": 4000.0, "isa_dev_c": 20.0}
