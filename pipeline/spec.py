@@ -280,7 +280,9 @@ class MonteCarlo(_Strict):
 class DelayRule(_Strict):
     """Pilot delay by branch, as certification practice applies it: `upper_s` on the rays of the upper
     (high-hover) branch, kappa >= split_kappa_deg, `lower_s` below (the low-hover branch, near the ground,
-    where the pilot is already acting). `basis` records where the numbers come from."""
+    where the pilot is already acting). `basis` records where the numbers come from. The upper curve runs from
+    the knee to the high hover, so the split belongs just below the knee ray (the certification specs: -50 deg);
+    the reference search finds the high hover at the upper delay and h_c at the lower (model/ocp/reference.py)."""
 
     upper_s: Finite = 1.0
     lower_s: Finite = 0.0
