@@ -398,11 +398,13 @@ def cmd_wat(args) -> int:
         raise UsageError("--workers: at least 1")
     if not args.low < args.high:
         raise UsageError(f"--low {args.low:g}: must be below --high {args.high:g}")
+    if not 0.0 <= args.delay <= 10.0:
+        raise UsageError(f"--delay {args.delay:g}: must lie in [0, 10] s")
     try:
         plan = WatPlan(args.case, tuple(numbers(args.pressure_altitudes, "--pressure-altitudes",
                                                 "pressure_altitude_ft")),
                        tuple(numbers(args.isa_dev, "--isa-dev", "isa_dev_c")), args.omega_min, args.nodes,
-                       args.low, args.high, args.tolerance)
+                       args.low, args.high, args.tolerance, delay_s=args.delay)
         plan.ambients()  # every combination physical before any cluster starts
     except ValueError as exc:
         raise UsageError(f"--pressure-altitudes/--isa-dev: {exc}") from None
@@ -647,6 +649,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--low", type=float, default=9000.0, help="low end of each weight search, lb")
     p.add_argument("--high", type=float, default=13000.0, help="high end of each weight search, lb")
     p.add_argument("--tolerance", type=float, default=25.0, help="bracket width of each search, lb")
+    p.add_argument("--delay", type=float, default=0.0,
+                   help="pilot delay of every hover check, s (a delay rule's upper delay gives the conservative limit)")
     p.add_argument("--scheduler", help="address of an existing dask scheduler (default: an embedded cluster)")
     _connect_timeout_option(p)
     p.add_argument("--workers", type=int, help="workers of the embedded cluster (default: one per core)")

@@ -34,6 +34,7 @@ class WatPlan:
     high_lb: float = 13000.0
     tolerance_lb: float = 25.0
     window_lb: float = 1000.0  # each bisection's range, from the top of the whole range down
+    delay_s: float = 0.0  # pilot delay of every hover check (a delay rule's upper delay: the conservative side)
 
     def ambients(self) -> dict[tuple[int, int], Ambient]:
         return {(i, j): Ambient.standard(h, d) for (i, h), (j, d) in
@@ -53,7 +54,7 @@ def _search_task(vehicle: Vehicle, ambient: Ambient, plan: WatPlan) -> dict:
         high, windows = plan.high_lb, 0
         while True:
             low = max(plan.low_lb, high - plan.window_lb)
-            rec = search(moved, plan.case, plan.omega_min, plan.nodes, low, high, plan.tolerance_lb)
+            rec = search(moved, plan.case, plan.omega_min, plan.nodes, low, high, plan.tolerance_lb, plan.delay_s)
             windows += 1
             if rec.status != "unsafe_throughout" or low <= plan.low_lb:
                 break
