@@ -12,7 +12,9 @@ and so is the curve between two such rays; nowhere does the curve go below it.
 
 The ends: at V = 0 the curve is closed through the reference search's hover interval where the store has one
 (its ends are boundary points on the vertical rays), otherwise by extrapolating r(phi) to +-90 deg from rays
-within `max_extrapolation_deg` of it; an end that is neither is left open (no hover height, no area). The
+within `max_extrapolation_deg` of it (a high hover at most `max_extrapolation_growth` above the highest
+height seen: boundary points, the hover search's); an end that is neither is left open (no hover height, no
+area). The
 knee is the curve's largest speed (found on the spline between the outermost rays, not the largest sample),
 the area the polygon's (shapely).
 
@@ -51,12 +53,14 @@ class AnalysisError(ConfigError):
 @dataclass(frozen=True)
 class BoundaryOptions:
     """step_deg: spacing of the curve in ray angle; max_extrapolation_deg: how far beyond the outermost ray an
-    end may be extrapolated to the V = 0 axis; use_hover_checks: close the curve through the store's hover
+    end may be extrapolated to the V = 0 axis, max_extrapolation_growth: how far (relative) an extrapolated
+    high hover may lie above the highest height seen; use_hover_checks: close the curve through the store's hover
     interval (h_low_ft, h_high_ft) where it has one."""
 
     step_deg: float = 0.5
     max_extrapolation_deg: float = 20.0
     use_hover_checks: bool = True
+    max_extrapolation_growth: float = 0.1  # an extrapolated high hover at most this much above all seen
 
 
 DEFAULT_OPTIONS = BoundaryOptions()
@@ -161,6 +165,13 @@ def diagram_boundary(rays: Rays, options: BoundaryOptions = DEFAULT_OPTIONS,
     keep = np.r_[True, np.diff(phi) > 1e-9]
     phi, r, ground = phi[keep], r[keep], ground[keep]
     radius = _radius_function(phi, r, ground, hc, c)
+    # An extrapolated high hover well above everything seen (the highest boundary point, the hover search's
+    # highest unsafe height) is the spline running away, as where the upper boundary stands vertical: a guess
+    # the rays do not support, so that end stays open.
+    if sources["high"] == "extrapolated":
+        seen = np.nanmax(np.r_[rays.h_ft[use], rays.h_high_ft if rays.high_open else np.nan])
+        if not hc + c * float(radius(np.array([90.0]))[0]) <= (1.0 + options.max_extrapolation_growth) * seen:
+            sources["high"] = "none"
 
     top = 90.0 if sources["high"] != "none" else float(phi.max())
     bottom = -90.0 if sources["low"] != "none" else float(phi.min())

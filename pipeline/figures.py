@@ -60,7 +60,9 @@ def caption(ds: xr.Dataset, at: Mapping) -> str:
         parts.append(f"W = {float(at['weight_lb']):,.0f} lb")
     if "nodes" in at:
         parts.append(f"{int(at['nodes'])} nodes")
-    if "delay_s" in at:
+    if "pilot_delay_s" in ds.coords:  # a delay rule: the delay of each ray's branch
+        parts.append(f"pilot delay by branch ({ds['pilot_delay_s'].attrs.get('comment', 'problem.delay_rule')})")
+    elif "delay_s" in at:
         parts.append(f"pilot delay {float(at['delay_s']):g} s")
     if "pressure_altitude_ft" in at:
         parts.append(f"pressure altitude {float(at['pressure_altitude_ft']):,.0f} ft")
@@ -405,35 +407,43 @@ def manual_chart(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, wa
     ax = fig.add_subplot(1, 2 if wat is not None else 1, 1)
     weights = sorted(float(w) for w in bds["weight_lb"].values)
     colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
-    labelled = False
-    for w, color in reversed(list(zip(weights, colors))):  # heaviest (largest area) first, lighter on top
-        b = boundary_of(bds, **{**fixed, "weight_lb": w})
+    labelled, open_top = False, False
+    curves = [(w, color, boundary_of(bds, **{**fixed, "weight_lb": w})) for w, color in zip(weights, colors)]
+    top = 1.12 * max([float(np.nanmax(b.h_ft)) for _, _, b in curves if b.h_ft.size] + [1.0])
+    for w, color, b in reversed(curves):  # heaviest (largest area) first, lighter on top
         if not b.V_kn.size:
             ax.plot([], [], color=color, label=f"{w:,.0f} lb: no avoid area")
             continue
         V = b.V_kn * root  # KIAS ~ KEAS = KTAS sqrt(sigma)
-        ax.fill(np.r_[V, 0.0], np.r_[b.h_ft, b.h_ft[-1]], color=color, alpha=0.25, lw=0)  # closed along V = 0
-        ax.plot(V, b.h_ft, "-", color=color, lw=1.5, label=f"{w:,.0f} lb")
+        if V[0] > 1e-9:  # open at the top (hover unsafe above every height searched): the area goes on up
+            open_top = True
+            ax.fill(np.r_[V[0], V, 0.0, 0.0], np.r_[top, b.h_ft, b.h_ft[-1], top], color=color, alpha=0.25, lw=0)
+        else:
+            ax.fill(np.r_[V, 0.0], np.r_[b.h_ft, b.h_ft[-1]], color=color, alpha=0.25, lw=0)  # closed along V = 0
+        ax.plot(V, b.h_ft, "-", color=color, lw=1.5, label=f"{w:,.0f} lb" + (" (top open)" if V[0] > 1e-9 else ""))
         if not labelled:
             labelled = True
             for name, (x, y) in (("high hover", (0.0, b.high_hover_ft)), ("low hover", (0.0, b.low_hover_ft)),
                                  ("knee", (b.knee_speed_kn * root, b.knee_height_ft))):
                 if np.isfinite(x) and np.isfinite(y):
                     ax.annotate(f"{name} {y:.0f} ft" + (f", {x:.0f} KIAS" if name == "knee" else ""), (x, y),
-                                xytext=(6, 4), textcoords="offset points", fontsize=7)
+                                xytext=(-60 if name == "knee" else 6, 6), textcoords="offset points", fontsize=7)
                     ax.plot([x], [y], "k.", ms=4)
     ax.set_xlabel("indicated airspeed, KIAS")
     ax.set_ylabel("height above ground, ft AGL")
     ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(0, top)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, title="gross weight", title_fontsize=7, loc="upper right")
+    if open_top:
+        ax.annotate("top open: hover unsafe above every height searched", (0.02, 0.97), xycoords="axes fraction",
+                    va="top", fontsize=7)
     case = str(fixed.get("case", "")).upper()
     ax.set_title(f"Height–velocity diagram, {case} — AVOID the shaded area", fontsize=9)
     if wat is not None:
         ax2 = fig.add_subplot(1, 2, 2)
         _wat_axes(ax2, wat)
-    fig.subplots_adjust(bottom=0.24, left=0.09, right=0.97, wspace=0.3)
+    fig.subplots_adjust(bottom=0.24, left=0.12 if wat is None else 0.08, right=0.97, wspace=0.3)
     case_text = {"OEI": "one engine inoperative, the other at its rating (model/atmosphere.py)",
                  "AEI": "all engines inoperative"}.get(case, case)
     _caption(fig, f"{case_text}; {air}. Smooth, level, hard surface; zero wind; landing within the touchdown limits "

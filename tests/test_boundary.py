@@ -202,3 +202,27 @@ def test_an_ambient_axis_is_chosen_by_its_own_option():
         select_diagram(bds, {"weight_lb": 14000, "pressure_altitude_ft": 3000})
     assert select_diagram(bds, {"weight_lb": 14000, "pressure_altitude_ft": 4000}) == {
         "weight_lb": 14000.0, "pressure_altitude_ft": 4000.0, "isa_dev_c": 20.0}
+
+
+def test_an_extrapolated_high_hover_far_above_everything_seen_leaves_the_top_open():
+    from pipeline.boundary import Rays, diagram_boundary
+
+    kappa = np.array([-80.0, -40.0, 0.0, 40.0, 70.0, 80.0, 85.0])
+    hc, c = 300.0, 10.0  # ft; ft per kn of the rays
+    wall = 20.0  # kn: the upper boundary stands vertical there (a rotor that runs down within the delay)
+    r = np.array([30.0, 45.0, 40.0, 35.0, wall / np.cos(np.radians(70.0)), wall / np.cos(np.radians(80.0)),
+                  wall / np.cos(np.radians(85.0))])  # distances in kn-equivalent along each ray
+    V, h = r * np.cos(np.radians(kappa)), hc + c * r * np.sin(np.radians(kappa))
+    h[0] = max(h[0], 3.0)
+    ones = np.ones(kappa.size, bool)
+    rays = Rays(kappa, V, h, ones, ~ones, 0.0, hc, 3.0, 1024.0, high_open=True)
+    b = diagram_boundary(rays, scale_ft_per_kn=c)
+    assert b.status == "open" and not np.isfinite(b.high_hover_ft) and b.V_kn[0] > 0
+    # A gentle top, the same rays but a rounded one: the extrapolation stays near what was seen and closes.
+    r2 = r.copy()
+    r2[4:] = [25.0, 24.0, 23.5]
+    V2, h2 = r2 * np.cos(np.radians(kappa)), hc + c * r2 * np.sin(np.radians(kappa))
+    h2[0] = h[0]
+    b2 = diagram_boundary(Rays(kappa, V2, h2, ones, ~ones, 0.0, hc, 3.0, float(h2.max()), high_open=True),
+                          scale_ft_per_kn=c)
+    assert b2.status == "closed" and b2.high_hover_ft <= 1.1 * h2.max()
