@@ -21,6 +21,7 @@ from pipeline import figures, paper_tables
 from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.boundary_store import open_store, write_boundary
 from pipeline.paper_tables import markdown
+from pipeline.quality import BIT
 from pipeline.sensitivity import elasticity_ranking, monte_carlo_band, perturbation_table
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
@@ -148,7 +149,23 @@ def manual_products(info: StoreInfo, out: Path, wats: Mapping[str, xr.Dataset]) 
         paths = figures.manual_chart(info.ds, bds, fixed, stem, wats.get(str(fixed.get("case"))))
         files += paths
         lines.append(f"![flight-manual H–V chart, {info.name} {tag}]({paths[0].name}) ([PDF]({paths[1].name}))")
+        lines += over_power_lines(info.ds, fixed)
     return files, lines
+
+
+def over_power_lines(ds: xr.Dataset, fixed: Mapping) -> list[str]:
+    """Per weight, how many of a diagram's boundary points start where both engines cannot hold level flight
+    (quality flag over_power): there the chart describes no flight condition."""
+    if "quality" not in ds or "over_power" not in str(ds["quality"].attrs.get("flag_meanings", "")).split():
+        return []
+    over = (ds["quality"] & BIT["over_power"]) != 0
+    sel = over.sel({k: v for k, v in fixed.items() if k in over.dims})
+    counts = sel.sum(dim=[d for d in sel.dims if d != "weight_lb"]).compute()
+    rays = sel.sizes.get(RAY, 0)
+    return [f"- {float(w):,.0f} lb: {int(n)} of {rays} boundary points start beyond the all-engines power "
+            f"available (over_power): " + ("no part of this diagram is a flight condition." if int(n) == rays else
+                                          "those starts are no flight condition; they are kept and marked.")
+            for w, n in zip(counts["weight_lb"].values, counts.values) if int(n)]
 
 
 def diagram_products(info: StoreInfo, out: Path) -> tuple[list[Path], list[str]]:

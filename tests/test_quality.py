@@ -82,3 +82,17 @@ def test_a_start_needing_more_power_than_both_engines_give_is_flagged():
     ds["power_available_aeo_hp"] = (("weight_lb",), [2200.0])
     q = quality_flags(ds)
     assert [("over_power" in flags_at(q, k)) for k in range(6)] == [True, True, False, False, True, True]
+
+
+def test_the_report_says_which_diagrams_start_beyond_the_power_available():
+    from pipeline.hv_report import over_power_lines
+    from pipeline.quality import QUALITY_FLAGS
+
+    q = np.zeros((2, 3), np.int16)
+    q[1, :] = BIT["over_power"]
+    q[0, 0] = BIT["over_power"] | BIT["family_change"]
+    ds = xr.Dataset({"quality": (("weight_lb", "kappa_deg"), q, {"flag_meanings": " ".join(QUALITY_FLAGS)})},
+                    coords={"weight_lb": [14000.0, 15000.0], "kappa_deg": [-40.0, 0.0, 40.0]})
+    lines = over_power_lines(ds, {})
+    assert len(lines) == 2 and "14,000 lb: 1 of 3" in lines[0] and "kept and marked" in lines[0]
+    assert "15,000 lb: 3 of 3" in lines[1] and "no part of this diagram" in lines[1]
