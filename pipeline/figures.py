@@ -408,11 +408,15 @@ def manual_chart(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, wa
     weights = sorted(float(w) for w in bds["weight_lb"].values)
     colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
     labelled, open_top = False, False
-    curves = [(w, color, boundary_of(bds, **{**fixed, "weight_lb": w})) for w, color in zip(weights, colors)]
-    top = 1.12 * max([float(np.nanmax(b.h_ft)) for _, _, b in curves if b.h_ft.size] + [1.0])
-    for w, color, b in reversed(curves):  # heaviest (largest area) first, lighter on top
+    curves = [(w, color, boundary_of(bds, **{**fixed, "weight_lb": w}), _no_flight_condition(ds, {**fixed, "weight_lb": w}))
+              for w, color in zip(weights, colors)]
+    top = 1.12 * max([float(np.nanmax(b.h_ft)) for _, _, b, none in curves if b.h_ft.size and not none] + [1.0])
+    for w, color, b, no_flight in reversed(curves):  # heaviest (largest area) first, lighter on top
         if not b.V_kn.size:
             ax.plot([], [], color=color, label=f"{w:,.0f} lb: no avoid area")
+            continue
+        if no_flight:  # every start beyond the power available: the chart has nothing to say there
+            ax.plot([], [], color=color, ls=":", label=f"{w:,.0f} lb: no flight condition (over power)")
             continue
         V = b.V_kn * root  # KIAS ~ KEAS = KTAS sqrt(sigma)
         if V[0] > 1e-9:  # open at the top (hover unsafe above every height searched): the area goes on up
@@ -451,6 +455,15 @@ def manual_chart(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, wa
                   + ("Right: the altitude–weight limit of vertical operations (above a line's weight the chart "
                      "has an avoid area in hover). " if wat is not None else "") + spec_label(ds))
     return save(fig, stem)
+
+
+def _no_flight_condition(ds: xr.Dataset, at: Mapping) -> bool:
+    """Every boundary point of the diagram starts beyond the all-engines power available (over_power)."""
+    q = ds["quality"]
+    if "over_power" not in str(q.attrs.get("flag_meanings", "")).split():
+        return False
+    one = q.sel({k: v for k, v in at.items() if k in q.dims}).values
+    return bool(one.size) and bool(np.all(one & BIT["over_power"]))
 
 
 def _wat_axes(ax, ds: xr.Dataset) -> None:

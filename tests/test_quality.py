@@ -96,3 +96,14 @@ def test_the_report_says_which_diagrams_start_beyond_the_power_available():
     lines = over_power_lines(ds, {})
     assert len(lines) == 2 and "14,000 lb: 1 of 3" in lines[0] and "kept and marked" in lines[0]
     assert "15,000 lb: 3 of 3" in lines[1] and "no part of this diagram" in lines[1]
+
+
+def test_a_diagram_whose_every_start_is_over_power_is_no_flight_condition_on_the_manual_chart():
+    from pipeline.figures import _no_flight_condition
+    from pipeline.quality import QUALITY_FLAGS
+
+    q = np.full((2, 3), BIT["over_power"], np.int16)
+    q[0, 1] = 0
+    ds = xr.Dataset({"quality": (("weight_lb", "kappa_deg"), q, {"flag_meanings": " ".join(QUALITY_FLAGS)})},
+                    coords={"weight_lb": [14000.0, 15000.0], "kappa_deg": [-40.0, 0.0, 40.0]})
+    assert not _no_flight_condition(ds, {"weight_lb": 14000.0}) and _no_flight_condition(ds, {"weight_lb": 15000.0})
