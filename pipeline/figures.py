@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from pipeline.boundary import RAY, AnalysisError, Boundary, boundary_of, flag_name
-from pipeline.quality import BIT
+from pipeline.quality import BIT, flagged
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
 MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent", "over_power")
@@ -459,11 +459,8 @@ def manual_chart(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, wa
 
 def _no_flight_condition(ds: xr.Dataset, at: Mapping) -> bool:
     """Every boundary point of the diagram starts beyond the all-engines power available (over_power)."""
-    q = ds["quality"]
-    if "over_power" not in str(q.attrs.get("flag_meanings", "")).split():
-        return False
-    one = q.sel({k: v for k, v in at.items() if k in q.dims}).values
-    return bool(one.size) and bool(np.all(one & BIT["over_power"]))
+    over = flagged(ds, "over_power", dict(at))
+    return over is not None and bool(over.size) and bool(over.all())
 
 
 def _wat_axes(ax, ds: xr.Dataset) -> None:

@@ -15,7 +15,7 @@ from scipy import stats
 from model.atmosphere import at_ambient
 from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure
-from model.ocp.reference import ReferenceSearch, UpperBranch
+from model.ocp.reference import Branch, ReferenceSearch
 from model.ocp.sensitivity import SENSITIVITY_VERSION
 from model.ocp.solve import PointOptions
 from model.params import ConfigError, Vehicle, load_vehicle
@@ -71,7 +71,7 @@ class ReferenceJob:
     delay_s: float  # the scan's, h_c's and the low end's (under a delay rule: the lower branch's)
     conditions: dict  # the other Conditions fields shared by the chain (rate_scale, i_n0_deg, tf_max_s)
     reference_hash: int
-    upper: UpperBranch | None = None  # the high end's own delay, under a delay rule
+    upper: Branch | None = None  # the high end's own delay, under a delay rule
 
 
 @dataclass
@@ -269,7 +269,7 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
             ref_content = {"search": dataclasses.asdict(search), "case": case, "delay_s": delay} | shared
             if p.delay_rule is not None:  # the hover interval's high end at the upper branch's delay
                 ref_delay, ref_structure = p.delay_rule.lower_s, branch_structure(p.delay_rule.lower_s)
-                upper = UpperBranch(branch_structure(p.delay_rule.upper_s), p.delay_rule.upper_s)
+                upper = Branch(branch_structure(p.delay_rule.upper_s), p.delay_rule.upper_s)
                 ref_content |= {"delay_s": ref_delay, "upper_delay_s": upper.delay_s}
             ref_job = ReferenceJob(head, vehicle, case, ref_structure, options, search, ref_delay, shared,
                                    point_hash(vehicle, Conditions(case=case, delay_s=ref_delay, **shared),

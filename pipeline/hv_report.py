@@ -21,7 +21,7 @@ from pipeline import figures, paper_tables
 from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.boundary_store import open_store, write_boundary
 from pipeline.paper_tables import markdown
-from pipeline.quality import BIT
+from pipeline.quality import flagged
 from pipeline.sensitivity import elasticity_ranking, monte_carlo_band, perturbation_table
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
@@ -156,10 +156,9 @@ def manual_products(info: StoreInfo, out: Path, wats: Mapping[str, xr.Dataset]) 
 def over_power_lines(ds: xr.Dataset, fixed: Mapping) -> list[str]:
     """Per weight, how many of a diagram's boundary points start where both engines cannot hold level flight
     (quality flag over_power): there the chart describes no flight condition."""
-    if "quality" not in ds or "over_power" not in str(ds["quality"].attrs.get("flag_meanings", "")).split():
+    sel = flagged(ds, "over_power", dict(fixed)) if "quality" in ds else None
+    if sel is None:
         return []
-    over = (ds["quality"] & BIT["over_power"]) != 0
-    sel = over.sel({k: v for k, v in fixed.items() if k in over.dims})
     counts = sel.sum(dim=[d for d in sel.dims if d != "weight_lb"]).compute()
     rays = sel.sizes.get(RAY, 0)
     return [f"- {float(w):,.0f} lb: {int(n)} of {rays} boundary points start beyond the all-engines power "

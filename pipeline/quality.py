@@ -91,5 +91,14 @@ def quality_flags(ds: xr.Dataset) -> np.ndarray:
     return q
 
 
+def flagged(ds: xr.Dataset, name: str, at: dict | None = None) -> xr.DataArray | None:
+    """Where a store's quality flag `name` is set (bool), over the points `at` selects; None where the store's
+    flags predate it."""
+    q = ds["quality"]
+    if name not in str(q.attrs.get("flag_meanings", "")).split():
+        return None
+    return ((q & BIT[name]) != 0).sel({k: v for k, v in (at or {}).items() if k in q.dims})
+
+
 def quality_counts(q: np.ndarray) -> dict[str, int]:
     return {name: int(np.count_nonzero(q & BIT[name])) for name in QUALITY_FLAGS}

@@ -92,12 +92,12 @@ def test_the_reference_point_lies_inside_the_unsafe_hover_interval(vehicle):
 def test_under_a_delay_rule_the_high_end_takes_the_upper_branchs_delay(vehicle):
     """The civil rule (1 s upper, none lower): h_c and the low end as without delay, the high end higher, and
     just above it a hover start with the delay is safe, just below it not."""
-    from model.ocp.reference import UpperBranch
+    from model.ocp.reference import Branch
 
     v = vehicle.with_weight(14000)
     plain = find_reference(v, "oei", N11)
     delayed = Structure(nodes=11, delay_nodes=4)
-    ref = find_reference(v, "oei", N11, upper=UpperBranch(delayed, 1.0))
+    ref = find_reference(v, "oei", N11, upper=Branch(delayed, 1.0))
     assert ref.status == "hover" and not ref.open_top
     assert ref.h_c_ft == pytest.approx(plain.h_c_ft) and ref.h_low_ft == pytest.approx(plain.h_low_ft)
     assert ref.h_high_ft > plain.h_high_ft + 5.0

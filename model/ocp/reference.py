@@ -32,9 +32,10 @@ class ReferenceSearch:
 
 
 @dataclass(frozen=True)
-class UpperBranch:
-    """The high hover end's own pilot delay, where a delay rule gives the upper branch a longer one than the
-    lower (certification practice: 1 s high up, none near the ground): its structure and delay (s)."""
+class Branch:
+    """What the checks and rays of one end of the search fly with: the structure and the pilot delay (s). A
+    delay rule gives the upper branch (the high end) a longer delay than the lower (certification practice:
+    1 s high up, none near the ground)."""
 
     structure: Structure
     delay_s: float
@@ -78,7 +79,7 @@ def start_is_safe(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structu
 
 
 def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
-                   search: ReferenceSearch | None = None, delay_s: float = 0.0, upper: UpperBranch | None = None,
+                   search: ReferenceSearch | None = None, delay_s: float = 0.0, upper: Branch | None = None,
                    **conditions) -> ReferencePoint:
     """h_c in the middle of the unsafe hover interval; where hover is safe at every height, the same along the
     first small-speed line that has an unsafe interval (V_c there); else no region.
@@ -106,14 +107,8 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     ray = dataclasses.replace(options, branch_search=True, exhaustive=True)  # an end is worth every start
     heights = sorted(search.heights_ft)
     for V in (0.0, *search.speeds_kn):
-        verdicts: dict[float, Check] = {}
-
-        def check(h: float, V: float = V, verdicts: dict = verdicts) -> Check:
-            if h not in verdicts:
-                verdicts[h] = start_is_safe(vehicle, case, h, V, structure, fixed, delay_s, **conditions)
-                checks.append(verdicts[h])
-            return verdicts[h]
-
+        here = Branch(structure, delay_s)
+        check, verdicts = _checker(vehicle, case, V, here, fixed, conditions, checks)
         h_u = next((h for h in _middle_out(search.heights_ft) if not check(h).safe), None)
         if h_u is None:
             continue
@@ -127,9 +122,8 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
                 safe_below = c
                 break
             base_lo = h
-        here = UpperBranch(structure, delay_s)
 
-        def end(bracket: Check, kappa: float, h_u: float = h_u, V: float = V, branch: UpperBranch = here) -> float:
+        def end(bracket: Check, kappa: float, h_u: float = h_u, V: float = V, branch: Branch = here) -> float:
             """The end bracketed by a verified safe start: the ray from the last unsafe height, warm from it."""
             w = bracket.warm.w.copy()
             w[-1] = abs(bracket.h_ft - h_u) / vehicle["R_ft"]  # the same landing, as a start on this ray
@@ -139,7 +133,7 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
             r = solve_point(vehicle, cond, branch.structure, ray, starts=(start,))
             return r.h0_ft if r.status == "verified" else bracket.h_ft
 
-        def high_end(base_hi: float, safe_above: Check | None, verdicts: dict, branch: UpperBranch = here,
+        def high_end(base_hi: float, safe_above: Check | None, verdicts: dict, branch: Branch = here,
                      h_u: float = h_u, V: float = V) -> tuple[float, bool]:
             if safe_above is not None and safe_above.safe:
                 return end(safe_above, 89.0, base_hi, branch=branch), True
@@ -180,9 +174,9 @@ def _walk_up(heights: list[float], h_u: float, check) -> tuple[float, Check | No
     return base, None
 
 
-def _checker(vehicle: Vehicle, case: str, V: float, branch: UpperBranch, fixed: PointOptions, conditions: dict,
+def _checker(vehicle: Vehicle, case: str, V: float, branch: Branch, fixed: PointOptions, conditions: dict,
              checks: list[Check]):
-    """Cached checks at another branch's delay than the scan's (each joins `checks`), and their verdicts."""
+    """Cached hover (or small-speed) checks on one branch (each joins `checks`), and their verdicts."""
     verdicts: dict[float, Check] = {}
 
     def check(h: float) -> Check:
