@@ -73,7 +73,7 @@ def _ambient_options(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_trim(args) -> int:
-    from model.atmosphere import power_available_aeo_hp
+    from model.atmosphere import Ambient, power_available_aeo_hp
     from model.trim import trim_sweep
 
     speeds = numbers(args.speeds, "--speeds", "speed_kn")
@@ -82,8 +82,8 @@ def cmd_trim(args) -> int:
     if args.json:
         print(json.dumps([p.to_dict() for p in points], indent=2))
     else:
-        paper = vehicle.ambient is None or (vehicle.ambient["pressure_altitude_ft"] == 0.0
-                                            and vehicle.ambient["oat_c"] == 15.0)
+        paper = vehicle.ambient is None or Ambient(vehicle.ambient["pressure_altitude_ft"],
+                                                   vehicle.ambient["oat_c"]).is_sea_level_standard
         print(trim_table_text(points, power_available_aeo_hp(vehicle), paper))
     return 0
 

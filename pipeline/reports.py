@@ -12,8 +12,7 @@ def trim_table_text(points: Sequence, power_available_hp: float | None = None, p
     `paper` (sea level, standard day: the paper's basis); with `power_available_hp` (both engines), the rows
     that need more are marked: no level flight there."""
     weight = points[0].weight_lb if points else float("nan")
-    note = ("" if not paper else "" if weight == paper_targets()["table1"]["weight_lb"]
-            else "  (Table 1 is for 13,000 lb)")
+    note = "  (Table 1 is for 13,000 lb)" if paper and weight != paper_targets()["table1"]["weight_lb"] else ""
     lines = [
         f"Steady level flight, W = {weight:,.0f} lb, nacelle {points[0].i_n_deg:.0f} deg{note}",
         (f"{'u kn':>6} {'w kn':>7} {'theta':>7} {'2T lb':>8} {'stick':>6} {'P_req hp':>9} {'status':<13}"
