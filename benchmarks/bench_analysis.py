@@ -1,7 +1,7 @@
 """Boundary analysis of a 10,000-point synthetic store: wall time and peak memory, and proof that it does not
 load what it does not need.
 
-The store has the sweep store's layout (pipeline/synthetic.py): 500 diagrams (25 weights x 4 Omega_min x 5
+The store has the sweep store's layout (pipeline/store/synthetic.py): 500 diagrams (25 weights x 4 Omega_min x 5
 delays) x 20 rays, each ray with a 44-node trajectory of 15 variables (11 nodes filled, as an 11-node sweep
 leaves them) and, with --warm, the 2,689-value warm-start vectors of a real 11-node store (NaN), in the group
 'warm' as a sweep store keeps them (store layout 2; layout 1 had them beside the results). The analysis reads
@@ -28,11 +28,11 @@ import shapely
 import xarray as xr
 import zarr
 
-from pipeline.boundary import analyze, boundary_of
-from pipeline.boundary_store import open_store, write_boundary
-from pipeline.membership import covers
-from pipeline.store import WARM_GROUP
-from pipeline.synthetic import TRAJECTORY, bell, synthetic_store, write_store
+from pipeline.analysis.boundary import analyze, boundary_of
+from pipeline.analysis.derived import open_store, write_boundary
+from pipeline.analysis.membership import covers
+from pipeline.store.core import WARM_GROUP
+from pipeline.store.synthetic import TRAJECTORY, bell, synthetic_store, write_store
 
 WARM_SIZES = {"warm_w": 830, "warm_lam_x": 830, "warm_lam_g": 1029}  # an 11-node store's NLP (nlp_w, nlp_g)
 

@@ -19,9 +19,9 @@ import numpy as np
 import yaml
 
 from model.ocp.solve import PointOptions
-from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.tasks import solve_segment, sweep_back
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import load_spec
+from pipeline.sweep.tasks import solve_segment, sweep_back
 
 # h_c of each weight as the reference search finds it (OEI, Omega_min 0.78, 11 nodes), fixed here so that
 # both variants solve the very same rays.

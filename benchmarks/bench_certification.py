@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def hv(*args: str) -> tuple[float, dict]:
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "pipeline.cli", *args, "--json"], check=False,
+    done = subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args, "--json"], check=False,
                           capture_output=True, text=True, cwd=ROOT)
     wall = time.perf_counter() - start
     if done.returncode not in (0, 5):

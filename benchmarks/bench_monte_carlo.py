@@ -54,8 +54,8 @@ def _spec(tmp: Path, samples: int, paper_style: bool = False) -> Path:
 
 def child(samples: int, workers: int, paper_style: bool) -> dict:
     """One sweep in this process: its figures as a dict (printed as JSON on the last line)."""
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_mc_"))
     spec = _spec(tmp, samples, paper_style)

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(out: Path, workers: int, plan: str | None) -> tuple[float, dict]:
-    cmd = [sys.executable, "-m", "pipeline.cli", "reproduce", "--out", str(out), "--workers", str(workers),
+    cmd = [sys.executable, "-m", "pipeline.cli.main", "reproduce", "--out", str(out), "--workers", str(workers),
            "--no-progress", "--json"] + (["--plan", plan] if plan else [])
     start = time.perf_counter()
     done = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=ROOT)

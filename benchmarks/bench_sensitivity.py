@@ -23,7 +23,7 @@ from model.ocp.sensitivity import check_by_resolves, point_sensitivities, prepar
 from model.ocp.solve import PointOptions, Start, prepare_solvers, solve_point
 from model.params import load_vehicle
 from model.paths import ROOT
-from pipeline.spec import load_spec
+from pipeline.sweep.spec import load_spec
 
 TABLE4 = ("u_cr_ft_s", "K_ind", "c_d", "eta_p", "eta_ss", "eta_i", "eta_hs")
 

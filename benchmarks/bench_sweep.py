@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 from model.ocp.solve import prepare_solvers
-from pipeline.engine import connect
-from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.sweep import run_sweep
+from pipeline.sweep.cluster import connect
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.run import run_sweep
+from pipeline.sweep.spec import load_spec
 
 HERE = Path(__file__).parent
 

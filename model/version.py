@@ -1,6 +1,6 @@
 """The model's code fingerprint: a hash of what determines a solve, not of the text that spells it.
 
-Stored points carry it (through their hashes, pipeline/grid.py), so it decides what a rerun recomputes. It
+Stored points carry it (through their hashes, pipeline/sweep/grid.py), so it decides what a rerun recomputes. It
 covers, each as one named part:
 
 - graph:*      CasADi's serialization of every symbolic function a solve evaluates (the dynamics, outputs and

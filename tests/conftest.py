@@ -41,8 +41,8 @@ SMALL_SPEC = {
 
 @pytest.fixture(scope="session")
 def small_store(tmp_path_factory):
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("small")
     spec = tmp / "small.yaml"

@@ -19,8 +19,8 @@ from model.atmosphere import (
 )
 from model.ocp.problem import Conditions, Structure
 from model.ocp.solve import solve_point
-from pipeline.grid import build_grid
-from pipeline.spec import SpecError, load_spec
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import SpecError, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -109,7 +109,7 @@ def test_a_spec_ambient_is_validated_and_reaches_every_point(tmp_path):
     job = next(iter(grid.jobs.values()))
     assert job.vehicle["rho_slug_ft3"] < 0.002377 * 0.86 and job.vehicle["P_OEI_hp"] < 1250 * 0.9
     assert job.vehicle.ambient["density_altitude_ft"] > 6000
-    from pipeline.store import skeleton
+    from pipeline.store.core import skeleton
 
     ds, _ = skeleton(grid, {})
     assert float(ds["pressure_altitude_ft"]) == 4000 and ds["oat_c"].attrs["units"] == "degC"
@@ -117,7 +117,7 @@ def test_a_spec_ambient_is_validated_and_reaches_every_point(tmp_path):
 
 
 def test_hv_trim_at_an_ambient_condition_marks_the_level_flight_both_engines_cannot_give():
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "trim", "--weight", "15000", "--speeds", "0,40",
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "trim", "--weight", "15000", "--speeds", "0,40",
                           "--pressure-altitude-ft", "7000", "--isa-dev-c", "20"], check=True, cwd=ROOT,
                          capture_output=True, text=True, timeout=120).stdout
     hover, forty = (line for line in out.splitlines() if line.strip().startswith(("0.0", "40.0")))
@@ -138,14 +138,14 @@ def test_at_14000_lb_oei_the_boundary_rises_with_altitude_and_with_temperature(v
 
 
 def test_hv_point_takes_the_ambient_condition_and_says_what_it_made_of_it():
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "point", "--weight", "14000", "--no-refine",
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "point", "--weight", "14000", "--no-refine",
                           "--pressure-altitude-ft", "4000", "--isa-dev-c", "20", "--json"], check=False, cwd=ROOT,
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     a = json.loads(out.stdout)["ambient"]
     assert a["pressure_altitude_ft"] == 4000 and a["isa_dev_c"] == pytest.approx(20)
     assert a["P_OEI_hp"] < 1250 and a["rho_slug_ft3"] < 0.002377
-    bad = subprocess.run([sys.executable, "-m", "pipeline.cli", "point", "--oat-c", "99"], check=False, cwd=ROOT,
+    bad = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "point", "--oat-c", "99"], check=False, cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "--oat-c" in bad.stderr
 
@@ -154,9 +154,9 @@ def test_ambient_axes_sweep_into_dimensions_of_the_store(tmp_path):
     import numpy as np
     import xarray as xr
 
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
-    from pipeline.verify_store import verify
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
+    from pipeline.verify import verify
 
     spec = {"name": "ambient_axes", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
                                              "kappa_deg": [40, 70], "nodes": [11],

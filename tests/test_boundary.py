@@ -11,11 +11,17 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.boundary import AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
-from pipeline.boundary_store import analyze_store, boundary_for, open_boundary, open_store
-from pipeline.membership import covers, inside
-from pipeline.quality import BIT
-from pipeline.synthetic import CODE, bell, ellipse, synthetic_store, truth, write_store
+from pipeline.analysis.boundary import (
+    AnalysisError,
+    BoundaryOptions,
+    analyze,
+    boundary_of,
+    characteristic_rows,
+)
+from pipeline.analysis.derived import analyze_store, boundary_for, open_boundary, open_store
+from pipeline.analysis.membership import covers, inside
+from pipeline.analysis.quality import BIT
+from pipeline.store.synthetic import CODE, bell, ellipse, synthetic_store, truth, write_store
 
 KAPPA = np.linspace(-85, 85, 18)
 
@@ -175,7 +181,7 @@ def test_analysis_reads_no_trajectories(tmp_path):
     """Every chunk of the trajectory variables is replaced by garbage: the analysis still runs (it never reads
     them), while reading one of them fails."""
     path = write_store(synthetic_store(lambda at: ellipse(30.0, 100.0, 80.0), {}, KAPPA, 90.0), tmp_path / "s.zarr")
-    from pipeline.synthetic import TRAJECTORY
+    from pipeline.store.synthetic import TRAJECTORY
 
     broken = 0
     for name in TRAJECTORY:
@@ -192,7 +198,7 @@ def test_analysis_reads_no_trajectories(tmp_path):
 
 
 def test_an_ambient_axis_is_chosen_by_its_own_option():
-    from pipeline.membership import select_diagram
+    from pipeline.analysis.membership import select_diagram
 
     bds = xr.Dataset({"boundary_status": (("weight_lb", "pressure_altitude_ft", "isa_dev_c"), np.zeros((1, 2, 1)))},
                      coords={"weight_lb": [14000.0], "pressure_altitude_ft": [0.0, 4000.0], "isa_dev_c": [20.0]})
@@ -205,7 +211,7 @@ def test_an_ambient_axis_is_chosen_by_its_own_option():
 
 
 def test_an_extrapolated_high_hover_far_above_everything_seen_leaves_the_top_open():
-    from pipeline.boundary import Rays, diagram_boundary
+    from pipeline.analysis.boundary import Rays, diagram_boundary
 
     kappa = np.array([-80.0, -40.0, 0.0, 40.0, 70.0, 80.0, 85.0])
     hc, c = 300.0, 10.0  # ft; ft per kn of the rays

@@ -11,9 +11,9 @@ import yaml
 from model.ocp.problem import Conditions, Structure
 from model.ocp.reference import find_reference, start_is_safe
 from model.ocp.solve import PointOptions, solve_point
-from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.tasks import solve_segment, sweep_back
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import load_spec
+from pipeline.sweep.tasks import solve_segment, sweep_back
 
 N11 = Structure(nodes=11)
 

@@ -7,13 +7,13 @@ import sys
 import pytest
 import xarray as xr
 
-from pipeline.verify_store import verify
+from pipeline.verify import verify
 
 REQUIRED = {"speed_kn", "w_kn", "theta_deg", "thrust_total_lb", "stick", "power_required_hp", "status"}
 
 
 def hv(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], capture_output=True, text=True, timeout=300,
+    return subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args], capture_output=True, text=True, timeout=300,
                           check=False)
 
 
@@ -55,7 +55,7 @@ def test_errors_are_one_line_exit_2(args, expected):
 
 def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "run", "--out", str(out), "--workers", "2"],
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "run", "--out", str(out), "--workers", "2"],
                           capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "| T1" in proc.stdout  # the trim table beside Table 1
@@ -63,7 +63,7 @@ def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tm
     ds = xr.open_zarr(out / "quick.zarr")
     assert ds.sizes["kappa_deg"] == 9 and int((ds.status == 1).sum()) == 9  # every ray verified
     assert json.loads((out / "sweep_summary.json").read_text())["computed"] == 9
-    # It ends with the H-V figure and the characteristic points (pipeline/hv_report.py run_products).
+    # It ends with the H-V figure and the characteristic points (pipeline/report/build.py run_products).
     assert (out / "hv_diagram.png").stat().st_size > 20_000 and (out / "hv_diagram.pdf").exists()
     points = json.loads((out / "characteristic_points.json").read_text())
     assert points[0]["boundary_status"] == "closed" and points[0]["low_hover_ft"] < points[0]["high_hover_ft"]

@@ -5,8 +5,8 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline.grid import build_grid
-from pipeline.spec import SpecError, load_spec
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import SpecError, load_spec
 
 SPEC = {"name": "delay_rule", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
                                        "kappa_deg": [-40, 40], "nodes": [11]},
@@ -39,9 +39,9 @@ def test_the_rule_sets_each_rays_delay_and_is_refused_beside_a_delay_axis(tmp_pa
 
 
 def test_a_swept_rule_delays_the_upper_branch_only(tmp_path):
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
-    from pipeline.verify_store import verify
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
+    from pipeline.verify import verify
 
     plain = SPEC | {"name": "no_delay", "problem": {}}
     paths = {}

@@ -7,7 +7,7 @@ from urllib.parse import urlparse
 import psutil
 import pytest
 
-from pipeline.engine import DEFAULT_DASHBOARD, connect, dashboard_address
+from pipeline.sweep.cluster import DEFAULT_DASHBOARD, connect, dashboard_address
 
 pytestmark = pytest.mark.reliability
 
@@ -58,7 +58,7 @@ def test_bad_dashboard_addresses_are_refused(text, message):
 def test_cli_refuses_a_bare_port_in_one_line_before_anything_starts(command, tmp_path):
     args = (["sweep", "configs/sweeps/quick.yaml", "--store", str(tmp_path / "q.zarr")] if command == "sweep"
             else ["run", "--out", str(tmp_path / "out")])
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", *args, "--dashboard-address", ":8787"],
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args, "--dashboard-address", ":8787"],
                           capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and "--dashboard-address ':8787': name the host" in proc.stderr

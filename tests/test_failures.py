@@ -7,11 +7,11 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline.cli import build_parser, main
-from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.store import IPOPT_FLAGS
-from pipeline.tasks import solve_task
+from pipeline.cli.main import build_parser, main
+from pipeline.store.core import IPOPT_FLAGS
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import load_spec
+from pipeline.sweep.tasks import solve_task
 
 pytestmark = pytest.mark.reliability
 

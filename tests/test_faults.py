@@ -15,9 +15,9 @@ import pytest
 import yaml
 import zarr
 
-from pipeline.engine import connect
-from pipeline.store import CODE, StoreWriter
-from pipeline.sweep import run_sweep
+from pipeline.store.core import CODE, StoreWriter
+from pipeline.sweep.cluster import connect
+from pipeline.sweep.run import run_sweep
 
 pytestmark = pytest.mark.reliability
 
@@ -32,7 +32,7 @@ SPEC = {
     "continuation": {"points_per_task": 1, "sweep_back": False, "weight_rescue": False},
     "trim": {"speeds_kn": [0]},
 }
-CLI = [sys.executable, "-m", "pipeline.cli"]
+CLI = [sys.executable, "-m", "pipeline.cli.main"]
 
 
 def hv(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:

@@ -12,13 +12,7 @@ import xarray as xr
 import yaml
 
 from model.ocp.result import PointResult
-from pipeline.grid import build_grid
-from pipeline.sensitivity import monte_carlo_band
-from pipeline.spec import load_spec
-from pipeline.store import SAMPLE_CHUNK, StoreWriter, prepare, store_attrs
-from pipeline.synthetic import SCALE_FT_PER_KN, ellipse, ray_points, synthetic_store
-from pipeline.tasks import PointOutput
-from pipeline.uncertainty import (
+from pipeline.analysis.bands import (
     band_dataset,
     band_moves,
     convergence,
@@ -26,6 +20,12 @@ from pipeline.uncertainty import (
     linearized_band,
     moments,
 )
+from pipeline.analysis.perturbation import monte_carlo_band
+from pipeline.store.core import SAMPLE_CHUNK, StoreWriter, prepare, store_attrs
+from pipeline.store.synthetic import SCALE_FT_PER_KN, ellipse, ray_points, synthetic_store
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import load_spec
+from pipeline.sweep.tasks import PointOutput
 
 ROOT = Path(__file__).resolve().parents[1]
 AXES = {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40], "nodes": [11]}
@@ -159,8 +159,8 @@ def test_convergence_of_the_quantiles_with_the_number_of_samples():
                                   {"distribution": "normal", "mean": 0.015, "std": 0.005, "low": 0.01, "high": 0.03},
                                   {"distribution": "normal", "mean": 0.015, "std": 0.005}])
 def test_moments_of_the_spec_distributions(dist):
-    from pipeline.grid import _draw
-    from pipeline.spec import Distribution
+    from pipeline.sweep.grid import _draw
+    from pipeline.sweep.spec import Distribution
 
     x = _draw(Distribution(**dist), 400_000, np.random.default_rng(1))
     mean, var = moments(dist)
@@ -195,7 +195,7 @@ def test_linearized_band_without_sensitivities_or_nominal_says_so():
     ds["sensitivity_status"][...] = 2  # degenerate at the nominal point: no band rather than a wrong one
     lin = linearized_band(ds)
     assert (lin.lin_status.values == 2).all() and np.isnan(lin.lin_h_ft.values).all()
-    from pipeline.boundary import AnalysisError
+    from pipeline.analysis.boundary import AnalysisError
     with pytest.raises(AnalysisError, match="no nominal member"):
         linearized_band(ds.drop_vars("sample_is_nominal"))
 
@@ -203,8 +203,8 @@ def test_linearized_band_without_sensitivities_or_nominal_says_so():
 def test_a_real_sweep_stops_once_the_band_is_stable(tmp_path):
     """11 nodes, one ray, 20 draws judged every 5 with a wide tolerance, one point in flight at a time: the
     sweep stops after 10 draws (two batches), records where, leaves the rest not run, and writes the band."""
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
 
     spec = tmp_path / "stop.yaml"
     spec.write_text(yaml.safe_dump({

@@ -87,7 +87,7 @@ def test_the_symbolic_parameter_and_bound_maps_are_the_solvers_numbers(vehicle, 
 
 
 def test_hv_point_json_gains_dh0_dp_and_dV0_dp_keyed_by_the_vehicle_files_names():
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "point", "--weight", "14000", "--sensitivities",
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "point", "--weight", "14000", "--sensitivities",
                           "--json", "--no-refine"], check=False, cwd=ROOT, capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr
@@ -99,10 +99,10 @@ def test_hv_point_json_gains_dh0_dp_and_dV0_dp_keyed_by_the_vehicle_files_names(
 
 
 def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_its_first_order_columns(tmp_path):
-    from pipeline.engine import connect
-    from pipeline.sensitivity import perturbation_table
-    from pipeline.sweep import run_sweep
-    from pipeline.verify_store import verify
+    from pipeline.analysis.perturbation import perturbation_table
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
+    from pipeline.verify import verify
 
     spec = {"name": "t4_sens", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
                                         "kappa_deg": [40], "nodes": [11]},
@@ -137,8 +137,8 @@ def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_i
     np.testing.assert_allclose(stored, s.dh0_dp, rtol=1e-3, atol=1e-9)
     assert verify(store).clean
     # The report ranks the parameters by their elasticity and prints Table 4's first-order columns.
-    from pipeline.hv_report import build_report
-    from pipeline.sensitivity import elasticity_ranking
+    from pipeline.analysis.perturbation import elasticity_ranking
+    from pipeline.report.build import build_report
 
     ranking = elasticity_ranking(ds)
     assert ranking[0]["parameter"] in ("weight_lb", "R_ft", "eta_p", "P_OEI_hp", "K_ind")

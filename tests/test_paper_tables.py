@@ -6,9 +6,9 @@ import csv
 import numpy as np
 import pytest
 
-from pipeline import paper_tables
-from pipeline.synthetic import ellipse, synthetic_store
-from pipeline.tables import Row
+from pipeline.report import paper_tables
+from pipeline.store.synthetic import ellipse, synthetic_store
+from pipeline.studies.tables import Row
 
 
 def test_table1_beside_the_paper(vehicle, tmp_path):

@@ -3,8 +3,8 @@
 import numpy as np
 import xarray as xr
 
-from pipeline.quality import BIT, quality_counts, quality_flags
-from pipeline.store import CODE, FLAGS
+from pipeline.analysis.quality import BIT, quality_counts, quality_flags
+from pipeline.store.core import CODE, FLAGS
 
 KAPPA = np.array([-60.0, -30.0, 0.0, 30.0, 60.0, 90.0])
 
@@ -85,8 +85,8 @@ def test_a_start_needing_more_power_than_both_engines_give_is_flagged():
 
 
 def test_the_report_says_which_diagrams_start_beyond_the_power_available():
-    from pipeline.hv_report import over_power_lines
-    from pipeline.quality import QUALITY_FLAGS
+    from pipeline.analysis.quality import QUALITY_FLAGS
+    from pipeline.report.build import over_power_lines
 
     q = np.zeros((2, 3), np.int16)
     q[1, :] = BIT["over_power"]
@@ -99,8 +99,8 @@ def test_the_report_says_which_diagrams_start_beyond_the_power_available():
 
 
 def test_a_diagram_whose_every_start_is_over_power_is_no_flight_condition_on_the_manual_chart():
-    from pipeline.figures import _no_flight_condition
-    from pipeline.quality import QUALITY_FLAGS
+    from pipeline.analysis.quality import QUALITY_FLAGS
+    from pipeline.report.figures import _no_flight_condition
 
     q = np.full((2, 3), BIT["over_power"], np.int16)
     q[0, 1] = 0

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from model.paths import ROOT
-from pipeline.cli import build_parser
+from pipeline.cli.main import build_parser
 
 OPTION = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
 
@@ -72,7 +72,7 @@ def test_version_is_documented_and_known():
 
 
 def test_every_option_with_a_default_shows_it_in_help():
-    from pipeline.validate import HelpFormatter
+    from pipeline.cli.args import HelpFormatter
 
     for name, parser in subcommands().items():
         formatter = HelpFormatter(prog=f"hv {name}")

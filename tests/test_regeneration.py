@@ -114,7 +114,7 @@ def _edit(path: Path, old: str, new: str) -> None:
     path.write_text(text.replace(old, new))
 
 
-RUN_CLI = "import sys, pipeline.cli as c; print(c.__file__, file=sys.stderr); sys.exit(c.main())"
+RUN_CLI = "import sys, pipeline.cli.main as c; print(c.__file__, file=sys.stderr); sys.exit(c.main())"
 
 
 def test_a_comment_edit_keeps_the_store_current_and_a_coefficient_makes_it_stale(regenerated, tmp_path):

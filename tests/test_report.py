@@ -11,9 +11,9 @@ import pytest
 import xarray as xr
 from matplotlib.image import imread
 
-from pipeline.cli import main
-from pipeline.quality import BIT
-from pipeline.synthetic import bell, ellipse, synthetic_store, write_store
+from pipeline.analysis.quality import BIT
+from pipeline.cli.main import main
+from pipeline.store.synthetic import bell, ellipse, synthetic_store, write_store
 
 SPEC = Path(__file__).parent / "specs" / "report_small.yaml"
 AXES = {"weight_lb": [13000.0, 14000.0, 15000.0]}
@@ -77,8 +77,8 @@ def test_the_same_stores_give_the_same_report(synthetic, tmp_path):
 
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
 
     path = tmp_path_factory.mktemp("report") / "small.zarr"
     with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
@@ -169,8 +169,8 @@ def test_bad_input_is_one_line_exit_2(synthetic, tmp_path, capsys, args, expecte
 def test_table4_and_monte_carlo_from_small_real_stores(store, tmp_path_factory, tmp_path):
     """Real perturbation and Monte Carlo stores (tests/specs/table4_small.yaml, monte_carlo_small.yaml): Table 4
     rows beside the nominal, the tornado, the band with the nominal curve of the diagram store."""
-    from pipeline.engine import connect
-    from pipeline.sweep import run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("variants")
     paths = {name: tmp / f"{name}.zarr" for name in ("table4_small", "monte_carlo_small")}

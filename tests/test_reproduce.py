@@ -36,7 +36,7 @@ def _plan(tmp: Path, **extra) -> Path:
 
 def _hv(*args: str) -> subprocess.CompletedProcess:
     env = os.environ | {"PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], check=False, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args], check=False, capture_output=True, text=True,
                           env=env, cwd=ROOT, timeout=900)
 
 
@@ -91,7 +91,7 @@ def test_bad_plan_is_refused_before_anything_is_written(tmp_path, extra, key):
 
 
 def test_default_plan_names_every_paper_spec():
-    from pipeline.reproduce import DEFAULT_PLAN, load_plan, spec_paths
+    from pipeline.studies.reproduce import DEFAULT_PLAN, load_plan, spec_paths
 
     plan = load_plan()
     paths = spec_paths(plan, DEFAULT_PLAN)

@@ -7,7 +7,7 @@ searched (the paper: no VTOL in AEI), which one hover check shows.
 
 import json
 
-from pipeline.cli import main
+from pipeline.cli.main import main
 
 
 def run(capsys, *args) -> dict:

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from pipeline.boundary import analyze
-from pipeline.figures import monte_carlo_figure, tornado_figure
-from pipeline.quality import BIT
-from pipeline.sensitivity import monte_carlo_band, perturbation_table
-from pipeline.synthetic import CODE, ellipse, synthetic_store
+from pipeline.analysis.boundary import analyze
+from pipeline.analysis.perturbation import monte_carlo_band, perturbation_table
+from pipeline.analysis.quality import BIT
+from pipeline.report.figures import monte_carlo_figure, tornado_figure
+from pipeline.store.synthetic import CODE, ellipse, synthetic_store
 
 LABELS = ["nominal", "K_ind=1.2", "K_ind=1.05", "eta_p=0.9", "eta_p=1"]
 GROWTH = {"nominal": 1.0, "K_ind=1.2": 1.2, "K_ind=1.05": 0.9, "eta_p=0.9": 1.1, "eta_p=1": 0.97}

@@ -22,9 +22,7 @@ import zarr
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
-from pipeline.grid import build_grid
-from pipeline.spec import SpecError, load_spec
-from pipeline.store import (
+from pipeline.store.core import (
     CODE,
     REFERENCE_CODE,
     StoreLock,
@@ -36,7 +34,9 @@ from pipeline.store import (
     read_warm,
     store_attrs,
 )
-from pipeline.tasks import PointOutput
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.tasks import PointOutput
 
 AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}
 
@@ -265,7 +265,7 @@ def test_a_hostile_pickle_journal_of_an_earlier_version_is_never_run(tmp_path, c
     legacy = store / StoreWriter.LEGACY_JOURNAL
     legacy.write_bytes(len(record).to_bytes(8, "little") + record)  # exactly the old journal's framing
     prepare(store, grid_for(tmp_path), {})  # the checks before a sweep read no pickle either
-    with caplog.at_level(logging.WARNING, logger="pipeline.store"):
+    with caplog.at_level(logging.WARNING, logger="pipeline.store.core"):
         writer = StoreWriter(store)
     assert not marker.exists()
     assert writer.replayed == 0 and read_state(store).status.max() == 0
@@ -365,7 +365,7 @@ def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path):
     _, store = fresh_store(tmp_path)
     _, header, payload = _valid_record(store)
     (store / StoreWriter.JOURNAL).write_bytes(_tamper("wrong shape", header, payload))
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "sweep", str(tmp_path / "s.yaml"), "--store",
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(tmp_path / "s.yaml"), "--store",
                            str(store), "--dry-run"], capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in proc.stderr

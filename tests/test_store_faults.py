@@ -12,14 +12,14 @@ import xarray as xr
 import yaml
 import zarr
 
-from pipeline.cli import main
-from pipeline.engine import connect
-from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.store import CODE, LAYOUT_VERSION, WARM_GROUP, StoreWriter, hash_hex, read_state
-from pipeline.sweep import preview, run_sweep
-from pipeline.tasks import PointOutput
-from pipeline.verify_store import verify
+from pipeline.cli.main import main
+from pipeline.store.core import CODE, LAYOUT_VERSION, WARM_GROUP, StoreWriter, hash_hex, read_state
+from pipeline.sweep.cluster import connect
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.run import preview, run_sweep
+from pipeline.sweep.spec import load_spec
+from pipeline.sweep.tasks import PointOutput
+from pipeline.verify import verify
 
 pytestmark = pytest.mark.reliability
 
@@ -171,7 +171,7 @@ def test_dry_run_after_a_crash_counts_the_results_in_the_journal(store_copy):
 def stored_output(store, idx, point_hash):
     """A stored point as the PointOutput the sweep wrote it from (what its journal record held)."""
     from model.ocp.result import PointResult, Trajectory
-    from pipeline.store import IPOPT_FLAGS, SCALARS, START_KINDS, TRAJECTORY, read_warm
+    from pipeline.store.core import IPOPT_FLAGS, SCALARS, START_KINDS, TRAJECTORY, read_warm
 
     g = zarr.open_group(store, mode="r")
     scalars = {n: g[n][idx].item() for n in SCALARS if not n.startswith("mesh_") and n not in (

@@ -11,12 +11,12 @@ import xarray as xr
 import yaml
 import zarr
 
-from pipeline.engine import connect
-from pipeline.grid import build_grid
-from pipeline.spec import SpecError, load_spec
-from pipeline.store import CODE, FLAGS
-from pipeline.sweep import plan_sweep, run_sweep
-from pipeline.tasks import solve_task, sweep_back
+from pipeline.store.core import CODE, FLAGS
+from pipeline.sweep.cluster import connect
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.run import plan_sweep, run_sweep
+from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.tasks import solve_task, sweep_back
 
 # One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb).
 SPEC = {
@@ -143,7 +143,7 @@ def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path)
 
 @pytest.mark.reliability
 def test_cli_resumes_the_store_on_an_embedded_cluster(sweep):
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "sweep", str(sweep["spec_path"]), "--store",
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(sweep["spec_path"]), "--store",
                            str(sweep["store"]), "--workers", "1", "--dashboard-address", "127.0.0.1:0", "--json"],
                           capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr
@@ -163,7 +163,7 @@ def test_a_crashing_task_is_a_status_not_a_lost_chain(sweep):
 @pytest.mark.reliability
 def test_dry_run_says_what_would_be_solved_without_touching_anything(sweep):
     mtime = (sweep["store"] / "zarr.json").stat().st_mtime_ns
-    args = [sys.executable, "-m", "pipeline.cli", "sweep", str(sweep["spec_path"]), "--store", str(sweep["store"]),
+    args = [sys.executable, "-m", "pipeline.cli.main", "sweep", str(sweep["spec_path"]), "--store", str(sweep["store"]),
             "--dry-run", "--json"]
     plan = json.loads(subprocess.run(args, capture_output=True, text=True, timeout=120, check=True).stdout)
     assert plan["points"] == 6 and plan["to_solve"] == 0 and plan["to_reuse"] == 6 and plan["chains"] == 2

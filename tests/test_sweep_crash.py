@@ -8,11 +8,11 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline.engine import connect
-from pipeline.grid import build_grid
-from pipeline.spec import load_spec
-from pipeline.store import CODE
-from pipeline.sweep import run_sweep
+from pipeline.store.core import CODE
+from pipeline.sweep.cluster import connect
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.run import run_sweep
+from pipeline.sweep.spec import load_spec
 
 pytestmark = pytest.mark.reliability
 

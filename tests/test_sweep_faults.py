@@ -18,7 +18,7 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline.cli import EXIT_INTERRUPTED, EXIT_WRITE
+from pipeline.cli.main import EXIT_INTERRUPTED, EXIT_WRITE
 
 HV = Path(sys.executable).parent / "hv"
 

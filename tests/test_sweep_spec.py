@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from model.paths import CONFIG_DIR
-from pipeline.grid import build_grid
-from pipeline.spec import SpecError, grid_size, load_spec
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import SpecError, grid_size, load_spec
 
 SWEEPS = CONFIG_DIR / "sweeps"
 BASE = {
@@ -81,7 +81,7 @@ def test_bad_specs_name_the_key(tmp_path, path, value, key):
 def test_cli_spec_error_is_one_line_exit_2_and_no_store(tmp_path):
     spec_path = write(tmp_path, with_(["axes", "kappa_deg"], []))
     store = tmp_path / "out.zarr"
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "sweep", str(spec_path), "--store", str(store)],
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(spec_path), "--store", str(store)],
                           capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "axes.kappa_deg" in proc.stderr

@@ -1,6 +1,6 @@
 """The paper's Tables 2 and 3 recomputed within the issue's targets (about ten IPOPT multi-starts each, ~10 s)."""
 
-from pipeline.tables import table2, table3
+from pipeline.studies.tables import table2, table3
 
 
 def test_table2_node_count(vehicle):

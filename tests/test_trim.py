@@ -9,7 +9,7 @@ from model.calibration import deviations
 from model.dynamics import model_functions
 from model.trim import trim, trim_sweep, trim_unknowns
 from model.units import DEG, KN_TO_FT_S
-from pipeline.targets import paper_targets
+from pipeline.studies.targets import paper_targets
 
 TABLE1 = paper_targets()["table1"]
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import zarr
 
-from pipeline.cli import main
-from pipeline.store import CODE, WARM_GROUP, StoreWriter
-from pipeline.verify_store import verify
+from pipeline.cli.main import main
+from pipeline.store.core import CODE, WARM_GROUP, StoreWriter
+from pipeline.verify import verify
 
 pytestmark = pytest.mark.reliability
 

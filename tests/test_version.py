@@ -54,7 +54,7 @@ def _result(proc: subprocess.Popen, tree: Path) -> dict:
 def test_comments_docstrings_names_and_the_vehicle_file_keep_the_fingerprint_a_coefficient_moves_it(tmp_path):
     cosmetic, changed = _tree(tmp_path, "cosmetic"), _tree(tmp_path, "changed")
     # (a) what does not determine a solve: a comment, a docstring, the names of a function's inputs, a vehicle
-    # parameter in the configuration (vehicle values are hashed per point, pipeline/grid.py)
+    # parameter in the configuration (vehicle values are hashed per point, pipeline/sweep/grid.py)
     _edit(cosmetic / "model" / "dynamics.py", "    P = SymParams(p)\n    w, u, theta, q, Omega",
           "    P = SymParams(p)\n    # a comment added by the fingerprint test\n    w, u, theta, q, Omega")
     _edit(cosmetic / "model" / "rotor.py", '"""Proprotor thrust', '"""Edited docstring. Proprotor thrust')

@@ -1,4 +1,4 @@
-"""The WAT limit (hv wat, pipeline/wat.py) on a real cluster, its store and chart, and the flight-manual chart
+"""The WAT limit (hv wat, pipeline/studies/wat.py) on a real cluster, its store and chart, and the flight-manual chart
 of the report beside it."""
 
 import subprocess
@@ -10,7 +10,7 @@ import pytest
 import xarray as xr
 from matplotlib.image import imread
 
-from pipeline.wat import WatPlan, open_wat, table_rows, wat_limits, write
+from pipeline.studies.wat import WatPlan, open_wat, table_rows, wat_limits, write
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,7 +22,7 @@ def _drawn(path) -> bool:
 
 @pytest.fixture(scope="module")
 def wat_store(vehicle, tmp_path_factory):
-    from pipeline.engine import connect
+    from pipeline.sweep.cluster import connect
 
     # One air (4,000 ft ISA), a narrow range around its limit (10,555 lb measured with 25 lb tolerance).
     plan = WatPlan("oei", (4000.0,), (0.0,), None, 11, 10400.0, 10700.0, 100.0)
@@ -46,7 +46,7 @@ def test_the_wat_limit_at_4000_ft_is_bracketed_below_the_sea_level_one(wat_store
 
 
 def test_the_report_draws_the_manual_chart_beside_the_wat_chart(small_store, wat_store, tmp_path):
-    from pipeline.hv_report import ReportOptions, build_report
+    from pipeline.report.build import ReportOptions, build_report
 
     _, out = wat_store
     _spec, store = small_store
@@ -65,7 +65,7 @@ def test_the_report_draws_the_manual_chart_beside_the_wat_chart(small_store, wat
     (["--low", "13000", "--high", "12000"], "--low"),
 ])
 def test_hv_wat_refuses_bad_input_in_one_line_before_any_cluster(args, word, tmp_path):
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "wat", "--out", str(tmp_path / "w"), *args],
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "wat", "--out", str(tmp_path / "w"), *args],
                          check=False, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and word in out.stderr
     assert not (tmp_path / "w").exists()
@@ -73,6 +73,6 @@ def test_hv_wat_refuses_bad_input_in_one_line_before_any_cluster(args, word, tmp
 
 def test_hv_report_refuses_a_wat_option_that_is_no_wat_store(small_store, tmp_path):
     _, store = small_store
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli", "report", str(store), "--out", str(tmp_path / "r"),
+    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "report", str(store), "--out", str(tmp_path / "r"),
                           "--wat", str(store)], check=False, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "--wat" in out.stderr and "not a WAT store" in out.stderr

@@ -15,8 +15,8 @@ import argparse
 from dask_jobqueue import SLURMCluster
 from distributed import Client
 
-from pipeline.engine import THREAD_ENV
-from pipeline.sweep import plan_sweep, run_sweep
+from pipeline.sweep.cluster import THREAD_ENV
+from pipeline.sweep.run import plan_sweep, run_sweep
 
 
 def cluster(jobs: int, queue: str | None, account: str | None, walltime: str) -> SLURMCluster:

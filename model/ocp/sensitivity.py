@@ -43,7 +43,7 @@ from model.ocp.transcription import HermiteSimpson
 from model.params import FLAT_SCHEMA, PARAM_NAMES, SymParams, Vehicle
 from model.units import DEG, KN_TO_FT_S
 
-# Part of the hash of every point that stores sensitivities (pipeline/grid.py): bump it when a change here can
+# Part of the hash of every point that stores sensitivities (pipeline/sweep/grid.py): bump it when a change here can
 # change what point_sensitivities returns (the solve itself is covered by the code fingerprint).
 SENSITIVITY_VERSION = 1
 SENSITIVITY_STATUS = ("none", "ok", "degenerate")

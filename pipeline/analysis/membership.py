@@ -10,8 +10,8 @@ import numpy as np
 import shapely
 import xarray as xr
 
-from pipeline.boundary import DEFAULT_OPTIONS, AnalysisError, Boundary, BoundaryOptions, boundary_of
-from pipeline.boundary_store import boundary_for
+from pipeline.analysis.boundary import DEFAULT_OPTIONS, AnalysisError, Boundary, BoundaryOptions, boundary_of
+from pipeline.analysis.derived import boundary_for
 
 # The diagram's coordinates and the command-line option that chooses each.
 OPTIONS = {"case": "--case", "weight_lb": "--weight", "omega_min": "--omega-min", "delay_s": "--delay",

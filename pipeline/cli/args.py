@@ -51,7 +51,7 @@ class Limit:
 
 _WEIGHT = FLAT_SCHEMA["weight_lb"]
 _OMEGA = FLAT_SCHEMA["Omega_bar_min"]
-# One place for the ranges the command line and the sweep specs share (pipeline/spec.py uses them too).
+# One place for the ranges the command line and the sweep specs share (pipeline/sweep/spec.py uses them too).
 LIMITS: dict[str, Limit] = {
     "weight_lb": Limit("lb", "gross weight", gt=_WEIGHT.gt, le=_WEIGHT.le),
     "speed_kn": Limit("kn", "flight speed", ge=0.0, le=400.0),  # hover to past the XV-15's 300 kn

@@ -24,10 +24,8 @@ import zarr
 from model.ocp.problem import start_on_ray
 from model.ocp.verify import GROUND_TOLERANCE_FT
 from model.version import code_fingerprint
-from pipeline.grid import Grid, build_grid
-from pipeline.quality import QUALITY_MASKS, quality_flags
-from pipeline.spec import SpecError, SweepSpec
-from pipeline.store import (
+from pipeline.analysis.quality import QUALITY_MASKS, quality_flags
+from pipeline.store.core import (
     CODE,
     FLAGS,
     IPOPT_FLAGS,
@@ -48,7 +46,9 @@ from pipeline.store import (
     skeleton,
     warm_skeleton,
 )
-from pipeline.store_integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.sweep.grid import Grid, build_grid
+from pipeline.sweep.spec import SpecError, SweepSpec
 
 KINDS = ("fault", "stale", "missing", "pending")  # fault: damage or a contradiction; the rest: work for a sweep
 EXAMPLES = 3
@@ -457,7 +457,7 @@ def _check_journal(path: Path, report: Report) -> None:
 
 
 def _check_boundary(path: Path, nodes: dict, report: Report) -> None:
-    from pipeline.boundary_store import GROUP, is_current
+    from pipeline.analysis.derived import GROUP, is_current
 
     if GROUP not in nodes:
         return

@@ -15,9 +15,9 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
-from pipeline.hv_report import ReportOptions, StudyCurve, StudySpec, build_report
-from pipeline.spec import SpecError, load_validated
-from pipeline.sweep import plan_sweep, run_sweep
+from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report
+from pipeline.sweep.run import plan_sweep, run_sweep
+from pipeline.sweep.spec import SpecError, load_validated
 
 DEFAULT_PLAN = CONFIG_DIR / "reproduce.yaml"
 SAFE_WEIGHT_CACHE = "safe_weight.json"
@@ -153,7 +153,7 @@ def _write_cache(path: Path, entries: dict[str, dict]) -> None:
 
 def _safe_weight_task(vehicle, case: str, omega_min: float, nodes: int, low: float, high: float,
                       tolerance: float) -> dict:
-    from pipeline.safe_vtol import search
+    from pipeline.studies.safe_weight import search
 
     return search(vehicle, case, omega_min, nodes, low, high, tolerance).to_dict()
 

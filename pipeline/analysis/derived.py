@@ -8,7 +8,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from pipeline.boundary import DEFAULT_OPTIONS, RAY, AnalysisError, BoundaryOptions, analyze
+from pipeline.analysis.boundary import DEFAULT_OPTIONS, RAY, AnalysisError, BoundaryOptions, analyze
 
 GROUP = "boundary"
 
@@ -84,7 +84,7 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
     lock so that no sweep writes meanwhile, and refresh the consolidated metadata."""
     import zarr
 
-    from pipeline.store import StoreLock  # imported here: it loads the model's solver layout
+    from pipeline.store.core import StoreLock  # imported here: it loads the model's solver layout
 
     p = Path(path)
     open_store(p)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from model.ocp.problem import Conditions, Structure
 from model.ocp.solve import PointOptions, solve_point
 from model.params import Vehicle
-from pipeline.targets import paper_targets
+from pipeline.studies.targets import paper_targets
 
 # The sensitivity case of the paper's Section VIII: OEI, 14,000 lb, kappa 40 deg, V_c = 0, h_c = 40 ft.
 CASE = Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0, V_c_kn=0.0)

@@ -18,8 +18,8 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from pipeline.boundary import RAY, AnalysisError, Boundary, boundary_of, flag_name
-from pipeline.quality import BIT, flagged
+from pipeline.analysis.boundary import RAY, AnalysisError, Boundary, boundary_of, flag_name
+from pipeline.analysis.quality import BIT, flagged
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
 MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent", "over_power")
@@ -241,7 +241,7 @@ def landing_figures(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, stem_path: Pa
 
 def tornado_figure(rows: Sequence, ds: xr.Dataset, stem: Path) -> list[Path]:
     """Table 4 as a tornado: per parameter the change of h0 (and V0) from the nominal point for each value
-    used, largest effect on top (rows: pipeline.sensitivity.perturbation_table for one diagram)."""
+    used, largest effect on top (rows: pipeline.analysis.perturbation.perturbation_table for one diagram)."""
     pert = [r for r in rows if r.label != "nominal"]
     params = sorted({r.parameter for r in pert},
                     key=lambda p: max((abs(r.dh0_ft) for r in pert if r.parameter == p and r.dh0_ft is not None),

@@ -21,7 +21,7 @@ from model.ocp.result import PointResult, WarmStart
 from model.ocp.sensitivity import Sensitivity, point_sensitivities, prepare_sensitivities
 from model.ocp.solve import Start, solve_point
 from model.trim import TrimPoint, trim_sweep
-from pipeline.grid import PointJob, ReferenceJob, TrimJob
+from pipeline.sweep.grid import PointJob, ReferenceJob, TrimJob
 
 # Which answers a neighbour may improve, and which may seed one: the chain's verified points.
 IMPROVE_TOL = 1e-4  # relative: a lower rho by less than this is the same answer

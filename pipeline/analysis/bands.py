@@ -4,7 +4,7 @@ band from the nominal sample's sensitivities and the parameters' covariance, and
 Written by a Monte Carlo sweep as the store's `band` group (`xr.open_zarr(path, group="band")`):
 
 - `V_kn`, `h_ft` (diagram dims, quantile, kappa_deg): the Monte Carlo band of the drawn samples
-  (pipeline/sensitivity.py `monte_carlo_band`; the nominal sample 0 left out), `samples_used`, `curve_*`;
+  (pipeline/analysis/perturbation.py `monte_carlo_band`; the nominal sample 0 left out), `samples_used`, `curve_*`;
 - `conv_V_kn`, `conv_h_ft` (…, n_samples, quantile, kappa_deg): the same quantiles from the first n draws, for
   n = 25, 50, 100, … and all of them: where they stop moving, more samples buy nothing;
 - `lin_V_kn`, `lin_h_ft`, `lin_status` (1 ok, 0 no sensitivities, 2 degenerate or not usable): the first-order
@@ -29,9 +29,9 @@ import xarray as xr
 import zarr
 from scipy import stats
 
-from pipeline.boundary import RAY, AnalysisError, Rays, point_reasons, ray_scale
-from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
-from pipeline.sensitivity import QUANTILES, monte_carlo_band
+from pipeline.analysis.boundary import RAY, AnalysisError, Rays, point_reasons, ray_scale
+from pipeline.analysis.perturbation import QUANTILES, monte_carlo_band
+from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
 
 GROUP = "band"
 SENSITIVITY_OK = 1  # sensitivity_status: 0 none, 1 ok, 2 degenerate (an active-set change is near)
@@ -235,7 +235,7 @@ def band_dataset(ds: xr.Dataset) -> xr.Dataset:
         out = xr.merge([out, lin, compare(mc, lin, _scale(ds))], combine_attrs="drop_conflicts")
     out.attrs.update({"samples": int(drawn(ds).size), "runs": _runs(ds),
                       "comment": "Monte Carlo band of the drawn samples (nominal left out), its convergence, the"
-                                 " linearized band and their comparison; see pipeline/uncertainty.py"})
+                                 " linearized band and their comparison; see pipeline/analysis/bands.py"})
     return out
 
 

@@ -425,7 +425,7 @@ def _to_dataset(sub: xr.Dataset, heads, results, reasons_code, reasons, options,
         "source_runs": len(run_list),
         "source_last_run": str(run_list[-1].get("id", "")) if run_list and isinstance(run_list[-1], dict) else "",
         "options": json.dumps(asdict(options), sort_keys=True),
-        "method": "r(phi) natural cubic spline about (V_c, h_c) through the usable rays; pipeline/boundary.py",
+        "method": "r(phi) natural cubic spline about (V_c, h_c) through the usable rays; pipeline/analysis/boundary.py",
     }
     return xr.Dataset(data, coords=coords, attrs=out_attrs)
 

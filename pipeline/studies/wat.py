@@ -16,7 +16,7 @@ import xarray as xr
 
 from model.atmosphere import Ambient, at_ambient
 from model.params import Vehicle
-from pipeline.safe_vtol import search
+from pipeline.studies.safe_weight import search
 
 STATUS = ("not_run", "bracketed", "safe_throughout", "unsafe_throughout", "crashed")
 
@@ -135,8 +135,8 @@ def table_rows(ds: xr.Dataset) -> list[dict]:
 
 def write(ds: xr.Dataset, out: Path) -> list[Path]:
     """The Dataset as DIR/wat_CASE.zarr, the table as CSV, the chart as PNG and PDF."""
-    from pipeline.figures import wat_figure
-    from pipeline.paper_tables import write_csv
+    from pipeline.report.figures import wat_figure
+    from pipeline.report.paper_tables import write_csv
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -17,12 +17,19 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline import figures, paper_tables
-from pipeline.boundary import RAY, AnalysisError, BoundaryOptions, analyze, boundary_of, characteristic_rows
-from pipeline.boundary_store import open_store, write_boundary
-from pipeline.paper_tables import markdown
-from pipeline.quality import flagged
-from pipeline.sensitivity import elasticity_ranking, monte_carlo_band, perturbation_table
+from pipeline.analysis.boundary import (
+    RAY,
+    AnalysisError,
+    BoundaryOptions,
+    analyze,
+    boundary_of,
+    characteristic_rows,
+)
+from pipeline.analysis.derived import open_store, write_boundary
+from pipeline.analysis.perturbation import elasticity_ranking, monte_carlo_band, perturbation_table
+from pipeline.analysis.quality import flagged
+from pipeline.report import figures, paper_tables
+from pipeline.report.paper_tables import markdown
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
 LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
@@ -250,7 +257,7 @@ def status_counts(ds: xr.Dataset) -> dict[str, int]:
 def run_products(store: str | Path, out: str | Path, options: BoundaryOptions | None = None) -> list[Path]:
     """What the main job leaves beside its sweep: the store's boundary group, its H-V figure(s) and its
     characteristic points (JSON, CSV, Markdown) in `out`."""
-    from pipeline.boundary_store import analyze_store
+    from pipeline.analysis.derived import analyze_store
 
     out = Path(out)
     bds = analyze_store(store, options or BoundaryOptions())
@@ -384,7 +391,7 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     # WAT limits (hv wat).
     wats = {}
     if options.wat_paths:
-        from pipeline.wat import open_wat, table_rows
+        from pipeline.studies.wat import open_wat, table_rows
 
         md += ["## WAT limit: the safe-VTOL weight against pressure altitude and temperature", ""]
         cols = [("pressure_altitude_ft", "pressure altitude ft", ".0f"), ("isa_dev_c", "ISA dev °C", "+.0f"),
@@ -407,7 +414,7 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     # Safe-VTOL weight.
     md += ["## Safe-VTOL weight", ""]
     if options.safe_weight_records is not None:
-        from pipeline.safe_vtol import SafeWeightRecord
+        from pipeline.studies.safe_weight import SafeWeightRecord
 
         records = [dict(r) for r in options.safe_weight_records]
         for r in records:
@@ -415,7 +422,7 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
         (out / "safe_weight.json").write_text(json.dumps([r | {"wall_s": None} for r in records], indent=2) + "\n")
         md += ["JSON: [safe_weight.json](safe_weight.json)", ""]
     elif options.safe_weight and vehicle is not None:
-        from pipeline.safe_vtol import search
+        from pipeline.studies.safe_weight import search
 
         cases = sorted({(str(c), float(o), int(n)) for i in infos if i.kind == "diagram"
                         for c in i.ds["case"].values for o in i.ds["omega_min"].values for n in i.ds["nodes"].values})

@@ -11,8 +11,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from pipeline.reports import point_text, sensitivity_text, trim_table_text
-from pipeline.validate import (
+from pipeline.cli.args import (
     Parser,
     SchedulerUnreachable,
     UsageError,
@@ -20,6 +19,7 @@ from pipeline.validate import (
     nacelle_at_failure,
     numbers,
 )
+from pipeline.cli.text import point_text, sensitivity_text, trim_table_text
 
 EXIT_CONFIG = 2
 EXIT_SCHEDULER = 3
@@ -91,7 +91,7 @@ def cmd_trim(args) -> int:
 def cmd_calibrate(args) -> int:
     """Re-derive the calibrated c.g. station from Table 1 and print the residual differences."""
     from model.calibration import calibrate_cg, deviations
-    from pipeline.targets import paper_targets
+    from pipeline.studies.targets import paper_targets
 
     table1 = paper_targets()["table1"]
     vehicle = _vehicle(args).with_weight(table1["weight_lb"])
@@ -149,7 +149,7 @@ def cmd_point(args) -> int:
 
 def cmd_tables(args) -> int:
     """Tables 2 and 3 recomputed beside the paper's values."""
-    from pipeline.tables import rows_text, table2, table3
+    from pipeline.studies.tables import rows_text, table2, table3
 
     vehicle = _vehicle(args)
     out = {}
@@ -158,7 +158,7 @@ def cmd_tables(args) -> int:
     if args.which in ("3", "all"):
         out["table3"] = table3(vehicle)
     if args.csv:
-        from pipeline.paper_tables import solved_rows, write_csv
+        from pipeline.report.paper_tables import solved_rows, write_csv
 
         for k, rows in out.items():
             print(write_csv(solved_rows(rows, "nodes" if k == "table2" else "delay_s"), Path(args.csv) / f"{k}.csv"),
@@ -191,8 +191,8 @@ def cmd_run(args) -> int:
     from model.aero_figure import plot_fits
     from model.paths import CONFIG_DIR
     from model.trim import trim_sweep
-    from pipeline.engine import connect
-    from pipeline.sweep import plan_sweep, run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import plan_sweep, run_sweep
 
     dashboard = _dashboard(args.dashboard_address)
     out = Path(args.out)
@@ -220,8 +220,8 @@ def cmd_run(args) -> int:
 
 
 def _run_products(store: Path, out: Path) -> list[Path]:
-    """The main job's last step: the sweep's H-V figure and characteristic points (pipeline/hv_report.py)."""
-    from pipeline.hv_report import run_products
+    """The main job's last step: the sweep's H-V figure and characteristic points (pipeline/report/build.py)."""
+    from pipeline.report.build import run_products
 
     files = run_products(store, out)
     print("\n" + (out / "characteristic_points.md").read_text().rstrip())
@@ -234,8 +234,8 @@ EXIT_FAIL_ON = 5  # hv sweep --fail-on: a named status, category or flag is in t
 def cmd_sweep(args) -> int:
     """A sweep spec through the Dask graph into a resumable Zarr store."""
     from model.params import parse_overrides
-    from pipeline.engine import connect
-    from pipeline.sweep import fail_on_hits, parse_fail_on, plan_sweep, preview, run_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import fail_on_hits, parse_fail_on, plan_sweep, preview, run_sweep
 
     try:
         fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else ()
@@ -276,8 +276,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    """A store checked against its files, its spec and the current code (pipeline/verify_store.py)."""
-    from pipeline.verify_store import verify
+    """A store checked against its files, its spec and the current code (pipeline/verify.py)."""
+    from pipeline.verify import verify
 
     report = verify(args.store)
     print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
@@ -286,9 +286,9 @@ def cmd_verify(args) -> int:
 
 def cmd_boundary(args) -> int:
     """Boundaries and characteristic points of stores, written back as each store's `boundary` group."""
-    from pipeline.boundary import characteristic_rows
-    from pipeline.boundary_store import analyze_store, open_boundary
-    from pipeline.hv_report import characteristic_markdown
+    from pipeline.analysis.boundary import characteristic_rows
+    from pipeline.analysis.derived import analyze_store, open_boundary
+    from pipeline.report.build import characteristic_markdown
 
     out = {}
     for path in args.stores:
@@ -303,7 +303,7 @@ def cmd_boundary(args) -> int:
 
 def cmd_inside(args) -> int:
     """Is an engine failure at (--speed, --height) inside the store's H-V diagram for --weight (and --case ...)?"""
-    from pipeline.membership import inside
+    from pipeline.analysis.membership import inside
 
     ambient = {"pressure_altitude_ft": args.pressure_altitude_ft, "oat_c": args.oat_c, "isa_dev_c": args.isa_dev_c}
     m = inside(args.store, args.weight, args.speed, args.height, args.case, args.omega_min, args.delay, args.nodes,
@@ -319,7 +319,7 @@ def cmd_inside(args) -> int:
 
 def cmd_safe_weight(args) -> int:
     """The safe-VTOL weight: bisection on weight with hover checks (the weight where the diagram is a point)."""
-    from pipeline.safe_vtol import search
+    from pipeline.studies.safe_weight import search
 
     if not args.low < args.high:
         raise UsageError(f"--low {args.low:g} --high {args.high:g}: --low must be below --high")
@@ -333,10 +333,10 @@ def cmd_safe_weight(args) -> int:
 
 def cmd_report(args) -> int:
     """Figures, Tables 1-4, characteristic points and what was left out, for stores, into --out (Markdown)."""
-    from pipeline.hv_report import ReportOptions, build_report
+    from pipeline.report.build import ReportOptions, build_report
 
     for path in args.wat or []:
-        from pipeline.wat import open_wat
+        from pipeline.studies.wat import open_wat
 
         try:
             open_wat(path)
@@ -352,10 +352,10 @@ def cmd_report(args) -> int:
 def cmd_reproduce(args) -> int:
     """Every paper spec (configs/reproduce.yaml) swept into --out/stores, reusing what they hold, then the report."""
     from model.params import load_vehicle
-    from pipeline.engine import connect
-    from pipeline.reproduce import DEFAULT_PLAN, load_plan, plan_all, reproduce
+    from pipeline.studies.reproduce import DEFAULT_PLAN, load_plan, plan_all, reproduce
+    from pipeline.sweep.cluster import connect
 
-    out = Path(args.out)  # checked by pipeline/validate.py like every output directory
+    out = Path(args.out)  # checked by pipeline/cli/args.py like every output directory
     dashboard = _dashboard(args.dashboard_address)
     plan_path = Path(args.plan) if args.plan else DEFAULT_PLAN
     plan = load_plan(plan_path)
@@ -374,7 +374,7 @@ def cmd_reproduce(args) -> int:
 
 
 def _dashboard(text: str | None) -> str:
-    from pipeline.engine import DEFAULT_DASHBOARD, dashboard_address
+    from pipeline.sweep.cluster import DEFAULT_DASHBOARD, dashboard_address
 
     try:
         return dashboard_address(text or DEFAULT_DASHBOARD)
@@ -383,16 +383,16 @@ def _dashboard(text: str | None) -> str:
 
 
 def _dashboard_option(p: argparse.ArgumentParser) -> None:
-    # The default lives in pipeline.engine (DEFAULT_DASHBOARD), which is not imported here: it loads dask.
+    # The default lives in pipeline.sweep.cluster (DEFAULT_DASHBOARD), which is not imported here: it loads dask.
     p.add_argument("--dashboard-address", metavar="HOST:PORT",
                    help="dashboard of the embedded cluster (default 127.0.0.1:8787: this machine only;"
                         " 0.0.0.0:PORT opens it to the network; port 0: any free port)")
 
 
 def cmd_wat(args) -> int:
-    """The WAT limit: the safe-VTOL weight per pressure altitude and temperature (pipeline/wat.py)."""
-    from pipeline.engine import connect
-    from pipeline.wat import WatPlan, table_rows, wat_limits, write
+    """The WAT limit: the safe-VTOL weight per pressure altitude and temperature (pipeline/studies/wat.py)."""
+    from pipeline.studies.wat import WatPlan, table_rows, wat_limits, write
+    from pipeline.sweep.cluster import connect
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers: at least 1")
@@ -430,9 +430,9 @@ def cmd_wat(args) -> int:
 
 
 def cmd_calibration_study(args) -> int:
-    """Candidate nominal sets scored against Tables 1-3 and the paper's findings (pipeline/calibration_study.py)."""
-    from pipeline.calibration_study import load_study, markdown, run_study
-    from pipeline.engine import connect
+    """Candidate nominal sets scored against Tables 1-3 and the paper's findings (pipeline/studies/calibration.py)."""
+    from pipeline.studies.calibration import load_study, markdown, run_study
+    from pipeline.sweep.cluster import connect
 
     study, base = load_study(args.study)
     if args.out and Path(args.out).is_dir():

@@ -2,7 +2,7 @@
 
 Table 1 is a trim (fast, recomputed). Tables 2 and 3 are read from the stores given, wherever one holds the
 sensitivity case (OEI, 14,000 lb, kappa 40 deg, V_c 0, h_c 40 ft) at a row's node count or delay (the specs
-configs/sweeps/table2_nodes.yaml and table3_delay.yaml are made for it), or solved now (pipeline/tables.py)
+configs/sweeps/table2_nodes.yaml and table3_delay.yaml are made for it), or solved now (pipeline/studies/tables.py)
 when asked; a row found nowhere says so.
 """
 
@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.boundary import RAY, point_reasons
-from pipeline.targets import paper_targets
+from pipeline.analysis.boundary import RAY, point_reasons
+from pipeline.studies.targets import paper_targets
 
 SENSITIVITY = {"case": "oei", "weight_lb": 14000.0, RAY: 40.0, "h_c_ft": 40.0, "V_c_kn": 0.0}
 TABLE2_NODES_DELAY = 0.0
@@ -119,11 +119,11 @@ def _row(key_name: str, key, point: dict | None, paper: dict) -> dict:
 
 
 def table2(stores: Sequence[tuple[str, xr.Dataset]], vehicle=None) -> list[dict]:
-    """Table 2 rows from the stores; with a vehicle, rows found in no store are solved (pipeline.tables)."""
+    """Table 2 rows from the stores; with a vehicle, rows found in no store are solved (pipeline.studies.tables)."""
     rows = [_row("nodes", p["nodes"], sensitivity_point(stores, p["nodes"], TABLE2_NODES_DELAY), p)
             for p in _paper_rows("table2")]
     if vehicle is not None and any(r["h0_ft"] is None for r in rows):
-        from pipeline.tables import table2 as solve
+        from pipeline.studies.tables import table2 as solve
 
         rows = _fill(rows, solve(vehicle), "nodes")
     return rows
@@ -134,14 +134,14 @@ def table3(stores: Sequence[tuple[str, xr.Dataset]], vehicle=None) -> list[dict]
     rows = [_row("delay_s", p["delay_s"], sensitivity_point(stores, TABLE3_NODES, p["delay_s"]), p)
             for p in _paper_rows("table3")]
     if vehicle is not None and any(r["h0_ft"] is None for r in rows):
-        from pipeline.tables import table3 as solve
+        from pipeline.studies.tables import table3 as solve
 
         rows = _fill(rows, solve(vehicle), "delay_s")
     return rows
 
 
 def solved_rows(solved, key: str) -> list[dict]:
-    """Rows of pipeline.tables (a solve of Table 2 or 3) in this module's row format."""
+    """Rows of pipeline.studies.tables (a solve of Table 2 or 3) in this module's row format."""
     return [_row(key, r.key, {"h0_ft": r.h0_ft, "V0_kn": r.V0_kn, "status": r.status, "used": r.status == "verified",
                               "source": "solved (hv tables)"}, {"h0_ft": r.paper_h0_ft, "V0_kn": r.paper_V0_kn})
             for r in solved]

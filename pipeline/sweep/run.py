@@ -24,13 +24,10 @@ from distributed import Client, Future, as_completed
 from model.ocp.reference import ReferencePoint
 from model.ocp.result import PointResult
 from model.version import code_fingerprint
-from pipeline import uncertainty
-from pipeline.boundary import AnalysisError
-from pipeline.engine import worker_threads
-from pipeline.grid import Chain, Grid, build_grid
-from pipeline.quality import QUALITY_FLAGS
-from pipeline.spec import SpecError, load_spec
-from pipeline.store import (
+from pipeline.analysis import bands as uncertainty
+from pipeline.analysis.boundary import AnalysisError
+from pipeline.analysis.quality import QUALITY_FLAGS
+from pipeline.store.core import (
     CODE,
     FLAGS,
     REFERENCE_CODE,
@@ -43,7 +40,10 @@ from pipeline.store import (
     read_warm,
     store_attrs,
 )
-from pipeline.tasks import (
+from pipeline.sweep.cluster import worker_threads
+from pipeline.sweep.grid import Chain, Grid, build_grid
+from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.tasks import (
     PointOutput,
     StoredPoint,
     reference_task,
@@ -75,7 +75,7 @@ class SweepSummary:
     dashboard: str = ""
     created_store: bool = False
     failures: list[dict] = field(default_factory=list)
-    quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (pipeline/quality.py)
+    quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (pipeline/analysis/quality.py)
     improved: int = 0  # points the sweep back improved
     rescued: int = 0  # failed points solved from a neighbour in weight
     references: int = 0  # reference searches run
@@ -107,7 +107,7 @@ class SweepSummary:
 
 
 # What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
-# ground, not without a region), or a quality flag (pipeline/quality.py).
+# ground, not without a region), or a quality flag (pipeline/analysis/quality.py).
 FAIL_ON_CATEGORIES = {"failed": tuple(s for s in FLAGS if s not in ("verified", "ground", "no_region"))}
 
 

@@ -20,9 +20,9 @@ import shapely
 import xarray as xr
 
 from model.ocp.result import STATUSES
-from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS
+from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS
 
-# The store's status codes (pipeline/store.py): 0 (the fill) is not_run, then the solver's vocabulary.
+# The store's status codes (pipeline/store/core.py): 0 (the fill) is not_run, then the solver's vocabulary.
 FLAGS = ("not_run",) + tuple(s for s in STATUSES if s != "not_run")
 CODE = {name: i for i, name in enumerate(FLAGS)}
 REFERENCE_FLAGS = ("not_run", "fixed", "hover", "off_hover", "no_region", "crashed")

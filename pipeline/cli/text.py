@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from pipeline.targets import paper_targets, row_at
+from pipeline.studies.targets import paper_targets, row_at
 
 
 def trim_table_text(points: Sequence, power_available_hp: float | None = None, paper: bool = True) -> str:

@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from model.atmosphere import Ambient, AmbientError
 from model.params import VEHICLE_CONFIG, ConfigError
 from model.yamlfile import YamlFileError, read_yaml
-from pipeline.validate import LIMITS, MAX_NODES
+from pipeline.cli.args import LIMITS, MAX_NODES
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000

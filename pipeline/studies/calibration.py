@@ -22,8 +22,8 @@ from model.ocp.solve import PointOptions, solve_point
 from model.params import ConfigError, Vehicle, load_vehicle
 from model.trim import trim_sweep
 from model.yamlfile import YamlFileError, read_yaml
-from pipeline.tables import table2, table3
-from pipeline.targets import paper_targets
+from pipeline.studies.tables import table2, table3
+from pipeline.studies.targets import paper_targets
 
 TOLERANCES = {"h0": 0.10, "V0": 0.20}  # Tables 2-3 targets (relative), as in tests/test_tables.py
 AEI_GROWTH_TOLERANCE = 0.02  # "expands with weight": no measure may shrink by more than this between weights

@@ -41,10 +41,10 @@ from model.ocp.sensitivity import PARAMETERS as SENSITIVITY_PARAMETERS
 from model.ocp.sensitivity import SENSITIVITY_STATUS
 from model.ocp.sensitivity import UNITS as SENSITIVITY_UNITS
 from model.ocp.transcription import nlp_dimensions
-from pipeline.grid import NOMINAL_SAMPLE, Grid
-from pipeline.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
-from pipeline.spec import SpecError
-from pipeline.store_integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
+from pipeline.store.integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.sweep.grid import NOMINAL_SAMPLE, Grid
+from pipeline.sweep.spec import SpecError
 
 log = logging.getLogger(__name__)
 
@@ -218,7 +218,7 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     enc["start"] = {"chunks": chunk, "fill_value": 0}
     data["quality"] = (dims, _empty(shape, 0, np.int16, chunk), {
         "long_name": "quality flags of the point, judged against its diagram", "flag_masks": QUALITY_MASKS,
-        "flag_meanings": " ".join(QUALITY_FLAGS), "comment": "0: no flag; see pipeline/quality.py"})
+        "flag_meanings": " ".join(QUALITY_FLAGS), "comment": "0: no flag; see pipeline/analysis/quality.py"})
     enc["quality"] = {"chunks": chunk, "fill_value": 0}
     heads = dims[:-1]
     hshape = shape[:-1]
@@ -733,7 +733,7 @@ class StoreWriter:
             arr[idx] = 1
 
     def write_quality(self) -> dict[str, int]:
-        """Judge every point against its diagram (pipeline/quality.py) and store the flags; returns counts."""
+        """Judge every point against its diagram (pipeline/analysis/quality.py) and store the flags; returns counts."""
         self.flush()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)  # the journal file beside

@@ -1,0 +1,1 @@
+"""Analysis of stores (plain xarray, no Dask): boundaries, quality flags, membership, bands."""

@@ -1,0 +1,1 @@
+"""`hv report`: figures, the paper's tables and the Markdown report, read from stores."""
