@@ -55,6 +55,25 @@ class Ambient:
         """The ISA day at a pressure altitude, optionally hotter or colder by isa_dev_c."""
         return cls(pressure_altitude_ft, isa_temperature_c(pressure_altitude_ft) + isa_dev_c)
 
+    @classmethod
+    def from_options(cls, pressure_altitude_ft: float | None = None, oat_c: float | None = None,
+                     isa_dev_c: float | None = None) -> Ambient | None:
+        """The condition that optional inputs name (command line, spec, store coordinates): OAT or a deviation
+        from the ISA day (not both), at a pressure altitude (default sea level). None: nothing given."""
+        if pressure_altitude_ft is None and oat_c is None and isa_dev_c is None:
+            return None
+        if oat_c is not None and isa_dev_c is not None:
+            raise AmbientError("oat_c and isa_dev_c: give one (the other follows from the pressure altitude)")
+        h = pressure_altitude_ft or 0.0
+        return cls(h, oat_c) if oat_c is not None else cls.standard(h, isa_dev_c or 0.0)
+
+    @classmethod
+    def of(cls, vehicle) -> Ambient:
+        """The condition a vehicle was put at (at_ambient); sea level, standard, for the file's values."""
+        if vehicle.ambient is None:
+            return cls()
+        return cls(vehicle.ambient["pressure_altitude_ft"], vehicle.ambient["oat_c"])
+
     @property
     def isa_dev_c(self) -> float:
         return self.oat_c - isa_temperature_c(self.pressure_altitude_ft)
@@ -123,8 +142,7 @@ def power_available_aeo_hp(vehicle) -> float:
     takeoff rating of each, lapsed and at the minimum-specification fraction, capped by the drive system's
     all-engines limit. A start that needs more power than this is not a flight condition."""
     e = vehicle.engine
-    ambient = Ambient() if vehicle.ambient is None else Ambient(vehicle.ambient["pressure_altitude_ft"],
-                                                               vehicle.ambient["oat_c"])
+    ambient = Ambient.of(vehicle)
     hp = 2.0 * e["P_takeoff_hp"] * e["engine_min_spec_fraction"] * engine_power_ratio(ambient.delta, ambient.theta, e)
     return min(hp, e["P_drive_AEO_hp"])
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from model.limits import Limit
 from model.paths import VEHICLE_CONFIG
 from model.yamlfile import YamlFileError, read_yaml
 
@@ -18,128 +18,104 @@ class ConfigError(ValueError):
     """A configuration problem, carrying the one-line message shown to the user."""
 
 
-@dataclass(frozen=True)
-class Spec:
-    """What a parameter must be: its unit and its physically possible range."""
-
-    unit: str
-    gt: float | None = None
-    ge: float | None = None
-    lt: float | None = None
-    le: float | None = None
-
-    def check(self, value: float) -> str | None:
-        if not math.isfinite(value):
-            return f"must be a finite number (got {value})"
-        for bound, ok, word in (
-            (self.gt, lambda b: value > b, ">"),
-            (self.ge, lambda b: value >= b, ">="),
-            (self.lt, lambda b: value < b, "<"),
-            (self.le, lambda b: value <= b, "<="),
-        ):
-            if bound is not None and not ok(bound):
-                return f"must be {word} {bound:g} (got {value:g})"
-        return None
-
-
 # Every parameter of the model, by section. Names are unique across sections so `--set NAME=VALUE` needs no
 # section. Geometry is stored as fuselage stations (SL aft-positive, WL up-positive, inches) so that moving the
 # c.g. moves every moment arm consistently; the arms of the paper (l, h) are derived in `Vehicle.derived`.
-SCHEMA: dict[str, dict[str, Spec]] = {
+SCHEMA: dict[str, dict[str, Limit]] = {
     "mass": {
         # Above 50,000 lb (3.3 x the XV-15's 15,000; its rotors' thrust limit is about 21,000 lb) a weight is a
         # typo, not a study.
-        "weight_lb": Spec("lb", gt=0, le=50_000),
-        "g_ft_s2": Spec("ft/s^2", gt=0),
-        "rho_slug_ft3": Spec("slug/ft^3", gt=0),
-        "I_y_slug_ft2": Spec("slug*ft^2", gt=0),
-        "I_R_slug_ft2": Spec("slug*ft^2", gt=0),
+        "weight_lb": Limit("lb", gt=0, le=50_000),
+        "g_ft_s2": Limit("ft/s^2", gt=0),
+        "rho_slug_ft3": Limit("slug/ft^3", gt=0),
+        "I_y_slug_ft2": Limit("slug*ft^2", gt=0),
+        "I_R_slug_ft2": Limit("slug*ft^2", gt=0),
     },
     "rotor": {
-        "R_ft": Spec("ft", gt=0),
-        "Omega0_rad_s": Spec("rad/s", gt=0),
-        "sigma": Spec("-", gt=0, lt=1),
-        "K_ind": Spec("-", ge=1),
-        "f_G": Spec("-", gt=0, le=1),
-        "c_d": Spec("-", gt=0, lt=1),
-        "eta_p": Spec("-", gt=0, le=1),
-        "C_T_max_over_sigma": Spec("-", gt=0, lt=1),
-        "C_T_min_over_sigma": Spec("-", ge=0, lt=1),
-        "Omega_bar_max": Spec("-", gt=0),
+        "R_ft": Limit("ft", gt=0),
+        "Omega0_rad_s": Limit("rad/s", gt=0),
+        "sigma": Limit("-", gt=0, lt=1),
+        "K_ind": Limit("-", ge=1),
+        "f_G": Limit("-", gt=0, le=1),
+        "c_d": Limit("-", gt=0, lt=1),
+        "eta_p": Limit("-", gt=0, le=1),
+        "C_T_max_over_sigma": Limit("-", gt=0, lt=1),
+        "C_T_min_over_sigma": Limit("-", ge=0, lt=1),
+        "Omega_bar_max": Limit("-", gt=0),
     },
     "power": {
-        "P_OEI_hp": Spec("hp", ge=0),
-        "t_p_s": Spec("s", gt=0),
+        "P_OEI_hp": Limit("hp", ge=0),
+        "t_p_s": Limit("s", gt=0),
     },
     "wing": {
-        "S_w_ft2": Spec("ft^2", gt=0),
-        "c_w_ft": Spec("ft", gt=0),
-        "flap_deg": Spec("deg", ge=0, le=75),
-        "eta_ss": Spec("-", gt=0, le=1),
-        "eta_i": Spec("-", ge=1, le=2),
-        "u_cr_ft_s": Spec("ft/s", gt=0),
-        "slip_a": Spec("-", gt=0),
-        "slip_b": Spec("-", gt=0),
-        "slip_u_smooth_ft_s": Spec("ft/s", gt=0),
-        "slip_in_smooth": Spec("-", gt=0),
+        "S_w_ft2": Limit("ft^2", gt=0),
+        "c_w_ft": Limit("ft", gt=0),
+        "flap_deg": Limit("deg", ge=0, le=75),
+        "eta_ss": Limit("-", gt=0, le=1),
+        "eta_i": Limit("-", ge=1, le=2),
+        "u_cr_ft_s": Limit("ft/s", gt=0),
+        "slip_a": Limit("-", gt=0),
+        "slip_b": Limit("-", gt=0),
+        "slip_u_smooth_ft_s": Limit("ft/s", gt=0),
+        "slip_in_smooth": Limit("-", gt=0),
     },
     "tail": {
-        "S_hs_ft2": Spec("ft^2", gt=0),
-        "eta_hs": Spec("-", gt=0, le=1),
+        "S_hs_ft2": Limit("ft^2", gt=0),
+        "eta_hs": Limit("-", gt=0, le=1),
     },
     "geometry": {
-        "cg_SL_in": Spec("in", gt=0),
-        "cg_WL_in": Spec("in", gt=0),
-        "pivot_SL_in": Spec("in", gt=0),
-        "pivot_WL_in": Spec("in", gt=0),
-        "d_ft": Spec("ft", ge=0),
-        "wing_SL_in": Spec("in", gt=0),
-        "wing_WL_in": Spec("in", gt=0),
-        "fus_SL_in": Spec("in", gt=0),
-        "fus_WL_in": Spec("in", gt=0),
-        "hs_SL_in": Spec("in", gt=0),
-        "hs_WL_in": Spec("in", gt=0),
+        "cg_SL_in": Limit("in", gt=0),
+        "cg_WL_in": Limit("in", gt=0),
+        "pivot_SL_in": Limit("in", gt=0),
+        "pivot_WL_in": Limit("in", gt=0),
+        "d_ft": Limit("ft", ge=0),
+        "wing_SL_in": Limit("in", gt=0),
+        "wing_WL_in": Limit("in", gt=0),
+        "fus_SL_in": Limit("in", gt=0),
+        "fus_WL_in": Limit("in", gt=0),
+        "hs_SL_in": Limit("in", gt=0),
+        "hs_WL_in": Limit("in", gt=0),
     },
     "controls": {
-        "s_max_in": Spec("in", gt=0),
-        "beta_max_deg": Spec("deg", gt=0, lt=90),
-        "de_max_deg": Spec("deg", gt=0, lt=90),
-        "i_n_min_deg": Spec("deg", ge=-10, le=95),
-        "i_n_max_deg": Spec("deg", ge=0, le=100),
-        "i_n_rate_max_deg_s": Spec("deg/s", gt=0),
-        "C_T_bar_rate_max": Spec("1/tau", gt=0),
-        "s_bar_rate_max": Spec("1/tau", gt=0),
+        "s_max_in": Limit("in", gt=0),
+        "beta_max_deg": Limit("deg", gt=0, lt=90),
+        "de_max_deg": Limit("deg", gt=0, lt=90),
+        "i_n_min_deg": Limit("deg", ge=-10, le=95),
+        "i_n_max_deg": Limit("deg", ge=0, le=100),
+        "i_n_rate_max_deg_s": Limit("deg/s", gt=0),
+        "C_T_bar_rate_max": Limit("1/tau", gt=0),
+        "s_bar_rate_max": Limit("1/tau", gt=0),
     },
     "limits": {
-        "theta_min_deg": Spec("deg", ge=-90, le=0),
-        "theta_max_deg": Spec("deg", ge=0, le=90),
-        "Omega_bar_min": Spec("-", gt=0, lt=1),
-        "theta_f_min_deg": Spec("deg", ge=-90, le=90),
-        "theta_f_max_deg": Spec("deg", ge=-90, le=90),
-        "i_n_f_min_deg": Spec("deg", ge=0, le=95),
-        "w_f_max_ft_s": Spec("ft/s", gt=0),
-        "u_f_max_ft_s": Spec("ft/s", gt=0),
-        "u_f_min_ft_s": Spec("ft/s", ge=-100, le=100),
-        "h_clear_ft": Spec("ft", ge=0, le=50),
+        "theta_min_deg": Limit("deg", ge=-90, le=0),
+        "theta_max_deg": Limit("deg", ge=0, le=90),
+        "Omega_bar_min": Limit("-", gt=0, lt=1),
+        "theta_f_min_deg": Limit("deg", ge=-90, le=90),
+        "theta_f_max_deg": Limit("deg", ge=-90, le=90),
+        "i_n_f_min_deg": Limit("deg", ge=0, le=95),
+        "w_f_max_ft_s": Limit("ft/s", gt=0),
+        "u_f_max_ft_s": Limit("ft/s", gt=0),
+        "u_f_min_ft_s": Limit("ft/s", ge=-100, le=100),
+        "h_clear_ft": Limit("ft", ge=0, le=50),
     },
     "numerics": {
-        "V_eps_ft_s": Spec("ft/s", gt=0, le=5),
-        "vrs_blend": Spec("-", gt=0, le=0.5),
+        "V_eps_ft_s": Limit("ft/s", gt=0, le=5),
+        "vrs_blend": Limit("-", gt=0, le=0.5),
     },
 }
 
-FLAT_SCHEMA: dict[str, Spec] = {name: spec for section in SCHEMA.values() for name, spec in section.items()}
+FLAT_SCHEMA: dict[str, Limit] = {name: spec for section in SCHEMA.values() for name, spec in section.items()}
 
 # The engine model (model/atmosphere.py): how the remaining engine's power lapses with ambient conditions. Not
 # inputs of the model functions (they reach it only through P_OEI_hp at an ambient condition), so not part of
 # the parameter vector nor of a point's hash: the power they give is.
-ENGINE_SCHEMA: dict[str, Spec] = {
-    "engine_lapse_hot": Spec("1", ge=0, le=20),
-    "engine_lapse_cold": Spec("1", ge=0, le=20),
-    "engine_min_spec_fraction": Spec("-", gt=0, le=1),
-    "P_drive_OEI_hp": Spec("hp", gt=0),
-    "P_takeoff_hp": Spec("hp", gt=0),
-    "P_drive_AEO_hp": Spec("hp", gt=0),
+ENGINE_SCHEMA: dict[str, Limit] = {
+    "engine_lapse_hot": Limit("1", ge=0, le=20),
+    "engine_lapse_cold": Limit("1", ge=0, le=20),
+    "engine_min_spec_fraction": Limit("-", gt=0, le=1),
+    "P_drive_OEI_hp": Limit("hp", gt=0),
+    "P_takeoff_hp": Limit("hp", gt=0),
+    "P_drive_AEO_hp": Limit("hp", gt=0),
 }
 
 # Cross-parameter conditions: (names, test, message).
@@ -180,7 +156,7 @@ class Vehicle:
         values, engine = dict(self.values), dict(self.engine)
         for name, value in overrides.items():
             if name in ENGINE_SCHEMA:  # the engine model's constants (not model inputs)
-                problem = ENGINE_SCHEMA[name].check(float(value))
+                problem = ENGINE_SCHEMA[name].problem(float(value))
                 if problem:
                     raise ConfigError(f"{origin}: {name}: {problem}")
                 if self.ambient is not None:
@@ -253,7 +229,7 @@ class SymParams:
 
 def _check_values(values: Mapping[str, float], origin: str) -> None:
     for name, spec in FLAT_SCHEMA.items():
-        problem = spec.check(values[name])
+        problem = spec.problem(values[name])
         if problem:
             raise ConfigError(f"{origin}: {name}: {problem}")
     for (a, b), ok, message in _RELATIONS:
@@ -293,7 +269,7 @@ def load_vehicle(path: Path | str = VEHICLE_CONFIG) -> Vehicle:
             if parsed.unit != spec.unit:
                 raise ConfigError(f"{path}: {key}.unit: expected '{spec.unit}' (got '{parsed.unit}')")
             if section == "engine":
-                problem = spec.check(parsed.value)
+                problem = spec.problem(parsed.value)
                 if problem:
                     raise ConfigError(f"{path}: {key}: {problem}")
                 engine[name] = parsed.value

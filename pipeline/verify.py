@@ -25,6 +25,7 @@ from model.ocp.problem import start_on_ray
 from model.ocp.verify import GROUND_TOLERANCE_FT
 from model.version import code_fingerprint
 from pipeline.analysis.quality import QUALITY_MASKS, quality_flags
+from pipeline.errors import SpecError
 from pipeline.store.core import (
     CODE,
     FLAGS,
@@ -48,7 +49,7 @@ from pipeline.store.core import (
 )
 from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
 from pipeline.sweep.grid import Grid, build_grid
-from pipeline.sweep.spec import SpecError, SweepSpec
+from pipeline.sweep.spec import SweepSpec
 
 KINDS = ("fault", "stale", "missing", "pending")  # fault: damage or a contradiction; the rest: work for a sweep
 EXAMPLES = 3

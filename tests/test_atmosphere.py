@@ -19,8 +19,9 @@ from model.atmosphere import (
 )
 from model.ocp.problem import Conditions, Structure
 from model.ocp.solve import solve_point
+from pipeline.errors import SpecError
 from pipeline.sweep.grid import build_grid
-from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -342,7 +342,8 @@ def test_exit_codes_and_the_connect_timeout_are_in_the_help(capsys):
 
 def test_python_tags_are_never_evaluated(tmp_path):
     """Also through the library call, not only the command line."""
-    from pipeline.sweep.spec import SpecError, load_spec
+    from pipeline.errors import SpecError
+    from pipeline.sweep.spec import load_spec
 
     (tmp_path / "tag.yaml").write_text(f"name: !!python/object/apply:os.system ['touch {tmp_path}/pwned']\n")
     with pytest.raises(SpecError, match="tag.yaml: not valid YAML"):

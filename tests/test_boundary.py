@@ -11,16 +11,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.analysis.boundary import (
-    AnalysisError,
-    BoundaryOptions,
-    analyze,
-    boundary_of,
-    characteristic_rows,
-)
+from pipeline.analysis.boundary import BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.analysis.derived import analyze_store, boundary_for, open_boundary, open_store
 from pipeline.analysis.membership import covers, inside
 from pipeline.analysis.quality import BIT
+from pipeline.errors import AnalysisError
 from pipeline.store.synthetic import CODE, bell, ellipse, synthetic_store, truth, write_store
 
 KAPPA = np.linspace(-85, 85, 18)

@@ -5,8 +5,9 @@ import pytest
 import xarray as xr
 import yaml
 
+from pipeline.errors import SpecError
 from pipeline.sweep.grid import build_grid
-from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.spec import load_spec
 
 SPEC = {"name": "delay_rule", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
                                        "kappa_deg": [-40, 40], "nodes": [11]},

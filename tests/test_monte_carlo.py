@@ -195,7 +195,7 @@ def test_linearized_band_without_sensitivities_or_nominal_says_so():
     ds["sensitivity_status"][...] = 2  # degenerate at the nominal point: no band rather than a wrong one
     lin = linearized_band(ds)
     assert (lin.lin_status.values == 2).all() and np.isnan(lin.lin_h_ft.values).all()
-    from pipeline.analysis.boundary import AnalysisError
+    from pipeline.errors import AnalysisError
     with pytest.raises(AnalysisError, match="no nominal member"):
         linearized_band(ds.drop_vars("sample_is_nominal"))
 

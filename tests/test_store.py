@@ -22,6 +22,7 @@ import zarr
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
+from pipeline.errors import SpecError
 from pipeline.store.core import (
     CODE,
     REFERENCE_CODE,
@@ -35,7 +36,7 @@ from pipeline.store.core import (
     store_attrs,
 )
 from pipeline.sweep.grid import build_grid
-from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import PointOutput
 
 AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}

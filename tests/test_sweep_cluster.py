@@ -11,11 +11,12 @@ import xarray as xr
 import yaml
 import zarr
 
+from pipeline.errors import SpecError
 from pipeline.store.core import CODE, FLAGS
 from pipeline.sweep.cluster import connect
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import plan_sweep, run_sweep
-from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_task, sweep_back
 
 # One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb).

@@ -9,8 +9,9 @@ import pytest
 import yaml
 
 from model.paths import CONFIG_DIR
+from pipeline.errors import SpecError
 from pipeline.sweep.grid import build_grid
-from pipeline.sweep.spec import SpecError, grid_size, load_spec
+from pipeline.sweep.spec import grid_size, load_spec
 
 SWEEPS = CONFIG_DIR / "sweeps"
 BASE = {

@@ -29,9 +29,10 @@ import xarray as xr
 import zarr
 from scipy import stats
 
-from pipeline.analysis.boundary import RAY, AnalysisError, Rays, point_reasons, ray_scale
+from pipeline.analysis.boundary import RAY, Rays, point_reasons, ray_scale
 from pipeline.analysis.perturbation import QUANTILES, monte_carlo_band
 from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
+from pipeline.errors import AnalysisError
 
 GROUP = "band"
 SENSITIVITY_OK = 1  # sensitivity_status: 0 none, 1 ok, 2 degenerate (an active-set change is near)

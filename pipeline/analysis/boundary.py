@@ -34,7 +34,7 @@ import xarray as xr
 from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize_scalar
 
-from model.params import ConfigError
+from pipeline.errors import AnalysisError
 
 RAY = "kappa_deg"
 BOUNDARY_STATUSES = ("not_run", "closed", "open", "too_few_rays", "no_region", "reference_failed")
@@ -44,10 +44,6 @@ KEPT_STATUSES = ("verified", "ground")
 # What the analysis reads from a store: never the trajectories or warm starts.
 POINT_VARS = ("h0_ft", "V0_kn", "status", "quality")
 DIAGRAM_VARS = ("h_c_ft", "V_c_kn", "h_low_ft", "h_high_ft", "h_high_open", "reference_status")
-
-
-class AnalysisError(ConfigError):
-    """A store or selection that cannot be analysed (the message names the file or option; `hv` exits 2)."""
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import xarray as xr
 
-from pipeline.analysis.boundary import DEFAULT_OPTIONS, RAY, AnalysisError, BoundaryOptions, analyze
+from pipeline.analysis.boundary import DEFAULT_OPTIONS, RAY, BoundaryOptions, analyze
+from pipeline.errors import AnalysisError
 
 GROUP = "boundary"
 

@@ -10,8 +10,9 @@ import numpy as np
 import shapely
 import xarray as xr
 
-from pipeline.analysis.boundary import DEFAULT_OPTIONS, AnalysisError, Boundary, BoundaryOptions, boundary_of
+from pipeline.analysis.boundary import DEFAULT_OPTIONS, Boundary, BoundaryOptions, boundary_of
 from pipeline.analysis.derived import boundary_for
+from pipeline.errors import AnalysisError
 
 # The diagram's coordinates and the command-line option that chooses each.
 OPTIONS = {"case": "--case", "weight_lb": "--weight", "omega_min": "--omega-min", "delay_s": "--delay",

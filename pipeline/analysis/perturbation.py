@@ -8,7 +8,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import xarray as xr
 
-from pipeline.analysis.boundary import RAY, AnalysisError, Rays, point_reasons, ray_scale, smooth_curve
+from pipeline.analysis.boundary import RAY, Rays, point_reasons, ray_scale, smooth_curve
+from pipeline.errors import AnalysisError
 
 QUANTILES = (0.05, 0.5, 0.95)
 

@@ -4,74 +4,11 @@ and argparse's own errors on one line. Every refusal is one line naming the opti
 from __future__ import annotations
 
 import argparse
-import math
-import operator
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
-from model.params import FLAT_SCHEMA
-
-# Most nodes a phase may have (the free phase; the delay phase too). The NLP, its exact Hessian, the solver
-# build and every stored warm start grow with the nodes; 161 is four refinements of 11 and far past what any
-# table needs (Table 2 goes to 41), so more is a typo or a runaway, refused before anything is built.
-MAX_NODES = 161
-
-
-class UsageError(ValueError):
-    """A bad command-line value (the message names the option)."""
-
-
-class SchedulerUnreachable(ConnectionError):
-    """No dask scheduler answered at --scheduler within the connect timeout (its own exit code)."""
-
-
-@dataclass(frozen=True)
-class Limit:
-    """The physically meaningful range of a number: finite, and within the bounds given."""
-
-    unit: str
-    what: str
-    gt: float | None = None
-    ge: float | None = None
-    lt: float | None = None
-    le: float | None = None
-
-    def problem(self, value: float) -> str | None:
-        """What is wrong with value (None: nothing)."""
-        if not math.isfinite(value):
-            return f"must be a finite number ({self.what})"
-        unit = f" {self.unit}" if self.unit else ""
-        for bound, ok, word in ((self.gt, operator.gt, ">"), (self.ge, operator.ge, ">="),
-                                (self.lt, operator.lt, "<"), (self.le, operator.le, "<=")):
-            if bound is not None and not ok(value, bound):
-                return f"must be {word} {bound:g}{unit} ({self.what})"
-        return None
-
-
-_WEIGHT = FLAT_SCHEMA["weight_lb"]
-_OMEGA = FLAT_SCHEMA["Omega_bar_min"]
-# One place for the ranges the command line and the sweep specs share (pipeline/sweep/spec.py uses them too).
-LIMITS: dict[str, Limit] = {
-    "weight_lb": Limit("lb", "gross weight", gt=_WEIGHT.gt, le=_WEIGHT.le),
-    "speed_kn": Limit("kn", "flight speed", ge=0.0, le=400.0),  # hover to past the XV-15's 300 kn
-    "height_ft": Limit("ft", "height", ge=0.0, le=50_000.0),
-    "nacelle_deg": Limit("deg", "nacelle angle", ge=-10.0, le=100.0),  # the widest limits the vehicle file allows
-    "kappa_deg": Limit("deg", "ray angle", ge=-90.0, le=90.0),
-    "h_c_ft": Limit("ft", "reference height", ge=0.0, le=5000.0),
-    "V_c_kn": Limit("kn", "reference speed", ge=0.0, le=100.0),
-    "delay_s": Limit("s", "pilot delay", ge=0.0, le=10.0),
-    "rate_scale": Limit("", "factor on the control-rate limits", gt=0.0, le=100.0),
-    "tf_max_s": Limit("s", "upper bound of the flight time", gt=1.0, le=300.0),
-    "omega_min": Limit("", "fraction of the nominal rotor speed", gt=_OMEGA.gt, lt=_OMEGA.lt),
-    "nodes": Limit("", "collocation nodes", ge=3, le=MAX_NODES),
-    "delay_nodes": Limit("", "nodes of the delay phase", ge=2, le=MAX_NODES),
-    "workers": Limit("", "worker processes", ge=1, le=1024),
-    "timeout_s": Limit("s", "connect timeout", gt=0.0, le=3600.0),
-    "tolerance_lb": Limit("lb", "bracket width", gt=0.0, le=10_000.0),
-    "pressure_altitude_ft": Limit("ft", "pressure altitude", ge=-2000.0, le=36_089.0),  # model/atmosphere.py
-    "isa_dev_c": Limit("K", "deviation from the ISA temperature", ge=-60.0, le=60.0),
-}
+from pipeline.errors import UsageError
+from pipeline.limits import LIMITS
 
 # argparse destination -> its limit, wherever the option appears (None values are "not given").
 OPTION_LIMITS = {

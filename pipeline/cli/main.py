@@ -11,15 +11,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from pipeline.cli.args import (
-    Parser,
-    SchedulerUnreachable,
-    UsageError,
-    check_args,
-    nacelle_at_failure,
-    numbers,
-)
+from pipeline.cli.args import Parser, check_args, nacelle_at_failure, numbers
 from pipeline.cli.text import point_text, sensitivity_text, trim_table_text
+from pipeline.errors import SchedulerUnreachable, UsageError
 
 EXIT_CONFIG = 2
 EXIT_SCHEDULER = 3
@@ -53,12 +47,10 @@ def _ambient(args):
     from model.atmosphere import Ambient, AmbientError
 
     h, oat, dev = (getattr(args, n, None) for n in ("pressure_altitude_ft", "oat_c", "isa_dev_c"))
-    if h is None and oat is None and dev is None:
-        return None
     if oat is not None and dev is not None:
         raise UsageError("--oat-c and --isa-dev-c: give one")
     try:
-        return Ambient(h or 0.0, oat) if oat is not None else Ambient.standard(h or 0.0, dev or 0.0)
+        return Ambient.from_options(h, oat, dev)
     except AmbientError as exc:
         flag = "--oat-c" if str(exc).startswith("oat_c") else "--pressure-altitude-ft"
         raise UsageError(f"{flag}: {exc}") from None
@@ -82,8 +74,7 @@ def cmd_trim(args) -> int:
     if args.json:
         print(json.dumps([p.to_dict() for p in points], indent=2))
     else:
-        paper = vehicle.ambient is None or Ambient(vehicle.ambient["pressure_altitude_ft"],
-                                                   vehicle.ambient["oat_c"]).is_sea_level_standard
+        paper = Ambient.of(vehicle).is_sea_level_standard
         print(trim_table_text(points, power_available_aeo_hp(vehicle), paper))
     return 0
 

@@ -17,17 +17,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.analysis.boundary import (
-    RAY,
-    AnalysisError,
-    BoundaryOptions,
-    analyze,
-    boundary_of,
-    characteristic_rows,
-)
+from pipeline.analysis.boundary import RAY, BoundaryOptions, analyze, boundary_of, characteristic_rows
 from pipeline.analysis.derived import open_store, write_boundary
 from pipeline.analysis.perturbation import elasticity_ranking, monte_carlo_band, perturbation_table
 from pipeline.analysis.quality import flagged
+from pipeline.errors import AnalysisError
 from pipeline.report import figures, paper_tables
 from pipeline.report.paper_tables import markdown
 

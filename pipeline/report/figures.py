@@ -18,8 +18,9 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from pipeline.analysis.boundary import RAY, AnalysisError, Boundary, boundary_of, flag_name
+from pipeline.analysis.boundary import RAY, Boundary, boundary_of, flag_name
 from pipeline.analysis.quality import BIT, flagged
+from pipeline.errors import AnalysisError
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
 MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent", "over_power")
@@ -388,10 +389,9 @@ def _sigma(ds: xr.Dataset, at: Mapping) -> tuple[float, str]:
             return float(ds[name].values)
         return None
 
-    h, oat, dev = value("pressure_altitude_ft"), value("oat_c"), value("isa_dev_c")
-    if h is None and oat is None and dev is None:
+    a = Ambient.from_options(value("pressure_altitude_ft"), value("oat_c"), value("isa_dev_c"))
+    if a is None:
         return 1.0, "sea level, standard day"
-    a = Ambient(h or 0.0, oat) if oat is not None else Ambient.standard(h or 0.0, dev or 0.0)
     return a.sigma, (f"pressure altitude {a.pressure_altitude_ft:,.0f} ft, OAT {a.oat_c:.0f} °C "
                      f"(ISA{a.isa_dev_c:+.0f}), density altitude {a.density_altitude_ft:,.0f} ft")
 

@@ -42,9 +42,9 @@ from model.ocp.sensitivity import SENSITIVITY_STATUS
 from model.ocp.sensitivity import UNITS as SENSITIVITY_UNITS
 from model.ocp.transcription import nlp_dimensions
 from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
+from pipeline.errors import SpecError
 from pipeline.store.integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
 from pipeline.sweep.grid import NOMINAL_SAMPLE, Grid
-from pipeline.sweep.spec import SpecError
 
 log = logging.getLogger(__name__)
 

@@ -15,9 +15,10 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
+from pipeline.errors import SpecError
 from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report
 from pipeline.sweep.run import plan_sweep, run_sweep
-from pipeline.sweep.spec import SpecError, load_validated
+from pipeline.sweep.spec import load_validated
 
 DEFAULT_PLAN = CONFIG_DIR / "reproduce.yaml"
 SAFE_WEIGHT_CACHE = "safe_weight.json"

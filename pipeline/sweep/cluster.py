@@ -15,7 +15,7 @@ from contextlib import contextmanager
 import dask
 from distributed import Client, LocalCluster
 
-from pipeline.cli.args import SchedulerUnreachable, UsageError
+from pipeline.errors import SchedulerUnreachable, UsageError
 
 # One thread per worker and one BLAS/OpenMP thread per process: a solve is single-threaded by design, and
 # oversubscribed math libraries only slow every worker down.

@@ -20,7 +20,8 @@ from model.ocp.sensitivity import SENSITIVITY_VERSION
 from model.ocp.solve import PointOptions
 from model.params import ConfigError, Vehicle, load_vehicle
 from model.version import code_fingerprint
-from pipeline.sweep.spec import SpecError, SweepSpec, grid_size
+from pipeline.errors import SpecError
+from pipeline.sweep.spec import SweepSpec, grid_size
 
 # Point dimensions in storage order; the variant dimension (perturbation or sample) is inserted before kappa.
 BASE_DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes")

@@ -25,8 +25,8 @@ from model.ocp.reference import ReferencePoint
 from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline.analysis import bands as uncertainty
-from pipeline.analysis.boundary import AnalysisError
 from pipeline.analysis.quality import QUALITY_FLAGS
+from pipeline.errors import AnalysisError, SpecError
 from pipeline.store.core import (
     CODE,
     FLAGS,
@@ -42,7 +42,7 @@ from pipeline.store.core import (
 )
 from pipeline.sweep.cluster import worker_threads
 from pipeline.sweep.grid import Chain, Grid, build_grid
-from pipeline.sweep.spec import SpecError, load_spec
+from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import (
     PointOutput,
     StoredPoint,

@@ -10,16 +10,13 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from model.atmosphere import Ambient, AmbientError
-from model.params import VEHICLE_CONFIG, ConfigError
+from model.params import VEHICLE_CONFIG
 from model.yamlfile import YamlFileError, read_yaml
-from pipeline.cli.args import LIMITS, MAX_NODES
+from pipeline.errors import SpecError
+from pipeline.limits import LIMITS, MAX_NODES
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000
-
-
-class SpecError(ConfigError):
-    """A sweep specification that cannot run; the message names the file and the key."""
 
 
 class _Strict(BaseModel):
@@ -95,10 +92,8 @@ class Axes(_Strict):
         for idx in itertools.product(*(range(len(v)) for v in values)):
             at = fixed | {d: v[i] for d, v, i in zip(dims, values, idx)}
             try:
-                if at.get("oat_c") is not None:
-                    out[idx] = Ambient(at.get("pressure_altitude_ft", 0.0), at["oat_c"])
-                else:
-                    out[idx] = Ambient.standard(at.get("pressure_altitude_ft", 0.0), at.get("isa_dev_c") or 0.0)
+                out[idx] = Ambient.from_options(at.get("pressure_altitude_ft", 0.0), at.get("oat_c"),
+                                                at.get("isa_dev_c"))
             except AmbientError as exc:
                 raise ValueError(str(exc)) from None
         return out
@@ -394,9 +389,7 @@ class AmbientSpec(_Strict):
         return self
 
     def state(self) -> Ambient:
-        if self.oat_c is not None:
-            return Ambient(self.pressure_altitude_ft, self.oat_c)
-        return Ambient.standard(self.pressure_altitude_ft, self.isa_dev_c or 0.0)
+        return Ambient.from_options(self.pressure_altitude_ft, self.oat_c, self.isa_dev_c)
 
 
 class SweepSpec(_Strict):
