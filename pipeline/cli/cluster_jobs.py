@@ -1,0 +1,180 @@
+"""Subcommands that run on a Dask cluster: the main job, sweeps, the WAT limit, the reproduction, the calibration study."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from pipeline.cli.args import numbers
+from pipeline.cli.common import dashboard_from, vehicle_from
+from pipeline.cli.text import trim_table_text
+from pipeline.errors import EXIT_CRASHED, EXIT_FAIL_ON, EXIT_INTERRUPTED, EXIT_OK, UsageError
+
+
+def cmd_run(args) -> int:
+    """The main job: trim table, aerodynamic-fit figure, and the quick sweep into a Zarr store, under --out."""
+    from model.aero_figure import plot_fits
+    from model.paths import CONFIG_DIR
+    from model.trim import trim_sweep
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import plan_sweep, run_sweep
+
+    dashboard = dashboard_from(args.dashboard_address)
+    out = Path(args.out)
+    spec = Path(args.spec) if args.spec else CONFIG_DIR / "sweeps" / "quick.yaml"
+    store = out / f"{spec.stem}.zarr"
+    vehicle = vehicle_from(args)
+    grid = plan_sweep(spec, store)  # a bad spec or an incompatible store stops the job before anything is written
+    out.mkdir(parents=True, exist_ok=True)
+    points = trim_sweep(vehicle.with_weight(args.weight or 13000.0), [0.0, 10.0, 20.0, 40.0])
+    (out / "trim.json").write_text(json.dumps([p.to_dict() for p in points], indent=2))
+    text = trim_table_text(points)
+    (out / "trim.txt").write_text(text + "\n")
+    print(text)
+    figure = plot_fits(out / "aero_fits.png")
+    with connect(None, args.workers, dashboard) as client:
+        print(f"\nsweep {spec.name} on {client.dashboard_link}", file=sys.stderr)
+        summary = run_sweep(spec, store, client, grid=grid)
+    (out / "sweep_summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
+    print()
+    print(summary.text())
+    products = run_products(store, out)
+    print(f"\nwrote {out / 'trim.json'}, {out / 'trim.txt'}, {figure}, {store}, {out / 'sweep_summary.json'}"
+          + "".join(f", {p}" for p in products))
+    return EXIT_CRASHED if summary.counts.get("crashed") else EXIT_OK
+
+
+def run_products(store: Path, out: Path) -> list[Path]:
+    """The main job's last step: the sweep's H-V figure and characteristic points (pipeline/report/build.py)."""
+    from pipeline.report.build import run_products
+
+    files = run_products(store, out)
+    print("\n" + (out / "characteristic_points.md").read_text().rstrip())
+    return files
+
+
+def cmd_sweep(args) -> int:
+    """A sweep spec through the Dask graph into a resumable Zarr store."""
+    from model.params import parse_overrides
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.run import fail_on_hits, parse_fail_on, plan_sweep, preview, run_sweep
+
+    try:
+        fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else ()
+    except ValueError as exc:
+        raise UsageError(f"--fail-on {args.fail_on}: {exc}") from None
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers: at least 1")
+    dashboard = dashboard_from(args.dashboard_address)
+    overrides = parse_overrides(args.set or [])
+    grid = plan_sweep(args.spec, args.store, overrides)  # spec and store checked before any cluster starts
+    if args.dry_run:
+        plan = preview(grid, args.store, args.force, args.retry_failed)
+        print(json.dumps(plan, indent=2) if args.json else
+              f"{plan['store']}: {plan['points']} points ({' x '.join(f'{d} {n}' for d, n in plan['dims'].items())}),"
+              f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
+        return 0
+    started = time.perf_counter()
+    try:
+        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout) as client:
+            if not args.one_line:  # a log gets one line per run
+                print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+            summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
+                                grid=grid, retry_failed=args.retry_failed)
+            summary.startup_s = time.perf_counter() - started - summary.wall_s
+    except KeyboardInterrupt:
+        print(f"hv: interrupted; the points already written stay in {args.store}: run again to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(summary.line() if args.one_line else json.dumps(summary.to_dict(), indent=2) if args.json else
+          summary.text())
+    hits = fail_on_hits(summary, fail_on)
+    if hits:
+        print(f"hv: --fail-on: {', '.join(f'{n} {c}' for n, c in hits.items())} point(s) in {args.store}"
+              f" (exit {EXIT_FAIL_ON})", file=sys.stderr)
+        return EXIT_FAIL_ON
+    return EXIT_CRASHED if summary.counts.get("crashed") else EXIT_OK
+
+
+def cmd_reproduce(args) -> int:
+    """Every paper spec (configs/reproduce.yaml) swept into --out/stores, reusing what they hold, then the report."""
+    from model.params import load_vehicle
+    from pipeline.studies.reproduce import DEFAULT_PLAN, load_plan, plan_all, reproduce
+    from pipeline.sweep.cluster import connect
+
+    out = Path(args.out)  # checked by pipeline/cli/args.py like every output directory
+    dashboard = dashboard_from(args.dashboard_address)
+    plan_path = Path(args.plan) if args.plan else DEFAULT_PLAN
+    plan = load_plan(plan_path)
+    plan_all(plan, plan_path, out)  # every spec and store checked before the cluster starts
+    vehicle = load_vehicle()
+    try:
+        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout) as client:
+            print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+            result = reproduce(plan, out, client, vehicle, plan_path, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"hv: interrupted; the points already written stay in {out / 'stores'}: run again to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(json.dumps(result.to_dict(), indent=2, default=float) if args.json else result.text())
+    return EXIT_CRASHED if result.crashed else EXIT_OK
+
+
+def cmd_wat(args) -> int:
+    """The WAT limit: the safe-VTOL weight per pressure altitude and temperature (pipeline/studies/wat.py)."""
+    from pipeline.studies.wat import WatPlan, table_rows, wat_limits, write
+    from pipeline.sweep.cluster import connect
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers: at least 1")
+    if not args.low < args.high:
+        raise UsageError(f"--low {args.low:g}: must be below --high {args.high:g}")
+    if not 0.0 <= args.delay <= 10.0:
+        raise UsageError(f"--delay {args.delay:g}: must lie in [0, 10] s")
+    try:
+        plan = WatPlan(args.case, tuple(numbers(args.pressure_altitudes, "--pressure-altitudes",
+                                                "pressure_altitude_ft")),
+                       tuple(numbers(args.isa_dev, "--isa-dev", "isa_dev_c")), args.omega_min, args.nodes,
+                       args.low, args.high, args.tolerance, delay_s=args.delay)
+        plan.ambients()  # every combination physical before any cluster starts
+    except ValueError as exc:
+        raise UsageError(f"--pressure-altitudes/--isa-dev: {exc}") from None
+    vehicle = vehicle_from(args)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a directory")
+    with connect(args.scheduler, args.workers, dashboard_from(args.dashboard_address), args.connect_timeout) as client:
+        ds = wat_limits(vehicle, plan, client)
+    files = write(ds, out)
+    rows = table_rows(ds)
+    if args.json:
+        print(json.dumps({"rows": rows, "files": [str(f) for f in files], "wall_s": ds.attrs["wall_s"]}, indent=2))
+        return 0
+    print(f"{args.case.upper()} WAT limit (safe-VTOL weight), {ds.attrs['wall_s']:.0f} s")
+    print(f"{'PA ft':>7} {'ISA dev':>8} {'OAT C':>6} {'DA ft':>7} {'P_OEI hp':>9} {'weight lb':>10}  status")
+    for r in rows:
+        w = f"{r['safe_weight_lb']:,.0f}" if r["safe_weight_lb"] is not None else "-"
+        print(f"{r['pressure_altitude_ft']:7.0f} {r['isa_dev_c']:+8.0f} {r['oat_c']:6.1f} {r['density_altitude_ft']:7.0f} "
+              f"{r['P_OEI_hp']:9.0f} {w:>10}  {r['status']}")
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
+def cmd_calibration_study(args) -> int:
+    """Candidate nominal sets scored against Tables 1-3 and the paper's findings (pipeline/studies/calibration.py)."""
+    from pipeline.studies.calibration import load_study, markdown, run_study
+    from pipeline.sweep.cluster import connect
+
+    study, base = load_study(args.study)
+    if args.out and Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out}: is a directory, expected a file")
+    with connect(args.scheduler, args.workers, dashboard_from(args.dashboard_address), args.connect_timeout) as client:
+        rows = run_study(study, base, client)
+    text = json.dumps(rows, indent=2, default=float) if args.json else markdown(rows)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    print(text)
+    return 0

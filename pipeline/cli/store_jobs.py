@@ -1,0 +1,68 @@
+"""Subcommands that read stores: verify, boundary, inside, report."""
+
+from __future__ import annotations
+
+import json
+
+from pipeline.cli.common import vehicle_from
+from pipeline.errors import UsageError
+
+
+def cmd_verify(args) -> int:
+    """A store checked against its files, its spec and the current code (pipeline/verify.py)."""
+    from pipeline.verify import verify
+
+    report = verify(args.store)
+    print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
+    return 0 if report.clean else 1
+
+
+def cmd_boundary(args) -> int:
+    """Boundaries and characteristic points of stores, written back as each store's `boundary` group."""
+    from pipeline.analysis.boundary import characteristic_rows
+    from pipeline.analysis.derived import analyze_store, open_boundary
+    from pipeline.report.build import characteristic_markdown
+
+    out = {}
+    for path in args.stores:
+        bds = open_boundary(path) if args.read else analyze_store(path, write=not args.no_write)
+        out[path] = characteristic_rows(bds)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print("\n\n".join(f"{path}\n{characteristic_markdown(rows)}" for path, rows in out.items()))
+    return 0
+
+
+def cmd_inside(args) -> int:
+    """Is an engine failure at (--speed, --height) inside the store's H-V diagram for --weight (and --case ...)?"""
+    from pipeline.analysis.membership import inside
+
+    ambient = {"pressure_altitude_ft": args.pressure_altitude_ft, "oat_c": args.oat_c, "isa_dev_c": args.isa_dev_c}
+    m = inside(args.store, args.weight, args.speed, args.height, args.case, args.omega_min, args.delay, args.nodes,
+               args.variant, ambient=ambient)
+    if args.json:
+        print(json.dumps(m.to_dict(), indent=2))
+    else:
+        where = ", ".join(f"{k} {v}" for k, v in m.diagram.items())
+        print(f"V0 = {m.speed_kn:g} kn, h0 = {m.height_ft:g} ft is {'INSIDE' if m.inside else 'outside'} the unsafe"
+              f" region ({where}; boundary from the {m.source})")
+    return 0
+
+
+def cmd_report(args) -> int:
+    """Figures, Tables 1-4, characteristic points and what was left out, for stores, into --out (Markdown)."""
+    from pipeline.report.build import ReportOptions, build_report
+
+    for path in args.wat or []:
+        from pipeline.studies.wat import open_wat
+
+        try:
+            open_wat(path)
+        except ValueError as exc:
+            raise UsageError(f"--wat {exc}") from None
+    options = ReportOptions(solve_tables=args.solve_tables, safe_weight=args.safe_weight,
+                            write_back=not args.no_write, wat_paths=tuple(args.wat or ()))
+    report = build_report(args.stores, args.out, vehicle_from(args), options)
+    print(f"wrote {report} and its figures and tables in {report.parent}")
+    return 0

@@ -1,0 +1,140 @@
+"""Subcommands that solve one vehicle in this process: trim, calibrate, point, tables, the fits, the safe-VTOL weight."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from pipeline.cli.args import nacelle_at_failure, numbers
+from pipeline.cli.common import vehicle_from
+from pipeline.cli.text import point_text, sensitivity_text, trim_table_text
+from pipeline.errors import UsageError
+
+
+def cmd_trim(args) -> int:
+    from model.atmosphere import Ambient, power_available_aeo_hp
+    from model.trim import trim_sweep
+
+    speeds = numbers(args.speeds, "--speeds", "speed_kn")
+    vehicle = vehicle_from(args)
+    points = trim_sweep(vehicle, speeds, args.nacelle)
+    if args.json:
+        print(json.dumps([p.to_dict() for p in points], indent=2))
+    else:
+        paper = Ambient.of(vehicle).is_sea_level_standard
+        print(trim_table_text(points, power_available_aeo_hp(vehicle), paper))
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    """Re-derive the calibrated c.g. station from Table 1 and print the residual differences."""
+    from model.calibration import calibrate_cg, deviations
+    from pipeline.studies.targets import paper_targets
+
+    table1 = paper_targets()["table1"]
+    vehicle = vehicle_from(args).with_weight(table1["weight_lb"])
+    cal = calibrate_cg(vehicle, table1["rows"], table1["i_n_deg"])
+    result = {"cg_SL_in": cal.cg_SL_in, "cost": cal.cost, "deviations": deviations(cal.points, table1["rows"])}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"best c.g. station SL {cal.cg_SL_in:.2f} in (configs/xv15.yaml has {vehicle['cg_SL_in']:.2f})")
+    print(f"{'u kn':>6} {'d theta deg':>12} {'d stick':>8} {'d w kn':>7} {'2T rel':>7}")
+    for d in result["deviations"]:
+        print(f"{d['speed_kn']:6.1f} {d['theta_deg']:12.3f} {d['stick']:8.3f} {d['w_kn']:7.3f} {d['thrust_rel']:7.3f}")
+    return 0
+
+
+def cmd_point(args) -> int:
+    """One boundary point of the H-V diagram (eqs. 41-47)."""
+    from model.ocp.problem import Conditions, Structure
+    from model.ocp.solve import PointOptions, solve_point
+
+    vehicle = vehicle_from(args)
+    if args.omega_min is not None:
+        vehicle = vehicle.with_overrides({"Omega_bar_min": args.omega_min}, origin="--omega-min")
+    try:
+        i_n0 = nacelle_at_failure(args.nacelle_at_failure)
+        cond = Conditions(case=args.case, kappa_deg=args.kappa, h_c_ft=args.hc, V_c_kn=args.vc,
+                          delay_s=args.delay, rate_scale=args.rate_scale, i_n0_deg=i_n0,
+                          tf_max_s=args.tf_max)
+        structure = Structure(nodes=args.nodes, delay_nodes=args.delay_nodes if args.delay > 0 else 0,
+                              constant_nacelle=args.constant_nacelle)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    options = PointOptions(refine=not args.no_refine, exhaustive=args.exhaustive)
+    result = solve_point(vehicle, cond, structure, options)
+    sens = None
+    if args.sensitivities and result.status == "verified":
+        from model.ocp.sensitivity import point_sensitivities
+
+        sens = point_sensitivities(vehicle, cond, result.warm)
+    if args.json:
+        out = result.to_dict() if args.trajectory else result.summary()
+        if vehicle.ambient is not None:
+            out["ambient"] = dict(vehicle.ambient) | {"rho_slug_ft3": vehicle["rho_slug_ft3"],
+                                                      "P_OEI_hp": vehicle["P_OEI_hp"]}
+        if args.sensitivities:  # null where the point has no verified optimum to differentiate
+            out |= sens.to_dict() if sens is not None else {"dh0_dp": None, "dV0_dp": None,
+                                                             "sensitivity_status": "none"}
+        print(json.dumps(out, indent=2))
+    else:
+        print(point_text(result))
+        if sens is not None:
+            print(sensitivity_text(sens))
+    return 0
+
+
+def cmd_tables(args) -> int:
+    """Tables 2 and 3 recomputed beside the paper's values."""
+    from pipeline.studies.tables import rows_text, table2, table3
+
+    vehicle = vehicle_from(args)
+    out = {}
+    if args.which in ("2", "all"):
+        out["table2"] = table2(vehicle)
+    if args.which in ("3", "all"):
+        out["table3"] = table3(vehicle)
+    if args.csv:
+        from pipeline.report.paper_tables import solved_rows, write_csv
+
+        for k, rows in out.items():
+            print(write_csv(solved_rows(rows, "nodes" if k == "table2" else "delay_s"), Path(args.csv) / f"{k}.csv"),
+                  file=sys.stderr)
+    if args.json:
+        print(json.dumps({k: [dataclasses.asdict(r) for r in v] for k, v in out.items()}, indent=2))
+        return 0
+    titles = {"table2": ("Table 2: effect of the number of nodes (OEI, 14,000 lb, kappa 40 deg, h_c 40 ft)", "N"),
+              "table3": ("Table 3: effect of pilot delay (16 nodes)", "delay s")}
+    print("\n\n".join(rows_text(*titles[k], rows) for k, rows in out.items()))
+    return 0
+
+
+def cmd_fit_aero(args) -> int:
+    from model import aero_fit
+
+    aero_fit.main()
+    return 0
+
+
+def cmd_fits_figure(args) -> int:
+    from model.aero_figure import plot_fits
+
+    print(f"wrote {plot_fits(Path(args.out))}")
+    return 0
+
+
+def cmd_safe_weight(args) -> int:
+    """The safe-VTOL weight: bisection on weight with hover checks (the weight where the diagram is a point)."""
+    from pipeline.studies.safe_weight import search
+
+    if not args.low < args.high:
+        raise UsageError(f"--low {args.low:g} --high {args.high:g}: --low must be below --high")
+    if args.tolerance <= 0:
+        raise UsageError(f"--tolerance {args.tolerance:g}: must be positive")
+    rec = search(vehicle_from(args), args.case, args.omega_min, args.nodes, args.low, args.high, args.tolerance,
+                 args.delay)
+    print(json.dumps(rec.to_dict(), indent=2) if args.json else rec.text())
+    return 0
