@@ -59,7 +59,8 @@ def cmd_sweep(args) -> int:
     """A sweep spec through the Dask graph into a resumable Zarr store."""
     from model.params import parse_overrides
     from pipeline.sweep.cluster import connect
-    from pipeline.sweep.run import fail_on_hits, parse_fail_on, plan_sweep, preview, run_sweep
+    from pipeline.sweep.run import plan_sweep, preview, run_sweep
+    from pipeline.sweep.summary import fail_on_hits, parse_fail_on
 
     try:
         fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else ()

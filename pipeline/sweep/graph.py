@@ -1,0 +1,441 @@
+"""One run's futures graph: reference searches, chains in segments along kappa, sweeps back, rescues in weight,
+and the typed bookkeeping that ties each future to the points it solves."""
+
+from __future__ import annotations
+
+import uuid
+from collections import Counter, deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from distributed import Client, Future, as_completed
+
+from model.ocp.reference import ReferencePoint
+from model.ocp.result import PointResult
+from pipeline.analysis import bands as uncertainty
+from pipeline.store.core import CODE, FLAGS, REFERENCE_CODE, REFERENCE_FLAGS, read_warm
+from pipeline.sweep.grid import Chain, Grid
+from pipeline.sweep.tasks import (
+    PointOutput,
+    StoredPoint,
+    reference_task,
+    solve_segment,
+    solve_task,
+    sweep_back,
+    trim_task,
+)
+
+Index = tuple[int, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Stored:
+    """A reused point: its neighbours start from the solution the store holds."""
+
+    index: Index
+
+
+# What a point's neighbours start from: the future of the segment that solves it, or its stored solution.
+Handle = Future | Stored
+
+
+@dataclass(slots=True)
+class Segment:
+    """A task solving consecutive points of one branch of a chain, each warm-started from the one before."""
+
+    indices: list[Index]
+    prev: Index | None  # the point its first point starts from (None: the chain's root, a nominal chain)
+    upstream: Future | None  # that point's segment, when this run solves it (a resubmission starts from it)
+    label: str  # the start of its first point: "nominal" (a seed chain's root) or "prev"
+    chain: Chain
+
+
+@dataclass(slots=True)
+class Tally:
+    """What the run did, for the summary."""
+
+    solve_s: float = 0.0
+    build_s: float = 0.0
+    trims: int = 0
+    improved: int = 0
+    rescued: int = 0
+    references: int = 0
+
+
+@dataclass(slots=True)
+class EarlyStop:
+    """monte_carlo.stop_when_stable: samples complete in order, the band at each batch, where the run stopped."""
+
+    rule: object  # the spec's stop_when_stable (batch, tolerance_ft, tolerance_kn)
+    chains_left: Counter  # sample -> its chains not yet complete
+    done_prefix: int = 0  # samples 1..done_prefix have every point arrived (or reused)
+    checked: list = field(default_factory=list)  # (samples, band) at each batch boundary
+    stopped: dict = field(default_factory=dict)
+
+
+class ChainGraph:
+    """One run's graph and its bookkeeping: references, chains in segments, sweeps back, rescues in weight."""
+
+    def __init__(self, grid: Grid, store_path: Path, client: Client, state, reusable: set[Index], force: bool,
+                 bar):
+        self.grid, self.store_path, self.client, self.state = grid, store_path, client, state
+        self.reusable, self.force, self.bar = reusable, force, bar
+        self.run_id = uuid.uuid4().hex[:8]
+        self.writer = None
+        self.tally = Tally()
+        self.per_task = grid.spec.continuation.points_per_task
+        self.constant_nacelle = grid.spec.problem.constant_nacelle
+        self.segments: dict[Future, Segment] = {}
+        self.handles: dict[Index, Handle] = {}
+        self.dead: set[Future] = set()  # segments whose worker died (their own fault, or an upstream's)
+        # chain head -> its reference: a future of the search, the stored ReferencePoint, or None (fixed h_c)
+        self.references: dict[Index, Future | ReferencePoint | None] = {}
+        self.ref_futures: dict[Future, object] = {}  # future -> ReferenceJob
+        self.backs: dict[Future, Chain] = {}  # sweeps back in flight
+        self.trims: dict[Future, object] = {}  # future -> TrimJob
+        self.latest: dict[Index, PointOutput | _Written] = {}  # each point's newest output of this run
+        self.computed_points: set[Index] = set()
+        self.waiting: dict[Index, set[Index]] = {}  # chain head -> points still to arrive before its sweep back
+        self.chain_of = {i: c for c in grid.chains for i in c.in_kappa_order()}
+        self.queue = None
+        self.messages: dict[Index, str] = {}
+        # Bounded memory: chains beyond the nominal ones wait here and are submitted in a window of points in
+        # flight; without a sweep back nothing later needs a written point's trajectory or solution (a rescue in
+        # weight reads its neighbour back from the store), so only a slim record of it is kept.
+        self.window = grid.spec.continuation.max_points_in_flight
+        self.keep_outputs = grid.spec.continuation.sweep_back
+        self.pending: deque[Chain] = deque()
+        self.in_flight = 0
+        self.roots = {c.root for c in grid.chains if c.root is not None}  # seed chains later submitted
+        self._root_warm: dict = {}
+        self.sample_axis = len(grid.dims) - 2 if grid.variant_dim == "sample" else None
+        mc = grid.spec.monte_carlo
+        self.early = EarlyStop(mc.stop_when_stable if mc is not None else None,
+                               Counter(c.head[self.sample_axis] for c in grid.chains) if self.sample_axis
+                               else Counter())
+
+    # Submission ---------------------------------------------------------------------------------------------
+    def reference_of(self, chain: Chain):
+        """The chain's reference: None (fixed h_c), a future of the search, or the stored search result."""
+        job = chain.reference
+        if job is None:
+            return None
+        if job.index in self.references:
+            return self.references[job.index]
+        st = self.state
+        if (not self.force and st is not None and st.reference_hash[job.index] == np.uint64(job.reference_hash)
+                and st.reference_status[job.index] not in (REFERENCE_CODE["not_run"], REFERENCE_CODE["crashed"])):
+            ref = ReferencePoint(REFERENCE_FLAGS[st.reference_status[job.index]], float(st.h_c_ft[job.index]),
+                                 float(st.V_c_kn[job.index]), float(st.h_low_ft[job.index]),
+                                 float(st.h_high_ft[job.index]), bool(st.h_high_open[job.index]))
+        else:
+            ref = self.client.submit(reference_task, job, pure=False,
+                                     key=f"hv-reference-{self.run_id}-{'-'.join(map(str, job.index))}")
+            self.ref_futures[ref] = job
+        self.references[job.index] = ref
+        return ref
+
+    def upstream_of(self, prev):
+        if prev is None:
+            return None
+        h = self.handles[prev]
+        if isinstance(h, Stored):  # a reused neighbour seeds from its stored solution
+            if prev in self.roots:  # read once for all the chains it seeds
+                if prev not in self._root_warm:
+                    self._root_warm[prev] = read_warm(self.store_path, h.index, self.constant_nacelle)
+                return self._root_warm[prev]
+            return read_warm(self.store_path, h.index, self.constant_nacelle)
+        return h
+
+    def submit(self, indices: list, prev, chain: Chain, label: str, tag: str = ""):
+        upstream = self.upstream_of(prev)
+        if isinstance(upstream, Future) and upstream in self.dead:  # its upstream died: start cold
+            upstream = None
+        fut = self.client.submit(solve_segment, tuple(self.grid.jobs[i] for i in indices), upstream,
+                                 self.reference_of(chain), label, pure=False,
+                                 key=f"hv-points-{self.run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
+        self.segments[fut] = Segment(indices, prev, upstream if isinstance(upstream, Future) else None, label, chain)
+        self.in_flight += len(indices)
+        for i in indices:
+            self.handles[i] = fut
+        if self.queue is not None:
+            self.queue.add(fut)
+        return fut
+
+    def walk(self, points: list, prev, chain: Chain, label: str) -> None:
+        """Submit a branch (the points after `prev`) as segments, stepping over reused points."""
+        run: list = []
+        for idx in points:
+            if idx in self.reusable:
+                if run:
+                    self.submit(run, prev, chain, label)
+                    prev, label = run[-1], "prev"
+                    run = []
+                self.handles[idx] = Stored(idx)
+                prev, label = idx, "prev"
+                continue
+            run.append(idx)
+            if len(run) == self.per_task:
+                self.submit(run, prev, chain, label)
+                prev, label, run = run[-1], "prev", []
+        if run:
+            self.submit(run, prev, chain, label)
+
+    def submit_all(self) -> None:
+        """The nominal chains (they seed the others) and the trims now; the other chains in sample order as
+        the window allows (`top_up`)."""
+        grid = self.grid
+        for chain in grid.chains:
+            if chain.root is None:
+                self.submit_chain(chain)
+            else:
+                self.pending.append(chain)
+        if self.sample_axis is not None:
+            self.pending = deque(sorted(self.pending, key=lambda c: (c.head[self.sample_axis], c.head)))
+        st = self.state
+        self.trims = {self.client.submit(trim_task, t, key=f"hv-trim-{self.run_id}-{'-'.join(map(str, t.index))}",
+                                         pure=False): t
+                      for t in grid.trims if self.force or st is None or st.trim_hash[t.index] != np.uint64(t.trim_hash)}
+
+    def submit_chain(self, chain: Chain) -> None:
+        todo = [i for i in chain.in_kappa_order() if i not in self.reusable]
+        self.waiting[chain.head] = set(todo)
+        self.walk([chain.start], chain.root, chain, "nominal")
+        for branch in (chain.up, chain.down):
+            self.walk(branch, chain.start, chain, "prev")
+        if not todo:
+            self.chain_done(chain)
+
+    def top_up(self) -> None:
+        """Submit waiting chains while fewer than `max_points_in_flight` points are in flight."""
+        while self.pending and self.in_flight < self.window and not self.early.stopped:
+            self.submit_chain(self.pending.popleft())
+
+    def chain_done(self, chain: Chain) -> None:
+        """Every point of the chain has arrived (or was reused): its sweep back, then the bookkeeping of a
+        sample (the early stop is judged at each batch of samples complete in order)."""
+        self.waiting.pop(chain.head, None)
+        self.maybe_sweep_back(chain)
+        if not self.keep_outputs:
+            for i in chain.in_kappa_order():
+                if i not in self.roots:
+                    self.handles.pop(i, None)
+        if self.sample_axis is None:
+            return
+        early = self.early
+        early.chains_left[chain.head[self.sample_axis]] -= 1
+        n = len(self.grid.variants) - 1
+        while early.done_prefix < n and early.chains_left[early.done_prefix + 1] == 0:
+            early.done_prefix += 1
+            if early.rule is not None and early.done_prefix % early.rule.batch == 0 and not early.stopped:
+                self.judge_stability(early.done_prefix)
+
+    def judge_stability(self, samples: int) -> None:
+        """monte_carlo.stop_when_stable: the band of the first `samples` draws against the batch before."""
+        early, rule = self.early, self.early.rule
+        self.writer.flush()
+        band = uncertainty.band_of_first(uncertainty.open_for_band(self.store_path), samples)
+        early.checked.append((samples, band))
+        if len(early.checked) < 2:
+            return
+        move_ft, move_kn = uncertainty.band_moves(early.checked[-2][1], band)
+        if move_ft <= rule.tolerance_ft and move_kn <= rule.tolerance_kn:
+            not_submitted = len({c.head[self.sample_axis] for c in self.pending})
+            early.stopped = {"samples": samples, "compared_with": early.checked[-2][0], "move_ft": move_ft,
+                             "move_kn": move_kn, "tolerance_ft": rule.tolerance_ft,
+                             "tolerance_kn": rule.tolerance_kn, "not_submitted": not_submitted}
+            self.pending.clear()
+
+    def maybe_sweep_back(self, chain: Chain) -> None:
+        """Once every point of a chain has arrived: sweep it back (unless it has nothing new and was swept)."""
+        spec = self.grid.spec
+        order = chain.in_kappa_order()
+        fresh = [i for i in order if i in self.latest]
+        if not spec.continuation.sweep_back:
+            return
+        if not fresh and self.state is not None and all(self.state.swept_back[i] for i in order):
+            return
+        parts = [self.latest.get(i) or self.stored_point(i) for i in order]
+        fut = self.client.submit(sweep_back, tuple(self.grid.jobs[i] for i in order), parts,
+                                 self.reference_value(chain), chain.start, 6, spec.solver.mesh_check, pure=False,
+                                 key=f"hv-back-{self.run_id}-{'-'.join(map(str, chain.head))}-{len(self.backs)}")
+        self.backs[fut] = chain
+        if self.queue is not None:
+            self.queue.add(fut)
+
+    def reference_value(self, chain: Chain):
+        ref = self.reference_of(chain)
+        return ref.result() if isinstance(ref, Future) else ref
+
+    def stored_point(self, idx) -> StoredPoint:
+        st = self.state
+        status = FLAGS[st.status[idx]]
+        warm = read_warm(self.store_path, idx, self.constant_nacelle) if status == "verified" else None
+        return StoredPoint(idx, status, float(st.rho[idx]), warm)
+
+    # Collection ---------------------------------------------------------------------------------------------
+    def collect(self) -> None:
+        self.queue = as_completed(list(self.ref_futures) + list(self.segments) + list(self.trims) + list(self.backs))
+        for fut in self.queue:
+            if fut in self.trims:
+                if fut.status == "finished":
+                    self.writer.write_trim(fut.result())
+                    self.tally.trims += 1
+            elif fut in self.ref_futures:
+                self.ref_futures.pop(fut)
+                if fut.status == "finished":
+                    out = fut.result()
+                    self.writer.write_reference(out)
+                    self.tally.references += 1
+                    if out.message:
+                        self.messages[out.index] = out.message
+            elif fut in self.backs:
+                chain = self.backs.pop(fut)
+                if fut.status == "finished":
+                    outs = fut.result()
+                    self.tally.improved += sum(o.result.improved and o.result.start.count("@pass") > 0 for o in outs)
+                    for out in outs:
+                        self.write(out, count=False)
+                    self.writer.mark_swept_back([i for i in chain.in_kappa_order() if i not in self.latest
+                                                 or not self.latest[i].swept_back])
+            else:
+                self.collect_segment(fut)
+
+    def collect_segment(self, fut) -> None:
+        seg = self.segments.pop(fut)
+        indices, prev, upstream, label, chain = seg.indices, seg.prev, seg.upstream, seg.label, seg.chain
+        if fut.status == "finished":
+            outputs = fut.result()
+        elif upstream is not None and upstream in self.dead:
+            # Collateral of a dead upstream segment (tasks never raise; a worker died): submitted again,
+            # from the upstream's own resubmission if it had one, else cold.
+            self.dead.add(fut)
+            self.in_flight -= len(indices)
+            self.submit(indices, prev, chain, label, tag=f"-retry{len(self.dead)}")
+            return
+        else:  # its own worker process died, repeatedly (the scheduler retries elsewhere first)
+            self.dead.add(fut)
+            message = f"{type(fut.exception()).__name__}: {fut.exception()}".splitlines()[0]
+            outputs = [PointOutput(i, self.grid.jobs[i].point_hash, PointResult(status="crashed"), None, "", message)
+                       for i in indices]
+        self.in_flight -= len(indices)
+        for out in outputs:
+            self.write(out)
+            self.bar.update(out.result.status)
+        if fut not in self.dead and not self.roots.intersection(indices):  # a root seeds chains not yet submitted
+            fut.release()
+        waiting = self.waiting[chain.head]
+        waiting.difference_update(indices)
+        if not waiting:
+            self.chain_done(chain)
+        self.top_up()
+
+    def write(self, out: PointOutput, count: bool = True) -> None:
+        self.writer.write_point(out)
+        self.latest[out.index] = out if self.keep_outputs else _slim(out)
+        if count:
+            self.computed_points.add(out.index)
+            self.tally.solve_s += out.result.solve_s
+            self.tally.build_s += out.result.build_s
+        if out.message:
+            self.messages[out.index] = out.message
+
+    def rescue_in_weight(self) -> None:
+        """Points of this run that found no answer, started from their nearest verified neighbour in weight (same
+        kappa and other coordinates), round after round while any is rescued; rescued chains are swept back."""
+        w_axis = self.grid.dims.index("weight_lb")
+        n_w = len(self.grid.coords["weight_lb"])
+        self.writer.flush()  # slim records' solutions are read back from the store
+        for _ in range(max(n_w - 1, 0)):
+            failed = [i for i in sorted(self.computed_points)
+                      if self.latest[i].result.status not in ("verified", "ground", "no_region")]
+            futures = {}
+            for idx in failed:
+                source = self.weight_neighbour(idx, w_axis, n_w)
+                if source is None:
+                    continue
+                chain = self.chain_of[idx]
+                fut = self.client.submit(solve_task, self.grid.jobs[idx], source, "weight",
+                                         self.reference_value(chain), pure=False,
+                                         key=f"hv-rescue-{self.run_id}-{'-'.join(map(str, idx))}-{len(futures)}")
+                futures[fut] = idx
+            rescued_chains = {}
+            for fut in as_completed(list(futures)):
+                if fut.status != "finished":
+                    continue
+                out = fut.result()
+                if out.result.status in ("verified", "ground"):
+                    self.tally.rescued += 1
+                    self.write(out, count=False)
+                    chain = self.chain_of[out.index]
+                    rescued_chains[chain.head] = chain
+            if not rescued_chains:
+                return
+            for chain in rescued_chains.values():
+                self.maybe_sweep_back(chain)
+            backs = list(self.backs)
+            self.queue = as_completed(backs)
+            for fut in self.queue:
+                chain = self.backs.pop(fut)
+                if fut.status == "finished":
+                    for out in fut.result():
+                        self.write(out, count=False)
+
+    def weight_neighbour(self, idx, w_axis: int, n_w: int):
+        """The verified solution nearest in weight at the same kappa and other coordinates (this run's or stored)."""
+        for step in range(1, n_w):
+            for j in (idx[w_axis] - step, idx[w_axis] + step):
+                if not 0 <= j < n_w:
+                    continue
+                other = idx[:w_axis] + (j,) + idx[w_axis + 1:]
+                out = self.latest.get(other)
+                if out is not None and out.result.status == "verified":
+                    if out.carry is None and not self.keep_outputs:  # a slim record: its solution is stored
+                        warm = read_warm(self.store_path, other, self.constant_nacelle)
+                        return StoredPoint(other, "verified", out.result.rho, warm) if warm is not None else None
+                    return out
+                if out is None and self.state is not None and self.state.status[other] == CODE["verified"]:
+                    return self.stored_point(other)
+        return None
+
+    def failure_list(self) -> list[dict]:
+        out = []
+        for idx in sorted(self.computed_points):
+            r = self.latest[idx]
+            if r.result.status not in ("verified", "ground"):
+                out.append({"status": r.result.status, "message": r.message, "worker": r.worker,
+                            **{d: _coord(self.grid, d, i) for d, i in zip(self.grid.dims, idx)}})
+        return out
+
+
+@dataclass(slots=True)
+class _Outcome:
+    status: str
+    rho: float
+    improved: bool
+    start: str = ""
+
+
+@dataclass(slots=True)
+class _Written:
+    """What the run keeps of a written point it will not warm-start from (no trajectory, no solutions): the
+    fields of a PointOutput its bookkeeping reads, in a few hundred bytes."""
+
+    index: tuple
+    result: _Outcome
+    worker: str
+    message: str
+    swept_back: bool
+    carry: None = None
+
+
+def _slim(out: PointOutput) -> _Written:
+    r = out.result
+    return _Written(out.index, _Outcome(r.status, float(r.rho), bool(r.improved)), out.worker, out.message,
+                    bool(out.swept_back))
+
+
+def _coord(grid: Grid, dim: str, i: int):
+    value = grid.coords[dim][i]
+    return value.item() if isinstance(value, np.generic) else value

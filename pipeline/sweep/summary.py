@@ -1,0 +1,90 @@
+"""What a sweep run did (the closing summary, its one-line log form) and what `hv sweep --fail-on` counts."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from pipeline.analysis.quality import QUALITY_FLAGS
+from pipeline.store.core import FLAGS
+
+
+@dataclass
+class SweepSummary:
+    """What a run did. counts: statuses over the whole store after the run; computed: of this run's solves."""
+
+    store: str
+    points: int
+    reused: int
+    computed: int
+    counts: dict[str, int]
+    computed_counts: dict[str, int]
+    trims: int
+    wall_s: float
+    solve_s: float
+    build_s: float
+    workers: int
+    parallel_efficiency: float  # summed solve time / (wall time x worker threads)
+    dashboard: str = ""
+    created_store: bool = False
+    failures: list[dict] = field(default_factory=list)
+    quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (pipeline/analysis/quality.py)
+    improved: int = 0  # points the sweep back improved
+    rescued: int = 0  # failed points solved from a neighbour in weight
+    references: int = 0  # reference searches run
+    stale: int = 0  # stored results whose hash no longer matched (solved again)
+    finished: str = ""  # UTC, ISO 8601
+    startup_s: float = 0.0  # starting the cluster before the run (set by `hv sweep`; not in wall_s)
+    stopped_early: dict = field(default_factory=dict)  # monte_carlo.stop_when_stable: where and why it stopped
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def line(self) -> str:
+        """The run in one line, for logs (`hv sweep --one-line`, the store's `runs` record)."""
+        startup = f" (+{self.startup_s:.1f} s starting the cluster)" if self.startup_s > 0 else ""
+        return (f"{self.finished} {self.store}: {self.stale} stale, {self.reused} reused, {self.computed} solved, "
+                f"{len(self.failures)} failed in {self.wall_s:.1f} s{startup}")
+
+    def text(self) -> str:
+        counts = ", ".join(f"{k} {v}" for k, v in self.counts.items() if v)
+        flags = ", ".join(f"{k} {v}" for k, v in self.quality.items() if v) or "none"
+        stop = (f"\n  stopped early: the band was stable after {self.stopped_early['samples']} samples"
+                f" ({self.stopped_early['not_submitted']} samples not submitted)" if self.stopped_early else "")
+        return (f"{self.store}: {self.points} points; computed {self.computed}, reused {self.reused}; "
+                f"trims {self.trims}; reference searches {self.references}; improved by the sweep back "
+                f"{self.improved}, rescued in weight {self.rescued}\n  status: {counts}\n  quality flags: {flags}\n"
+                f"  wall {self.wall_s:.1f} s, summed solve {self.solve_s:.1f} s (+ solver builds {self.build_s:.1f} s)"
+                f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %"
+                f"{stop}")
+
+
+# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
+# ground, not without a region), or a quality flag (pipeline/analysis/quality.py).
+FAIL_ON_CATEGORIES = {"failed": tuple(s for s in FLAGS if s not in ("verified", "ground", "no_region"))}
+
+
+def parse_fail_on(text: str) -> tuple[str, ...]:
+    """The names of a --fail-on list; ValueError naming the first unknown one."""
+    names = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    known = tuple(dict.fromkeys((*FLAGS, *FAIL_ON_CATEGORIES, *QUALITY_FLAGS)))
+    for name in names:
+        if name not in known:
+            raise ValueError(f"'{name}' is no status, category or quality flag (one of: {', '.join(known)})")
+    if not names:
+        raise ValueError("empty list")
+    return names
+
+
+def fail_on_hits(summary: SweepSummary, names: tuple[str, ...]) -> dict[str, int]:
+    """How many points of the store (after the run) carry each named status, category or flag; only those > 0."""
+    out = {}
+    for name in names:
+        if name in FAIL_ON_CATEGORIES:
+            count = sum(summary.counts.get(s, 0) for s in FAIL_ON_CATEGORIES[name])
+        elif name in FLAGS:
+            count = summary.counts.get(name, 0)
+        else:
+            count = summary.quality.get(name, 0)
+        if count:
+            out[name] = count
+    return out
