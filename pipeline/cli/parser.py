@@ -78,9 +78,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="hv", description="XV-15 tiltrotor height-velocity diagrams", epilog=EXIT_CODES)
     parser.add_argument("--version", action=_Version, help="the package version and the model code's fingerprint")
     sub = parser.add_subparsers(dest="command", required=True)
-    vehicle, ambient = _vehicle_options(), _ambient_options()
-    embedded, cluster = _embedded_cluster_options(), _cluster_options()
+    parents = {"vehicle": _vehicle_options(), "ambient": _ambient_options(), "cluster": _cluster_options(),
+               "embedded": _embedded_cluster_options()}
+    for add in (_vehicle_jobs, _cluster_jobs, _store_jobs):
+        add(sub, parents)
+    return parser
 
+
+def _vehicle_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
+    """Jobs that solve one vehicle in this process."""
+    vehicle, ambient = parents["vehicle"], parents["ambient"]
     p = sub.add_parser("trim", parents=[vehicle, ambient],
                        help="steady level-flight trim (eqs. 27-30) beside the paper's Table 1")
     p.add_argument("--weight", type=float, help="gross weight, lb (default: the config's weight_lb)")
@@ -125,6 +132,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="DIR", help="also write table2.csv / table3.csv (paper beside ours) into DIR")
     p.set_defaults(func=vehicle_jobs.cmd_tables)
 
+    p = sub.add_parser("safe-weight", parents=[vehicle],
+                       help="the safe-VTOL weight: where the H-V diagram shrinks to a point")
+    _case(p)
+    p.add_argument("--omega-min", type=float,
+                   help="minimum rotor speed Omega_bar_min (default: the config's, 0.78; the paper's AEI uses 0.6)")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
+    p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s")
+    p.add_argument("--low", type=float, default=11000.0, help="low end of the weight search, lb")
+    p.add_argument("--high", type=float, default=15000.0, help="high end of the weight search, lb")
+    p.add_argument("--tolerance", type=float, default=25.0, help="width of the final bracket, lb")
+    p.add_argument("--json", action="store_true", help="print a JSON object with weight_lb and bracket_lb")
+    p.set_defaults(func=vehicle_jobs.cmd_safe_weight)
+
+    p = sub.add_parser("fit-aero", help="refit the GTRS tables and rewrite configs/aero_fits.json")
+    p.set_defaults(func=vehicle_jobs.cmd_fit_aero)
+
+    p = sub.add_parser("fits-figure", help="draw every aerodynamic fit over its table points (PNG)")
+    p.add_argument("--out", default="out/aero_fits.png", help="figure file (.png, .pdf or .svg)")
+    p.set_defaults(func=vehicle_jobs.cmd_fits_figure)
+
+
+def _cluster_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
+    """Jobs that run on a Dask cluster."""
+    vehicle, cluster, embedded = parents["vehicle"], parents["cluster"], parents["embedded"]
+    p = sub.add_parser("run", parents=[vehicle, embedded], epilog=EXIT_CODES,
+                       help="the main job: trim table, fit figure and the quick sweep into --out")
+    p.add_argument("--weight", type=float, help="weight of the trim table, lb (default 13,000, as Table 1)")
+    p.add_argument("--out", default="out", help="directory of the results (created)")
+    p.add_argument("--spec", help="sweep to run (default configs/sweeps/quick.yaml)")
+    p.set_defaults(func=cluster_jobs.cmd_run)
+
     p = sub.add_parser("sweep", parents=[cluster, embedded], epilog=EXIT_CODES,
                        help="run a sweep spec (configs/sweeps/*.yaml) into a resumable Zarr store")
     p.add_argument("spec", help="sweep specification (YAML)")
@@ -145,6 +183,32 @@ def build_parser() -> argparse.ArgumentParser:
                         " after the run (exit 1: crashed points; 2: bad input)")
     p.set_defaults(func=cluster_jobs.cmd_sweep)
 
+    p = sub.add_parser("wat", parents=[vehicle, cluster, embedded],
+                       help="the WAT limit: the safe-VTOL weight against pressure altitude and temperature"
+                            " (table, chart, Zarr store)")
+    p.add_argument("--out", required=True, help="directory for wat_CASE.zarr, .csv, .png and .pdf")
+    _case(p)
+    p.add_argument("--pressure-altitudes", default="0,2000,4000,7000", help="pressure altitudes, ft, comma-separated")
+    p.add_argument("--isa-dev", default="0,20", help="deviations from the ISA temperature, deg C, comma-separated")
+    p.add_argument("--omega-min", type=float, help="Omega_bar_min (default: the config's)")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
+    p.add_argument("--low", type=float, default=9000.0, help="low end of each weight search, lb")
+    p.add_argument("--high", type=float, default=13000.0, help="high end of each weight search, lb")
+    p.add_argument("--tolerance", type=float, default=25.0, help="bracket width of each search, lb")
+    p.add_argument("--delay", type=float, default=0.0,
+                   help="pilot delay of every hover check, s (a delay rule's upper delay gives the conservative limit)")
+    p.add_argument("--json", action="store_true", help="print the table and the files as JSON")
+    p.set_defaults(func=cluster_jobs.cmd_wat)
+
+    p = sub.add_parser("reproduce", parents=[cluster, embedded],
+                       help="the paper reproduced: every paper spec swept (reusing the stores), the safe-VTOL"
+                            " searches, then the whole report")
+    p.add_argument("--out", required=True, help="directory: stores/ (one Zarr store per spec) and the report")
+    p.add_argument("--plan", help="what to reproduce (default configs/reproduce.yaml)")
+    p.add_argument("--no-progress", action="store_true", help="no progress line per sweep")
+    p.add_argument("--json", action="store_true", help="print what was done as JSON")
+    p.set_defaults(func=cluster_jobs.cmd_reproduce)
+
     p = sub.add_parser("calibration-study", parents=[cluster, embedded], epilog=EXIT_CODES,
                        help="score candidate nominal parameter sets against Tables 1-3 and the paper's findings"
                             " (configs/calibration/*.yaml)")
@@ -153,20 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="every number of every candidate, as JSON")
     p.set_defaults(func=cluster_jobs.cmd_calibration_study)
 
-    p = sub.add_parser("fit-aero", help="refit the GTRS tables and rewrite configs/aero_fits.json")
-    p.set_defaults(func=vehicle_jobs.cmd_fit_aero)
 
-    p = sub.add_parser("fits-figure", help="draw every aerodynamic fit over its table points (PNG)")
-    p.add_argument("--out", default="out/aero_fits.png", help="figure file (.png, .pdf or .svg)")
-    p.set_defaults(func=vehicle_jobs.cmd_fits_figure)
-
-    p = sub.add_parser("run", parents=[vehicle, embedded], epilog=EXIT_CODES,
-                       help="the main job: trim table, fit figure and the quick sweep into --out")
-    p.add_argument("--weight", type=float, help="weight of the trim table, lb (default 13,000, as Table 1)")
-    p.add_argument("--out", default="out", help="directory of the results (created)")
-    p.add_argument("--spec", help="sweep to run (default configs/sweeps/quick.yaml)")
-    p.set_defaults(func=cluster_jobs.cmd_run)
-
+def _store_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
+    """Jobs that read stores."""
+    vehicle = parents["vehicle"]
     p = sub.add_parser("verify", help="check a sweep store: files, metadata, every chunk, hashes, values, flags",
                        description="Check a sweep store against its own files, its spec and the current code; one"
                                    " line per finding. Exit code 0: clean; 1: findings (faults, stale, missing or"
@@ -198,19 +252,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print a JSON object (its 'inside' is the answer)")
     p.set_defaults(func=store_jobs.cmd_inside)
 
-    p = sub.add_parser("safe-weight", parents=[vehicle],
-                       help="the safe-VTOL weight: where the H-V diagram shrinks to a point")
-    _case(p)
-    p.add_argument("--omega-min", type=float,
-                   help="minimum rotor speed Omega_bar_min (default: the config's, 0.78; the paper's AEI uses 0.6)")
-    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
-    p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s")
-    p.add_argument("--low", type=float, default=11000.0, help="low end of the weight search, lb")
-    p.add_argument("--high", type=float, default=15000.0, help="high end of the weight search, lb")
-    p.add_argument("--tolerance", type=float, default=25.0, help="width of the final bracket, lb")
-    p.add_argument("--json", action="store_true", help="print a JSON object with weight_lb and bracket_lb")
-    p.set_defaults(func=vehicle_jobs.cmd_safe_weight)
-
     p = sub.add_parser("report", parents=[vehicle],
                        help="figures, tables and characteristic points of stores as a Markdown report")
     p.add_argument("stores", nargs="+", metavar="STORE", help="sweep store(s): diagrams, Table 4, Monte Carlo")
@@ -222,30 +263,3 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wat", action="append", metavar="WAT_STORE",
                    help="a WAT store of hv wat (repeatable): its table, and its chart beside the flight-manual charts")
     p.set_defaults(func=store_jobs.cmd_report)
-
-    p = sub.add_parser("wat", parents=[vehicle, cluster, embedded],
-                       help="the WAT limit: the safe-VTOL weight against pressure altitude and temperature"
-                            " (table, chart, Zarr store)")
-    p.add_argument("--out", required=True, help="directory for wat_CASE.zarr, .csv, .png and .pdf")
-    _case(p)
-    p.add_argument("--pressure-altitudes", default="0,2000,4000,7000", help="pressure altitudes, ft, comma-separated")
-    p.add_argument("--isa-dev", default="0,20", help="deviations from the ISA temperature, deg C, comma-separated")
-    p.add_argument("--omega-min", type=float, help="Omega_bar_min (default: the config's)")
-    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of each hover check")
-    p.add_argument("--low", type=float, default=9000.0, help="low end of each weight search, lb")
-    p.add_argument("--high", type=float, default=13000.0, help="high end of each weight search, lb")
-    p.add_argument("--tolerance", type=float, default=25.0, help="bracket width of each search, lb")
-    p.add_argument("--delay", type=float, default=0.0,
-                   help="pilot delay of every hover check, s (a delay rule's upper delay gives the conservative limit)")
-    p.add_argument("--json", action="store_true", help="print the table and the files as JSON")
-    p.set_defaults(func=cluster_jobs.cmd_wat)
-
-    p = sub.add_parser("reproduce", parents=[cluster, embedded],
-                       help="the paper reproduced: every paper spec swept (reusing the stores), the safe-VTOL"
-                            " searches, then the whole report")
-    p.add_argument("--out", required=True, help="directory: stores/ (one Zarr store per spec) and the report")
-    p.add_argument("--plan", help="what to reproduce (default configs/reproduce.yaml)")
-    p.add_argument("--no-progress", action="store_true", help="no progress line per sweep")
-    p.add_argument("--json", action="store_true", help="print what was done as JSON")
-    p.set_defaults(func=cluster_jobs.cmd_reproduce)
-    return parser
