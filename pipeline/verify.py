@@ -50,6 +50,7 @@ from pipeline.store.core import (
 from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
 from pipeline.sweep.grid import Grid, build_grid
 from pipeline.sweep.spec import SweepSpec
+from pipeline.values import plain
 
 KINDS = ("fault", "stale", "missing", "pending")  # fault: damage or a contradiction; the rest: work for a sweep
 EXAMPLES = 3
@@ -203,7 +204,7 @@ class _Points:
 
     def coords(self, idx: tuple[int, ...]) -> dict:
         dims = self.grid.dims if len(idx) == len(self.grid.dims) else self.grid.dims[:len(idx)]
-        return {d: _plain(self.grid.coords[d][i]) for d, i in zip(dims, idx)}
+        return {d: plain(self.grid.coords[d][i]) for d, i in zip(dims, idx)}
 
     def read(self, name: str, group: str = ""):
         """A variable's values as stored, or None (reported) if it is missing or damaged."""
@@ -432,7 +433,7 @@ class _Points:
                 self.add("trims", "stale", "trim_hash", f"the trim at {where} is stale")
 
     def coords_trim(self, index: tuple[int, ...]) -> dict:
-        return {d: _plain(self.grid.coords[d][i]) for d, i in zip(self.grid.trim_dims, index)}
+        return {d: plain(self.grid.coords[d][i]) for d, i in zip(self.grid.trim_dims, index)}
 
 
 def _check_journal(path: Path, report: Report) -> None:
@@ -474,10 +475,6 @@ def _check_boundary(path: Path, nodes: dict, report: Report) -> None:
     if not current:
         report.findings.append(Finding("boundary", "stale", GROUP, f"computed before the store's last run"
                                        f" (hv boundary {path} computes it again)"))
-
-
-def _plain(value):
-    return value.item() if isinstance(value, np.generic) else value
 
 
 def _coord_text(coords: dict) -> str:

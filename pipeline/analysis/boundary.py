@@ -35,6 +35,7 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize_scalar
 
 from pipeline.errors import AnalysisError
+from pipeline.values import flag_codes, json_value
 
 RAY = "kappa_deg"
 BOUNDARY_STATUSES = ("not_run", "closed", "open", "too_few_rays", "no_region", "reference_failed")
@@ -253,19 +254,10 @@ def _radius_function(phi: np.ndarray, r: np.ndarray, ground: np.ndarray, h_c: fl
     return radius
 
 
-def _codes(var: xr.DataArray, kind: str) -> dict[str, int]:
-    try:
-        names = str(var.attrs["flag_meanings"]).split()
-        values = [int(v) for v in np.atleast_1d(var.attrs[kind])]
-    except KeyError as exc:
-        raise AnalysisError(f"'{var.name}' has no {exc.args[0]} attribute: not a sweep store's variable") from None
-    return dict(zip(names, values))
-
-
 def left_out_reasons(ds: xr.Dataset) -> tuple[str, ...]:
     """The reasons a point can be left out, in the order they are tested: the store's statuses other than
     verified and ground, the flags, and missing values."""
-    statuses = [s for s in _codes(ds["status"], "flag_values") if s not in KEPT_STATUSES]
+    statuses = [s for s in flag_codes(ds["status"], "flag_values") if s not in KEPT_STATUSES]
     return (*statuses, *LEFT_OUT_FLAGS, "no_values")
 
 
@@ -274,8 +266,8 @@ def point_reasons(ds: xr.Dataset) -> tuple[np.ndarray, tuple[str, ...]]:
     reasons = left_out_reasons(ds)
     status = np.asarray(ds["status"].values)
     quality = np.asarray(ds["quality"].values) if "quality" in ds else np.zeros(status.shape, np.int16)
-    s_codes = _codes(ds["status"], "flag_values")
-    q_masks = _codes(ds["quality"], "flag_masks") if "quality" in ds else {}
+    s_codes = flag_codes(ds["status"], "flag_values")
+    q_masks = flag_codes(ds["quality"], "flag_masks") if "quality" in ds else {}
     out = np.zeros(status.shape, np.int8)
 
     def mark(mask: np.ndarray, reason: str) -> None:
@@ -312,7 +304,7 @@ def analyze(ds: xr.Dataset, options: BoundaryOptions = DEFAULT_OPTIONS) -> xr.Da
     heads = tuple(d for d in ds["status"].dims if d != RAY)
     sub = ds[[n for n in (*POINT_VARS, *DIAGRAM_VARS) if n in ds]].transpose(*heads, RAY, ...).load()
     reasons_code, reasons = point_reasons(sub)
-    s_codes = _codes(sub["status"], "flag_values")
+    s_codes = flag_codes(sub["status"], "flag_values")
     status = sub["status"].values
     V, h = sub["V0_kn"].values.astype(float), sub["h0_ft"].values.astype(float)
     ground = status == s_codes.get("ground", -1)
@@ -324,7 +316,7 @@ def analyze(ds: xr.Dataset, options: BoundaryOptions = DEFAULT_OPTIONS) -> xr.Da
     h_high = _diagram_value(sub, "h_high_ft", heads, np.nan)
     h_open = _diagram_value(sub, "h_high_open", heads, 0)
     ref = _diagram_value(sub, "reference_status", heads, 0)
-    ref_codes = _codes(sub["reference_status"], "flag_values") if "reference_status" in sub else {}
+    ref_codes = flag_codes(sub["reference_status"], "flag_values") if "reference_status" in sub else {}
     no_region_code, not_run_code = s_codes.get("no_region", -1), s_codes.get("not_run", 0)
 
     shape = tuple(sub.sizes[d] for d in heads)
@@ -461,26 +453,15 @@ def characteristic_rows(bds: xr.Dataset) -> list[dict]:
     heads = bds["boundary_status"].dims
     rows = []
     for idx in np.ndindex(bds["boundary_status"].shape):
-        at = {d: _plain(bds[d].values[i]) for d, i in zip(heads, idx)}
+        at = {d: json_value(bds[d].values[i]) for d, i in zip(heads, idx)}
         one = bds.isel(dict(zip(heads, idx)))
         row = dict(at)
         row["boundary_status"] = flag_name(one["boundary_status"], int(one["boundary_status"]))
         for name in VALUES:
-            row[name] = _plain(one[name].values)
+            row[name] = json_value(one[name].values)
         row["high_hover_source"] = flag_name(one["high_hover_source"], int(one["high_hover_source"]))
         row["low_hover_source"] = flag_name(one["low_hover_source"], int(one["low_hover_source"]))
         row["rays_used"] = int(one["rays_used"])
         row["left_out"] = {str(r): int(n) for r, n in zip(bds["reason"].values, one["left_out"].values) if n}
         rows.append(row)
     return rows
-
-
-def _plain(v):
-    v = np.asarray(v).item() if np.ndim(v) == 0 else v
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    if isinstance(v, (np.floating, float)):
-        return float(v)
-    if isinstance(v, (np.integer, int)):
-        return int(v)
-    return str(v)

@@ -10,6 +10,7 @@ import xarray as xr
 
 from pipeline.analysis.boundary import RAY, Rays, point_reasons, ray_scale, smooth_curve
 from pipeline.errors import AnalysisError
+from pipeline.values import plain
 
 QUANTILES = (0.05, 0.5, 0.95)
 
@@ -87,7 +88,7 @@ def perturbation_table(ds: xr.Dataset, kappa_deg: float = 40.0) -> list[Perturba
         dh_all, dV_all = sub["dh0_dp"].values, sub["dV0_dp"].values
         act_all = sub["active_set"].values
     for idx in np.ndindex(tuple(ds.sizes[d] for d in heads)):
-        at = {d: _plain(ds[d].values[i]) for d, i in zip(heads, idx)}
+        at = {d: plain(ds[d].values[i]) for d, i in zip(heads, idx)}
         ok = reasons[idx][:, 0] == 0
         h, V = h_all[idx][:, 0], V_all[idx][:, 0]
         for j, lab in enumerate(labels):
@@ -176,11 +177,6 @@ def monte_carlo_band(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -
     return xr.Dataset(data, coords=coords, attrs={"samples": int(ds.sizes["sample"])})
 
 
-def _plain(v):
-    v = np.asarray(v).item() if np.ndim(v) == 0 else v
-    return str(v) if isinstance(v, str | np.str_) else v
-
-
 def elasticity_ranking(ds: xr.Dataset, top: int = 8) -> list[dict]:
     """Per diagram of a store with sensitivities: the parameters that move its boundary most, ranked by the
     largest |elasticity of h0| over its rays (of the nominal member where the store has variants), with the ray
@@ -198,7 +194,7 @@ def elasticity_ranking(ds: xr.Dataset, top: int = 8) -> list[dict]:
     kappa = sub[RAY].values.astype(float)
     rows = []
     for idx in np.ndindex(tuple(sub.sizes[d] for d in heads)):
-        at = {d: _plain(sub[d].values[i]) for d, i in zip(heads, idx)}
+        at = {d: plain(sub[d].values[i]) for d, i in zip(heads, idx)}
         ok = sub["sensitivity_status"].values[idx] > 0
         if not ok.any():
             continue

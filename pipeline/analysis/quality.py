@@ -12,6 +12,8 @@ import itertools
 import numpy as np
 import xarray as xr
 
+from pipeline.values import flag_codes
+
 QUALITY_FLAGS = (
     "reference_safe",  # rho = 0: the reference point itself can land on this ray (no boundary found on it)
     "tf_at_bound",  # the free flight time sits on a bound: t_f carries no meaning, and may shape the answer
@@ -34,13 +36,9 @@ FAMILY_RATIO = 2.0
 MESH_TOLERANCE = 0.02
 
 
-def _codes(var: xr.DataArray) -> dict[str, int]:
-    return dict(zip(str(var.attrs["flag_meanings"]).split(), (int(v) for v in var.attrs["flag_values"])))
-
-
 def quality_flags(ds: xr.Dataset) -> np.ndarray:
     """The quality bits of every point of a sweep store (int16, the shape of `status`)."""
-    codes = _codes(ds["status"])
+    codes = flag_codes(ds["status"])
     status = ds["status"].values
     verified = status == codes["verified"]
     q = np.zeros(status.shape, np.int16)

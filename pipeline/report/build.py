@@ -24,6 +24,7 @@ from pipeline.analysis.quality import flagged
 from pipeline.errors import AnalysisError
 from pipeline.report import figures, paper_tables
 from pipeline.report.paper_tables import markdown
+from pipeline.values import plain
 
 # The paper's landing weights: Figs. 5/6 (OEI) and 8/9 (AEI).
 LANDING_WEIGHT_LB = {"oei": 14000.0, "aei": 13000.0}
@@ -83,13 +84,8 @@ def _names(paths: Sequence[Path]) -> list[str]:
     return [s if stems.count(s) == 1 else f"{s}-{i + 1}" for i, s in enumerate(stems)]
 
 
-def _plain(v):
-    v = v.item() if hasattr(v, "item") else v
-    return str(v) if isinstance(v, str | np.str_) else v
-
-
 def _slug(at: Mapping) -> str:
-    return "_".join(f"{k.split('_')[0]}{_plain(v)}".replace(".", "p") for k, v in at.items())
+    return "_".join(f"{k.split('_')[0]}{plain(v)}".replace(".", "p") for k, v in at.items())
 
 
 def _fmt(v, spec: str = ".1f") -> str:
@@ -101,7 +97,7 @@ def _combos(bds: xr.Dataset, dims: Sequence[str]) -> list[dict]:
     dims = [d for d in dims if d in bds.dims]
     out = [{}]
     for d in dims:
-        out = [{**o, d: _plain(v)} for o in out for v in bds[d].values]
+        out = [{**o, d: plain(v)} for o in out for v in bds[d].values]
     return out
 
 
@@ -219,7 +215,7 @@ def left_out_markdown(infos: Sequence[StoreInfo]) -> str:
         idx = np.argwhere(reason.values > 0)
         shown = [i for i in idx if names[reason.values[tuple(i)]] != "no_region"]
         for i in shown[:40]:
-            at = {d: _plain(bds[d].values[k]) for d, k in zip(reason.dims, i)}
+            at = {d: plain(bds[d].values[k]) for d, k in zip(reason.dims, i)}
             where = ", ".join(f"{d} {v}" for d, v in at.items() if d == RAY or bds.sizes[d] > 1)
             lines.append(f"  - {where or 'the one diagram'}: {names[reason.values[tuple(i)]]}")
         if len(shown) > 40:
@@ -466,7 +462,7 @@ def _match(bds: xr.Dataset, at: Mapping) -> dict | None:
     name must have one value); None when `at` names a value the store does not hold or leaves a choice open."""
     sel = {}
     for d in bds["boundary_status"].dims:
-        values = [_plain(v) for v in bds[d].values]
+        values = [plain(v) for v in bds[d].values]
         want = at.get(d)
         match = [v for v in values if (want is None and len(values) == 1) or
                  (want is not None and (v == want or (isinstance(v, float) and not isinstance(want, str)

@@ -21,6 +21,7 @@ from matplotlib.lines import Line2D
 from pipeline.analysis.boundary import RAY, Boundary, boundary_of, flag_name
 from pipeline.analysis.quality import BIT, flagged
 from pipeline.errors import AnalysisError
+from pipeline.values import flag_codes
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
 MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent", "over_power")
@@ -88,10 +89,6 @@ def _caption(fig: Figure, text: str) -> None:
         fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
 
 
-def _codes(var: xr.DataArray) -> dict[str, int]:
-    return dict(zip(var.attrs["flag_meanings"].split(), (int(v) for v in np.atleast_1d(var.attrs["flag_values"]))))
-
-
 def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, title: str | None = None) -> list[Path]:
     """The H-V diagrams of every weight of `fixed` (the other non-kappa coordinates) on one axes, as the paper's
     Figs. 4 and 7: the boundary curves, the rays' points, the knee, ground rays, flagged and left-out points."""
@@ -99,7 +96,7 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
     ax = fig.add_subplot()
     weights = [float(w) for w in bds["weight_lb"].values]
     colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
-    s_codes = _codes(ds["status"])
+    s_codes = flag_codes(ds["status"])
     pts = ds[["V0_kn", "h0_ft", "status", "quality"]].sel(dict(fixed)).load()
     any_flagged = any_left = any_ground = any_open = False
     for w, color in zip(weights, colors):

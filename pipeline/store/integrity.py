@@ -76,7 +76,7 @@ def consolidated(nodes: dict[str, dict]) -> dict[str, dict] | None:
     return cons["metadata"]
 
 
-def _plain(meta: dict) -> dict:
+def _without_consolidated(meta: dict) -> dict:
     # A group's own consolidated block is not part of what its parent's copy describes.
     return {k: v for k, v in meta.items() if k != "consolidated_metadata"}
 
@@ -96,8 +96,8 @@ def metadata_problems(nodes: dict[str, dict], read_problems: list[Problem]) -> l
         disk = nodes.get(name)
         if disk is None:
             out.append(Problem("metadata", file, "missing; the consolidated metadata still lists it"))
-        elif not isinstance(meta, dict) or _plain(disk) != _plain(meta):
-            keys = sorted(k for k in set(_plain(disk)) | set(meta if isinstance(meta, dict) else {})
+        elif not isinstance(meta, dict) or _without_consolidated(disk) != _without_consolidated(meta):
+            keys = sorted(k for k in set(_without_consolidated(disk)) | set(meta if isinstance(meta, dict) else {})
                           if not isinstance(meta, dict) or disk.get(k) != meta.get(k))
             out.append(Problem("metadata", file, f"differs from its consolidated copy ({', '.join(keys)})"))
     out += [Problem("metadata", _join(name, META), "not in the consolidated metadata")

@@ -14,7 +14,7 @@ import itertools
 import math
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from model.ocp.problem import Conditions, Structure
 from model.ocp.reference import find_reference, safe_weight
@@ -24,23 +24,20 @@ from model.trim import trim_sweep
 from model.yamlfile import YamlFileError, read_yaml
 from pipeline.studies.tables import table2, table3
 from pipeline.studies.targets import paper_targets
+from pipeline.yaml_schema import Strict
 
 TOLERANCES = {"h0": 0.10, "V0": 0.20}  # Tables 2-3 targets (relative), as in tests/test_tables.py
 AEI_GROWTH_TOLERANCE = 0.02  # "expands with weight": no measure may shrink by more than this between weights
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-class SafeWeightCheck(_Strict):
+class SafeWeightCheck(Strict):
     low_lb: float = 11000.0
     high_lb: float = 14500.0
     tolerance_lb: float = Field(default=50.0, gt=0)
     below_lb: float = 12000.0  # the paper's Fig. 4 has a 12,000 lb OEI diagram: the weight must lie below
 
 
-class AeiCheck(_Strict):
+class AeiCheck(Strict):
     weights_lb: list[float] = Field(default=[11000.0, 13000.0, 15000.0], min_length=2)
     omega_min: float = 0.6
     kappa_deg: float = 0.0  # the ray whose boundary speed stands for the knee
@@ -48,19 +45,19 @@ class AeiCheck(_Strict):
     substantial_ft: float = 50.0  # the 11,000 lb unsafe hover interval is at least this tall
 
 
-class Aei078Check(_Strict):
+class Aei078Check(Strict):
     weight_lb: float = 13000.0
     omega_min: float = 0.78
     growth: float = 2.0  # h_high at 0.78 at least this many times the 0.6 one (or unbounded): no bell
 
 
-class Findings(_Strict):
+class Findings(Strict):
     oei_safe_weight: SafeWeightCheck = SafeWeightCheck()
     aei: AeiCheck = AeiCheck()
     aei_078: Aei078Check = Aei078Check()
 
 
-class Study(_Strict):
+class Study(Strict):
     name: str
     description: str = ""
     vehicle: str | None = None

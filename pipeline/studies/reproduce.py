@@ -11,42 +11,43 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from distributed import Client
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
 from pipeline.errors import SpecError
 from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report
 from pipeline.sweep.run import plan_sweep, run_sweep
-from pipeline.sweep.spec import load_validated
+from pipeline.yaml_schema import Strict, load_validated
 
 DEFAULT_PLAN = CONFIG_DIR / "reproduce.yaml"
 SAFE_WEIGHT_CACHE = "safe_weight.json"
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Lenient(Strict):
+    # A YAML list where the plan takes a tuple (safe_weight.range_lb) is coerced: strict mode refuses it.
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=True)
 
 
-class Curve(_Strict):
+class Curve(_Lenient):
     label: str = Field(min_length=1)
     store: str = Field(min_length=1)
     at: dict[str, float | str] = Field(default_factory=dict)
 
 
-class Study(_Strict):
+class Study(_Lenient):
     title: str = Field(min_length=1)
     paper: str = ""
     curves: list[Curve] = Field(min_length=1)
 
 
-class SafeWeightCase(_Strict):
+class SafeWeightCase(_Lenient):
     case: str = Field(pattern="^(oei|aei)$")
     omega_min: float = Field(gt=0.0, lt=1.0)
     nodes: int = Field(default=11, ge=3, le=41)
 
 
-class SafeWeightPlan(_Strict):
+class SafeWeightPlan(_Lenient):
     range_lb: tuple[float, float] = (11000.0, 15000.0)
     tolerance_lb: float = Field(default=25.0, gt=0.0)
     cases: list[SafeWeightCase] = Field(default_factory=list)
@@ -59,7 +60,7 @@ class SafeWeightPlan(_Strict):
         return self
 
 
-class Plan(_Strict):
+class Plan(_Lenient):
     """What to reproduce: spec names of the specs folder, the Section VIII studies drawn from their stores, the
     safe-VTOL searches."""
 

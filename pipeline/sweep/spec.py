@@ -7,20 +7,15 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from model.atmosphere import Ambient, AmbientError
 from model.params import VEHICLE_CONFIG
-from model.yamlfile import YamlFileError, read_yaml
-from pipeline.errors import SpecError
 from pipeline.limits import LIMITS, MAX_NODES
+from pipeline.yaml_schema import Strict, load_validated
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -37,7 +32,7 @@ def _within(values, limit: str) -> None:
 AMBIENT_DIMS = ("pressure_altitude_ft", "oat_c", "isa_dev_c")
 
 
-class Range(_Strict):
+class Range(Strict):
     """`count` values from `start` to `stop` inclusive (an alternative to a list)."""
 
     start: Finite
@@ -51,7 +46,7 @@ class Range(_Strict):
         return [float(self.start + i * step) for i in range(self.count)]
 
 
-class Axes(_Strict):
+class Axes(Strict):
     case: list[Literal["oei", "aei"]] = Field(min_length=1)
     weight_lb: list[Finite] = Field(min_length=1)
     kappa_deg: list[Finite] | Range
@@ -146,7 +141,7 @@ HeightByWeight = dict[float, Finite]
 Auto = Literal["auto"]
 
 
-class ReferenceSearchSpec(_Strict):
+class ReferenceSearchSpec(Strict):
     """How `h_c_ft: auto` is found (model.ocp.reference): hover checks at these heights, ends to tolerance_ft;
     small-speed lines at speeds_kn where hover is safe at every height."""
 
@@ -170,7 +165,7 @@ class ReferenceSearchSpec(_Strict):
         return v
 
 
-class Reference(_Strict):
+class Reference(Strict):
     """The reference point (V_c, h_c) of eq. 41. h_c: 'auto' (the middle of the unsafe hover interval, searched
     per diagram as the paper places it), one height, one per case, or one per case and weight."""
 
@@ -213,7 +208,7 @@ class Reference(_Strict):
         return per_case[weight_lb]
 
 
-class Distribution(_Strict):
+class Distribution(Strict):
     """One uncertain parameter of a Monte Carlo sweep. normal: mean, std (truncated to [low, high] if given);
     uniform: low, high; triangular: low, mode, high."""
 
@@ -243,7 +238,7 @@ class Distribution(_Strict):
         return self
 
 
-class StopWhenStable(_Strict):
+class StopWhenStable(Strict):
     """Stop submitting samples once the band is stable: after every `batch` samples (in sample order) the
     5/50/95 % quantiles of every ray are compared with those of the batch before; when no quantile moved more
     than tolerance_ft in height and tolerance_kn in speed on any ray, no further sample is submitted."""
@@ -253,7 +248,7 @@ class StopWhenStable(_Strict):
     tolerance_kn: Finite = Field(gt=0)
 
 
-class MonteCarlo(_Strict):
+class MonteCarlo(Strict):
     """`samples` parameter sets drawn from `parameters`, after the nominal one: the `sample` dimension has
     samples + 1 members and sample 0 is the nominal set (coordinate `sample_is_nominal`), the expansion point
     of the linearized band and the seed of every sample's chain; the quantiles leave it out."""
@@ -272,7 +267,7 @@ class MonteCarlo(_Strict):
         return self
 
 
-class DelayRule(_Strict):
+class DelayRule(Strict):
     """Pilot delay by branch, as certification practice applies it: `upper_s` on the rays of the upper
     (high-hover) branch, kappa >= split_kappa_deg, `lower_s` below (the low-hover branch, near the ground,
     where the pilot is already acting). `basis` records where the numbers come from. The upper curve runs from
@@ -295,7 +290,7 @@ class DelayRule(_Strict):
         return self.upper_s if kappa_deg >= self.split_kappa_deg else self.lower_s
 
 
-class Problem(_Strict):
+class Problem(Strict):
     """Options of the boundary-point problem shared by every point of the sweep."""
 
     delay_nodes: int = Field(default=4, ge=2, le=MAX_NODES)
@@ -325,7 +320,7 @@ class Problem(_Strict):
 
 
 
-class Solver(_Strict):
+class Solver(Strict):
     """How hard each point is tried (model.ocp.solve.PointOptions and the IPOPT caps)."""
 
     refine: bool = True
@@ -343,7 +338,7 @@ class Solver(_Strict):
 
 
 
-class Continuation(_Strict):
+class Continuation(Strict):
     """Where each chain along kappa starts (the nearest kappa of the axis); it then runs outward both ways,
     `points_per_task` consecutive points to a task (a crash loses at most the tasks in flight)."""
 
@@ -359,7 +354,7 @@ class Continuation(_Strict):
 
 
 
-class Trim(_Strict):
+class Trim(Strict):
     speeds_kn: list[Finite] = Field(default=[0.0, 20.0, 40.0, 60.0], min_length=1)
 
     @field_validator("speeds_kn")
@@ -370,7 +365,7 @@ class Trim(_Strict):
 
 
 
-class AmbientSpec(_Strict):
+class AmbientSpec(Strict):
     """The air every point of the sweep flies in: pressure altitude and outside air temperature (or its
     deviation from ISA; neither: the ISA day). model/atmosphere.py turns it into density and engine power."""
 
@@ -392,7 +387,7 @@ class AmbientSpec(_Strict):
         return Ambient.from_options(self.pressure_altitude_ft, self.oat_c, self.isa_dev_c)
 
 
-class SweepSpec(_Strict):
+class SweepSpec(Strict):
     name: str = Field(min_length=1)
     description: str = ""
     vehicle: str | None = None  # path of the vehicle file, relative to the spec file; default configs/xv15.yaml
@@ -443,35 +438,6 @@ def load_spec(path: Path | str) -> SweepSpec:
     return load_validated(path, SweepSpec, "sweep file", "a mapping of sweep settings")
 
 
-def load_validated(path: Path | str, model: type[BaseModel], what: str, expected: str):
-    """A YAML file (strict loader) validated by a pydantic model; every problem raises SpecError naming the
-    file and the offending key."""
-    path = Path(path)
-    try:
-        raw = read_yaml(path, what)
-    except YamlFileError as exc:
-        raise SpecError(str(exc)) from None
-    if not isinstance(raw, dict):
-        raise SpecError(f"{path}: expected {expected}")
-    try:
-        return model.model_validate(raw)
-    except ValidationError as exc:
-        # In a union (a list or a range) pydantic reports every branch; the branch that matched the input's
-        # type fails on a value, which is the message worth showing.
-        err = min(exc.errors(), key=lambda e: (e["type"].endswith("_type"), -len(e["loc"])))
-        where = ".".join(str(x) for x in err["loc"] if not _is_type_tag(x)) or "spec"
-        message = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            message = "unknown key"
-        raise SpecError(f"{path}: {where}: {message}") from None
-
-
-def _is_type_tag(loc) -> bool:
-    # pydantic puts the union member tried ('list[...]', 'Range', 'float') into the error location.
-    return isinstance(loc, str) and ("[" in loc or loc in _TYPE_TAGS)
-
-
-_TYPE_TAGS = {"Range", "Distribution", "StopWhenStable", "float", "int", "str", "bool", "list", "dict", "constrained-float"}
 
 
 def grid_size(spec: SweepSpec) -> int:
