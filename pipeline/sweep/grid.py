@@ -196,17 +196,7 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
     n = grid_size(spec)
     if n > spec.max_points:
         raise SpecError(f"{origin}: max_points: the grid has {n} points, more than max_points = {spec.max_points}")
-    vpath = spec.vehicle_path(spec_path)
-    try:
-        base = load_vehicle(vpath)
-        base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
-        base = base.with_overrides(extra_overrides or {}, origin="--set")
-        ambient = spec.ambient_states()
-        # The grid's vehicle stays the sea-level one (stored as the sweep's vehicle); its points fly at theirs.
-        bases = {ia: base if state is None else at_ambient(base, state) for ia, state in ambient.items()}
-    except ConfigError as exc:
-        raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
-
+    base, bases, ambient = _base_vehicles(spec, spec_path, extra_overrides)
     a = spec.axes
     variant_dim, members = variants(spec, origin, base)
     coords: dict[str, list] = {"case": list(a.case), "weight_lb": list(a.weight_lb), "omega_min": list(a.omega_min),
@@ -218,79 +208,21 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
     for d in ambient_dims:
         coords[d] = list(getattr(a, d))
     ambient_index = list(ambient)
+    h_c = _reference_heights(spec, origin)
+    vehicles = _point_vehicles(spec, origin, bases, ambient_index, variant_dim, members)
 
-    h_c = np.empty((len(a.case), len(a.weight_lb)))
-    for (ic, case), (iw, weight) in itertools.product(enumerate(a.case), enumerate(a.weight_lb)):
-        try:
-            h_c[ic, iw] = spec.reference.h_c(case, weight)
-        except KeyError as exc:
-            raise SpecError(f"{origin}: reference.{exc.args[0]}: missing (one height per case and weight)") from None
-
-    vehicles: dict[tuple, Vehicle] = {}
-    for (iw, weight), (io, omega), ia, (iv, var) in itertools.product(enumerate(a.weight_lb), enumerate(a.omega_min),
-                                                                       ambient_index, enumerate(members)):
-        where = (f"monte_carlo.parameters (sample {iv})" if variant_dim == "sample"
-                 else f"perturbations.{var.parameter}" if var.parameter else "axes")
-        try:
-            v = bases[ia].with_overrides({"weight_lb": weight, "Omega_bar_min": omega}, origin=f"{origin}: axes")
-            vehicles[iw, io, ia, iv] = v.with_overrides(var.overrides, origin=f"{origin}: {where}")
-        except ConfigError as exc:
-            raise SpecError(str(exc)) from None
-
-    options = point_options(spec)
-    p = spec.problem
-    i_n0 = None if p.nacelle_at_failure_deg == "free" else float(p.nacelle_at_failure_deg)
-    kappas = coords["kappa_deg"]
-    search = reference_search(spec)
-    sweeping = {"sweep_back": spec.continuation.sweep_back, "weight_rescue": spec.continuation.weight_rescue}
+    plan = _DiagramPlan.of(spec, coords["kappa_deg"])
     jobs: dict[tuple[int, ...], PointJob] = {}
     chains: list[Chain] = []
     roots: dict[tuple[int, ...], tuple[int, ...]] = {}
     largest: dict[int, Structure] = {}
-    start_k = int(np.argmin([abs(k - spec.continuation.start_kappa_deg) for k in kappas]))
     for ic, iw, io, idl, inn, ia, iv in itertools.product(*(range(len(coords[d])) for d in BASE_DIMS),
                                                            ambient_index, range(len(members))):
-        case, weight, delay, nodes = a.case[ic], a.weight_lb[iw], a.delay_s[idl], a.nodes[inn]
-        vehicle = vehicles[iw, io, ia, iv]
-        try:
-            structure = Structure(nodes=nodes, delay_nodes=p.delay_nodes if delay > 0 else 0,
-                                  constant_nacelle=p.constant_nacelle)
-        except ValueError as exc:
-            raise SpecError(f"{origin}: axes.nodes: {exc}") from None
-        largest[nodes] = options.largest_mesh(dataclasses.replace(structure, delay_nodes=p.delay_nodes))
         head = (ic, iw, io, idl, inn) + ia + ((iv,) if variant_dim else ())
-
-        def branch_structure(delay_s: float, structure: Structure = structure) -> Structure:
-            return dataclasses.replace(structure, delay_nodes=p.delay_nodes if delay_s > 0 else 0)
-        shared = {"rate_scale": p.rate_scale, "i_n0_deg": i_n0, "tf_max_s": p.tf_max_s}
-        ref_job = None
-        extra = dict(sweeping) | ({"sensitivities": SENSITIVITY_VERSION} if spec.sensitivities else {})
-        if spec.reference.auto:
-            ref_delay, ref_structure, upper = delay, structure, None
-            ref_content = {"search": dataclasses.asdict(search), "case": case, "delay_s": delay} | shared
-            if p.delay_rule is not None:  # the hover interval's high end at the upper branch's delay
-                ref_delay, ref_structure = p.delay_rule.lower_s, branch_structure(p.delay_rule.lower_s)
-                upper = Branch(branch_structure(p.delay_rule.upper_s), p.delay_rule.upper_s)
-                ref_content |= {"delay_s": ref_delay, "upper_delay_s": upper.delay_s}
-            ref_job = ReferenceJob(head, vehicle, case, ref_structure, options, search, ref_delay, shared,
-                                   point_hash(vehicle, Conditions(case=case, delay_s=ref_delay, **shared),
-                                              ref_structure, options, {"reference": ref_content}), upper)
-            extra["reference"] = ref_content
-        for ik, kappa in enumerate(kappas):
-            ray_delay, ray_structure = delay, structure
-            if p.delay_rule is not None:  # the delay of the ray's branch
-                ray_delay = p.delay_rule.delay_s(kappa)
-                ray_structure = branch_structure(ray_delay)
-            try:
-                cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=float(h_c[ic, iw]),
-                                  V_c_kn=spec.reference.V_c_kn, delay_s=ray_delay, **shared)
-            except ValueError as exc:
-                raise SpecError(f"{origin}: problem: {exc}") from None
-            jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, ray_structure, options,
-                                          point_hash(vehicle, cond, ray_structure, options, extra),
-                                          spec.sensitivities)
-        chain = Chain(start=head + (start_k,), up=[head + (k,) for k in range(start_k + 1, len(kappas))],
-                      down=[head + (k,) for k in range(start_k - 1, -1, -1)], reference=ref_job)
+        chain, structure = plan.diagram(head, vehicles[iw, io, ia, iv], a.case[ic], a.delay_s[idl], a.nodes[inn],
+                                        float(h_c[ic, iw]), jobs, origin)
+        largest[a.nodes[inn]] = plan.options.largest_mesh(
+            dataclasses.replace(structure, delay_nodes=spec.problem.delay_nodes))
         key = (ic, iw, io, idl, inn) + ia
         if iv == 0:
             roots[key] = chain.start
@@ -304,3 +236,116 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
              for iw in range(len(a.weight_lb)) for ia in ambient_index for iv in range(len(members))]
     return Grid(spec, spec_path, base, coords, variant_dim, members, jobs, chains, trims, h_c, largest,
                 ambient_dims, ambient)
+
+
+def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, float] | None):
+    """The sweep's vehicle (file, spec overrides, --set), the same at each ambient state, and those states."""
+    origin = str(spec_path)
+    try:
+        base = load_vehicle(spec.vehicle_path(spec_path))
+        base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
+        base = base.with_overrides(extra_overrides or {}, origin="--set")
+        ambient = spec.ambient_states()
+        # The grid's vehicle stays the sea-level one (stored as the sweep's vehicle); its points fly at theirs.
+        bases = {ia: base if state is None else at_ambient(base, state) for ia, state in ambient.items()}
+    except ConfigError as exc:
+        raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
+    return base, bases, ambient
+
+
+def _reference_heights(spec: SweepSpec, origin: str) -> np.ndarray:
+    """h_c per (case, weight): the spec's number, or NaN where the reference search places it ('auto')."""
+    a = spec.axes
+    h_c = np.empty((len(a.case), len(a.weight_lb)))
+    for (ic, case), (iw, weight) in itertools.product(enumerate(a.case), enumerate(a.weight_lb)):
+        try:
+            h_c[ic, iw] = spec.reference.h_c(case, weight)
+        except KeyError as exc:
+            raise SpecError(f"{origin}: reference.{exc.args[0]}: missing (one height per case and weight)") from None
+    return h_c
+
+
+def _point_vehicles(spec: SweepSpec, origin: str, bases: dict, ambient_index: list, variant_dim: str | None,
+                    members: list) -> dict[tuple, Vehicle]:
+    """The vehicle of every (weight, Omega_bar_min, ambient state, variant), each validated."""
+    a = spec.axes
+    vehicles: dict[tuple, Vehicle] = {}
+    for (iw, weight), (io, omega), ia, (iv, var) in itertools.product(enumerate(a.weight_lb), enumerate(a.omega_min),
+                                                                       ambient_index, enumerate(members)):
+        where = (f"monte_carlo.parameters (sample {iv})" if variant_dim == "sample"
+                 else f"perturbations.{var.parameter}" if var.parameter else "axes")
+        try:
+            v = bases[ia].with_overrides({"weight_lb": weight, "Omega_bar_min": omega}, origin=f"{origin}: axes")
+            vehicles[iw, io, ia, iv] = v.with_overrides(var.overrides, origin=f"{origin}: {where}")
+        except ConfigError as exc:
+            raise SpecError(str(exc)) from None
+    return vehicles
+
+
+@dataclass(frozen=True)
+class _DiagramPlan:
+    """What every diagram of a spec shares: the problem and solver options, the rays, the reference search."""
+
+    spec: SweepSpec
+    options: PointOptions
+    kappas: list
+    search: ReferenceSearch
+    shared: dict  # Conditions fields every point of the spec has
+    start_k: int  # the ray each chain starts from
+
+    @classmethod
+    def of(cls, spec: SweepSpec, kappas: list) -> _DiagramPlan:
+        p = spec.problem
+        i_n0 = None if p.nacelle_at_failure_deg == "free" else float(p.nacelle_at_failure_deg)
+        start_k = int(np.argmin([abs(k - spec.continuation.start_kappa_deg) for k in kappas]))
+        return cls(spec, point_options(spec), kappas, reference_search(spec),
+                   {"rate_scale": p.rate_scale, "i_n0_deg": i_n0, "tf_max_s": p.tf_max_s}, start_k)
+
+    def structure(self, nodes: int, delay_s: float, origin: str) -> Structure:
+        p = self.spec.problem
+        try:
+            return Structure(nodes=nodes, delay_nodes=p.delay_nodes if delay_s > 0 else 0,
+                             constant_nacelle=p.constant_nacelle)
+        except ValueError as exc:
+            raise SpecError(f"{origin}: axes.nodes: {exc}") from None
+
+    def diagram(self, head: tuple, vehicle: Vehicle, case: str, delay: float, nodes: int, h_c_ft: float,
+                jobs: dict, origin: str) -> tuple[Chain, Structure]:
+        """One diagram: its reference job, a point job per ray (added to jobs), and its chain along kappa."""
+        spec, p, shared, options = self.spec, self.spec.problem, self.shared, self.options
+        structure = self.structure(nodes, delay, origin)
+
+        def branch_structure(delay_s: float) -> Structure:
+            return dataclasses.replace(structure, delay_nodes=p.delay_nodes if delay_s > 0 else 0)
+
+        sweeping = {"sweep_back": spec.continuation.sweep_back, "weight_rescue": spec.continuation.weight_rescue}
+        ref_job = None
+        extra = dict(sweeping) | ({"sensitivities": SENSITIVITY_VERSION} if spec.sensitivities else {})
+        if spec.reference.auto:
+            ref_delay, ref_structure, upper = delay, structure, None
+            ref_content = {"search": dataclasses.asdict(self.search), "case": case, "delay_s": delay} | shared
+            if p.delay_rule is not None:  # the hover interval's high end at the upper branch's delay
+                ref_delay, ref_structure = p.delay_rule.lower_s, branch_structure(p.delay_rule.lower_s)
+                upper = Branch(branch_structure(p.delay_rule.upper_s), p.delay_rule.upper_s)
+                ref_content |= {"delay_s": ref_delay, "upper_delay_s": upper.delay_s}
+            ref_job = ReferenceJob(head, vehicle, case, ref_structure, options, self.search, ref_delay, shared,
+                                   point_hash(vehicle, Conditions(case=case, delay_s=ref_delay, **shared),
+                                              ref_structure, options, {"reference": ref_content}), upper)
+            extra["reference"] = ref_content
+        for ik, kappa in enumerate(self.kappas):
+            ray_delay, ray_structure = delay, structure
+            if p.delay_rule is not None:  # the delay of the ray's branch
+                ray_delay = p.delay_rule.delay_s(kappa)
+                ray_structure = branch_structure(ray_delay)
+            try:
+                cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_c_ft, V_c_kn=spec.reference.V_c_kn,
+                                  delay_s=ray_delay, **shared)
+            except ValueError as exc:
+                raise SpecError(f"{origin}: problem: {exc}") from None
+            jobs[head + (ik,)] = PointJob(head + (ik,), vehicle, cond, ray_structure, options,
+                                          point_hash(vehicle, cond, ray_structure, options, extra),
+                                          spec.sensitivities)
+        k0, n = self.start_k, len(self.kappas)
+        chain = Chain(start=head + (k0,), up=[head + (k,) for k in range(k0 + 1, n)],
+                      down=[head + (k,) for k in range(k0 - 1, -1, -1)], reference=ref_job)
+        return chain, structure
