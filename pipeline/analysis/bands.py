@@ -54,15 +54,43 @@ def nominal_index(ds: xr.Dataset) -> int | None:
     return int(hit[0]) if hit.size else None
 
 
-def open_for_band(path: str | Path) -> xr.Dataset:
-    """What the band needs of a store, loaded, with the quality flags judged now (a store being written has
-    none stored yet); readable while a sweep writes it (the writer's flushed chunks)."""
+def open_for_band(path: str | Path, samples: slice | None = None) -> xr.Dataset:
+    """What the band needs of a store (of `samples` positions along `sample`, default all), loaded, with the
+    quality flags judged now (a store being written has none stored yet); readable while a sweep writes it
+    (the writer's flushed chunks)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ds = xr.open_zarr(path, chunks=None)
-    ds = ds[[n for n in ds.data_vars if n in _BAND_VARS or n.startswith("sample_")]].load()
+    ds = ds[[n for n in ds.data_vars if n in _BAND_VARS or n.startswith("sample_")]]
+    if samples is not None:
+        ds = ds.isel(sample=samples)
+    ds = ds.load()
     return ds.assign(quality=(ds["status"].dims, quality_flags(ds),
                               {"flag_masks": QUALITY_MASKS, "flag_meanings": " ".join(QUALITY_FLAGS)}))
+
+
+class GrowingBand:
+    """The band of the first n drawn samples of a store that a sweep is still writing, for
+    monte_carlo.stop_when_stable: each sample is read from the store once (reading the whole store at every
+    batch would cost the square of the samples). The same band as band_of_first(open_for_band(path), n):
+    quality flags are judged per diagram, along kappa, so a sample's flags do not depend on the others."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._parts: list[xr.Dataset] = []
+        self._read = 0  # positions along `sample` read so far (a prefix)
+
+    def band_of_first(self, n: int, quantiles: tuple[float, ...] = QUANTILES) -> xr.Dataset:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            layout = xr.open_zarr(self.path, chunks=None)  # metadata and coordinates only
+        end = int(drawn(layout)[:n][-1]) + 1
+        if end > self._read:
+            self._parts.append(open_for_band(self.path, slice(self._read, end)))
+            self._read = end
+        ds = self._parts[0] if len(self._parts) == 1 else xr.concat(
+            self._parts, "sample", data_vars="minimal", coords="minimal", compat="override", join="override")
+        return band_of_first(ds, n, quantiles)
 
 
 def band_of_first(ds: xr.Dataset, n: int, quantiles: tuple[float, ...] = QUANTILES) -> xr.Dataset:

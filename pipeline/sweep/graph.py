@@ -70,6 +70,7 @@ class EarlyStop:
     rule: object  # the spec's stop_when_stable (batch, tolerance_ft, tolerance_kn)
     chains_left: Counter  # sample -> its chains not yet complete
     done_prefix: int = 0  # samples 1..done_prefix have every point arrived (or reused)
+    band: uncertainty.GrowingBand | None = None  # the band so far, each sample read from the store once
     checked: list = field(default_factory=list)  # (samples, band) at each batch boundary
     stopped: dict = field(default_factory=dict)
 
@@ -113,7 +114,7 @@ class ChainGraph:
         mc = grid.spec.monte_carlo
         self.early = EarlyStop(mc.stop_when_stable if mc is not None else None,
                                Counter(c.head[self.sample_axis] for c in grid.chains) if self.sample_axis
-                               else Counter())
+                               else Counter(), band=uncertainty.GrowingBand(store_path))
 
     # Submission ---------------------------------------------------------------------------------------------
     def reference_of(self, chain: Chain):
@@ -235,7 +236,7 @@ class ChainGraph:
         """monte_carlo.stop_when_stable: the band of the first `samples` draws against the batch before."""
         early, rule = self.early, self.early.rule
         self.writer.flush()
-        band = uncertainty.band_of_first(uncertainty.open_for_band(self.store_path), samples)
+        band = early.band.band_of_first(samples)
         early.checked.append((samples, band))
         if len(early.checked) < 2:
             return
