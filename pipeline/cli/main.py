@@ -342,8 +342,10 @@ def cmd_report(args) -> int:
             open_wat(path)
         except ValueError as exc:
             raise UsageError(f"--wat {exc}") from None
+    if args.write_back and args.no_write:
+        raise UsageError("--write-back and --no-write: give one (--no-write is the default)")
     options = ReportOptions(solve_tables=args.solve_tables, safe_weight=args.safe_weight,
-                            write_back=not args.no_write, wat_paths=tuple(args.wat or ()))
+                            write_back=args.write_back, wat_paths=tuple(args.wat or ()))
     report = build_report(args.stores, args.out, _vehicle(args), options)
     print(f"wrote {report} and its figures and tables in {report.parent}")
     return 0
@@ -632,7 +634,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--safe-weight", action="store_true", help="also search the safe-VTOL weight of each case")
     p.add_argument("--solve-tables", action="store_true",
                    help="solve the rows of Tables 2-3 that no store holds (slow)")
-    p.add_argument("--no-write", action="store_true", help="do not write the stores' 'boundary' groups")
+    p.add_argument("--write-back", action="store_true",
+                   help="store the derived groups the report computed (boundary, band) in the stores; "
+                        "without it the stores are only read")
+    p.add_argument("--no-write", action="store_true",
+                   help="the default (the stores are only read); accepted for one release, then removed")
     p.add_argument("--wat", action="append", metavar="WAT_STORE",
                    help="a WAT store of hv wat (repeatable): its table, and its chart beside the flight-manual charts")
     p.set_defaults(func=cmd_report)

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
-from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report
+from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report, store_derived_groups
 from pipeline.sweep.run import plan_sweep, run_sweep
 from pipeline.sweep.spec import SpecError, load_validated
 
@@ -190,7 +190,11 @@ def reproduce(plan: Plan, out: Path | str, client: Client, vehicle, plan_path: P
     studies = {name: StudySpec(s.title, tuple(StudyCurve(c.label, c.store, dict(c.at)) for c in s.curves), s.paper)
                for name, s in plan.studies.items()}
     options = ReportOptions(safe_weight_records=result.safe_weight, studies=studies)
-    build_report([stores / f"{name}.zarr" for name in paths], out, vehicle, options)
+    reported = [stores / f"{name}.zarr" for name in paths]
+    # hv reproduce made these stores: it stores their derived groups (boundary, band) first, then its report
+    # only reads them, so a cold run and a warm rerun give the same report.
+    store_derived_groups(reported, options.boundary)
+    build_report(reported, out, vehicle, options)
     result.wall_s = time.perf_counter() - start
     (out / "reproduce.json").write_text(json.dumps(result.to_dict(), indent=2, default=float) + "\n")
     return result
