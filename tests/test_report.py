@@ -67,8 +67,8 @@ def test_the_same_stores_give_the_same_report(synthetic, tmp_path):
     """Every file byte for byte (Markdown, CSV, PNG, PDF); the figure-light stores keep this test fast, the slow
     real-store test checks the diagram figures too."""
     stores = [str(synthetic[k]) for k in ("table4", "mc")]
-    for out in ("one", "two"):
-        assert main(["report", *stores, "--out", str(tmp_path / out), "--no-write"]) == 0
+    for out, flag in (("one", []), ("two", ["--no-write"])):  # --no-write: the default, kept for one release
+        assert main(["report", *stores, "--out", str(tmp_path / out), *flag]) == 0
     files = sorted(p.name for p in (tmp_path / "one").iterdir())
     assert len(files) >= 8 and files == sorted(p.name for p in (tmp_path / "two").iterdir())
     for name in files:
@@ -92,10 +92,16 @@ def not_blank(path: Path) -> bool:
     return float(img.var()) > 1e-3 and float((img.mean(axis=-1) < 0.9).mean()) > 0.01
 
 
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
 @pytest.mark.slow
 def test_report_from_a_small_real_store(store, tmp_path):
     out = tmp_path / "report"
+    before = _files(store)
     assert main(["report", str(store), "--out", str(out)]) == 0
+    assert _files(store) == before  # read only: no boundary group written, nothing else touched
     md = (out / "report.md").read_text()
     for table in ("Table 1", "Table 2", "Table 3", "Table 4"):
         assert f"### {table}:" in md
@@ -112,16 +118,24 @@ def test_report_from_a_small_real_store(store, tmp_path):
     row = next(line for line in md.splitlines() if line.startswith("| 11 |"))
     h0 = float(row.split("|")[2])
     assert h0 == pytest.approx(72.9, rel=0.10) and "verified" in row and "small" in row
-    # The boundary group was written back, and the diagram closes.
+    # Table 1 from the vehicle the store recorded (the spec's file, no overrides).
+    assert "recorded by small" in md and "Trimmed with vehicle V1 (" in md and "xv15.yaml, no overrides" in md
+    # With --write-back the boundary group is written, and the diagram closes.
+    assert main(["report", str(store), "--out", str(tmp_path / "written"), "--write-back"]) == 0
+    assert "Written back (--write-back): small: boundary." in (tmp_path / "written" / "report.md").read_text()
     group = xr.open_zarr(store, group="boundary")
     assert int(group.boundary_status.squeeze()) == 1  # closed
     assert 10.0 < float(group.knee_speed_kn.squeeze()) < 20.0
     assert float(group.low_hover_ft.squeeze()) < float(group.knee_height_ft.squeeze()) < float(group.high_hover_ft.squeeze())
-    # The same store gives the same report.
+    # The same store gives the same report; with its boundary group now current the report reads it, and
+    # only the line that says so differs.
     again = tmp_path / "again"
-    assert main(["report", str(store), "--out", str(again), "--no-write"]) == 0
+    assert main(["report", str(store), "--out", str(again)]) == 0
     for f in sorted(out.iterdir()):
-        assert (again / f.name).read_bytes() == f.read_bytes(), f.name
+        want = f.read_bytes()
+        if f.name == "report.md":
+            want = want.replace(b"boundary: computed (no boundary group)", b"boundary: boundary group")
+        assert (again / f.name).read_bytes() == want, f.name
 
 
 def test_inside_and_boundary_commands(synthetic, capsys):

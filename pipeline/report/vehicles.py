@@ -76,6 +76,27 @@ def label(path: str, values: Mapping[str, float], engine: Mapping[str, float], s
     return f"{path or '(no file recorded)'}" + (f" + {extra}" if extra else ", no overrides")
 
 
+def _engine(attrs: Mapping, path: str, sources: Mapping[str, str], fallback: Vehicle | None) -> tuple[dict, list[str]]:
+    """The engine model's constants of a recorded vehicle (not among its values): the recorded file's (else the
+    --config vehicle's) with the spec's overrides applied; and notes on what could not be recovered."""
+    notes = []
+    try:
+        engine = dict(load_vehicle(path).engine) if path and Path(path).is_file() else None
+    except ConfigError:
+        engine = None
+    if engine is None:
+        engine = dict(fallback.engine) if fallback is not None else {}
+        notes.append("engine constants from --config (the recorded file cannot be read)")
+    spec = _json(attrs, "spec")
+    overrides = (spec.get("overrides") if isinstance(spec, dict) else None) or {}
+    engine |= {k: float(v) for k, v in overrides.items() if k in ENGINE_SCHEMA}
+    lost = sorted(n for n, s in sources.items() if n in ENGINE_SCHEMA and str(s).startswith("override (")
+                  and n not in overrides)
+    if lost:
+        notes.append(f"{', '.join(lost)}: overridden when swept, value not recorded (the file's used)")
+    return engine, notes
+
+
 def recorded(attrs: Mapping, fallback: Vehicle | None = None) -> tuple[Vehicle | None, str, list[str]]:
     """The vehicle a store's root attributes record: (vehicle, label, notes), or (None, why not, [])."""
     values = _json(attrs, "vehicle")
@@ -87,21 +108,7 @@ def recorded(attrs: Mapping, fallback: Vehicle | None = None) -> tuple[Vehicle |
     sources = _json(attrs, "vehicle_sources")
     sources = sources if isinstance(sources, dict) else {}
     path = str(attrs.get("vehicle_file", ""))
-    notes = []
-    try:
-        engine = dict(load_vehicle(path).engine) if path and Path(path).is_file() else None
-    except ConfigError:
-        engine = None
-    if engine is None:
-        engine = dict(fallback.engine) if fallback is not None else {}
-        notes.append("engine constants from --config (the recorded file cannot be read)")
-    spec = _json(attrs, "spec")
-    overrides = spec.get("overrides", {}) if isinstance(spec, dict) else {}
-    engine |= {k: float(v) for k, v in (overrides or {}).items() if k in ENGINE_SCHEMA}
-    unknown = [n for n, s in sources.items() if n in ENGINE_SCHEMA and str(s).startswith("override (")
-               and n not in (overrides or {})]
-    if unknown:
-        notes.append(f"{', '.join(sorted(unknown))}: overridden when swept, value not recorded (the file's used)")
+    engine, notes = _engine(attrs, path, sources, fallback)
     try:
         vehicle = Vehicle({n: float(values[n]) for n in FLAT_SCHEMA}, sources, path, engine).with_overrides({}, "store")
     except (ConfigError, TypeError, ValueError) as exc:
