@@ -90,7 +90,7 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     shown = sections.store_figures(out, infos, wats)
     solver = vehicles.main if options.solve_tables else None
     stores = [(i.name, i.ds) for i in infos]
-    md = [*sections.header(infos, options), *sections.stores_section(infos, vehicles), *vehicle_markdown(vehicles),
+    md = [*sections.header(infos, options, vehicles), *sections.stores_section(infos, vehicles), *vehicle_markdown(vehicles),
           *sections.tables_intro(), *sections.table1_section(out, vehicles),
           *sections.point_table_section(out, "table2", stores, solver),
           *sections.point_table_section(out, "table3", stores, solver), *table4.md,

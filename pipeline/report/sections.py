@@ -67,7 +67,7 @@ def _vehicle_text(v: ReportVehicle) -> str:
 
 # The header and the stores.
 
-def header(infos: Sequence[StoreInfo], options: ReportOptions) -> list[str]:
+def header(infos: Sequence[StoreInfo], options: ReportOptions, vehicles: Vehicles) -> list[str]:
     """The title, what the report wrote into its stores (nothing, unless --write-back) and what it solved."""
     if not options.write_back:
         written = ("The stores were only read: derived groups missing or not current were computed for this report "
@@ -76,15 +76,15 @@ def header(infos: Sequence[StoreInfo], options: ReportOptions) -> list[str]:
         done = [f"{i.name}: {', '.join(i.written)}" for i in infos if i.written]
         written = ("Written back (--write-back): " + "; ".join(done) + "." if done else
                    "--write-back: every derived group was current; nothing was written.")
-    solves = ["Table 1's trims"]
-    if options.solve_tables:
-        solves.append("the rows of Tables 2–3 no store holds (--solve-tables)")
-    if options.safe_weight_records is not None:
-        solves.append("none of the safe-VTOL searches (their records were given, by hv reproduce)")
-    elif options.safe_weight:
+    solves = ["Table 1's trims"] if vehicles.vehicles else []
+    if options.solve_tables and vehicles.vehicles:
+        solves.append("the rows of Tables 2–3 no store holds, if any (--solve-tables)")
+    if options.safe_weight_records is None and options.safe_weight and vehicles.vehicles:
         solves.append("the safe-VTOL searches (--safe-weight)")
+    given = (" The safe-VTOL weights are records given to it (hv reproduce searched them)."
+             if options.safe_weight_records is not None else "")
     return ["# H–V diagrams of the XV-15 tiltrotor: report", "", written,
-            "Solved for this report: " + "; ".join(solves) + ".", ""]
+            "Solved for this report: " + ("; ".join(solves) or "nothing") + "." + given, ""]
 
 
 def flag_counts(ds: xr.Dataset) -> dict[str, int]:
