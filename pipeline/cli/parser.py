@@ -259,7 +259,11 @@ def _store_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
     p.add_argument("--safe-weight", action="store_true", help="also search the safe-VTOL weight of each case")
     p.add_argument("--solve-tables", action="store_true",
                    help="solve the rows of Tables 2-3 that no store holds (slow)")
-    p.add_argument("--no-write", action="store_true", help="do not write the stores' 'boundary' groups")
+    p.add_argument("--write-back", action="store_true",
+                   help="store the derived groups the report computed (boundary, band) in the stores; "
+                        "without it the stores are only read")
+    p.add_argument("--no-write", action="store_true",
+                   help="the default (the stores are only read); accepted for one release, then removed")
     p.add_argument("--wat", action="append", metavar="WAT_STORE",
                    help="a WAT store of hv wat (repeatable): its table, and its chart beside the flight-manual charts")
     p.set_defaults(func=store_jobs.cmd_report)

@@ -61,8 +61,10 @@ def cmd_report(args) -> int:
             open_wat(path)
         except ValueError as exc:
             raise UsageError(f"--wat {exc}") from None
+    if args.write_back and args.no_write:
+        raise UsageError("--write-back and --no-write: give one (--no-write is the default)")
     options = ReportOptions(solve_tables=args.solve_tables, safe_weight=args.safe_weight,
-                            write_back=not args.no_write, wat_paths=tuple(args.wat or ()))
+                            write_back=args.write_back, wat_paths=tuple(args.wat or ()))
     report = build_report(args.stores, args.out, vehicle_from(args), options)
     print(f"wrote {report} and its figures and tables in {report.parent}")
     return 0
