@@ -1,5 +1,6 @@
 """The ranges of every number the command line and the sweep specs take, in one table (the vehicle file's
-parameter ranges are model/params.py's, in the same Limit class; the weight and Omega_bar_min limits come from there)."""
+parameter ranges are model/params.py's, in the same Limit class; the weight and Omega_bar_min limits come from
+there)."""
 
 from __future__ import annotations
 

@@ -45,4 +45,5 @@ def _is_type_tag(loc) -> bool:
     return isinstance(loc, str) and ("[" in loc or loc in _TYPE_TAGS)
 
 
-_TYPE_TAGS = {"Range", "Distribution", "StopWhenStable", "float", "int", "str", "bool", "list", "dict", "constrained-float"}
+_TYPE_TAGS = {"Range", "Distribution", "StopWhenStable", "float", "int", "str", "bool", "list", "dict",
+              "constrained-float"}

@@ -447,7 +447,8 @@ def failure_message(result: PointResult, budget_s: float) -> str:
         failed = [f"interval error {result.max_interval_error:.3g} of tolerance (worst {result.worst_state})"
                   if not result.max_interval_error <= 1 else "",
                   f"inflow error {result.inflow_error:.3g} of tolerance" if not result.inflow_error <= 1 else "",
-                  f"ground margin {result.ground_margin_ft:.3g} ft" if result.ground_margin_ft < -GROUND_TOLERANCE_FT else ""]
+                  f"ground margin {result.ground_margin_ft:.3g} ft"
+                  if result.ground_margin_ft < -GROUND_TOLERANCE_FT else ""]
         return (f"converged ({ipopt}) but failed the interval check: "
                 f"{', '.join(f for f in failed if f) or 'see max_interval_error'}; {tried}")
     if result.status == "time_limit":

@@ -3,8 +3,9 @@
 Decision vector w = [X (7 x M), C (3 x M), vbar at nodes (M), vbar at midpoints (M-1), X at midpoints
 (7 x M-1), tau_f, rho], normalized (eqs. 32-34), node-major. Separated form: the midpoint states are variables
 and the Hermite interpolation (eq. 58) a constraint, so every dynamics evaluation depends on its own variables
-only and the exact Hessian stays block-sparse (about a third of the compressed form's cost). M nodes = optional pilot-delay phase (controls held at trim) + free phase, sharing
-the node between them. The inflow is an algebraic variable with eq. 21 as its residual at nodes and midpoints.
+only and the exact Hessian stays block-sparse (about a third of the compressed form's cost). M nodes = optional
+pilot-delay phase (controls held at trim) + free phase, sharing the node between them. The inflow is an
+algebraic variable with eq. 21 as its residual at nodes and midpoints.
 """
 
 from __future__ import annotations

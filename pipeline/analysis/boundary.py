@@ -223,7 +223,8 @@ def smooth_curve(phi_deg: np.ndarray, r: np.ndarray, ground: np.ndarray, V_c_kn:
     n = int(np.ceil((phi[-1] - phi[0]) / step_deg)) + 1
     grid = np.unique(np.r_[np.linspace(phi[0], phi[-1], n), phi])[::-1]
     rg = radius(grid)
-    return V_c_kn + rg * np.cos(np.radians(grid)), np.maximum(h_c_ft + scale_ft_per_kn * rg * np.sin(np.radians(grid)), 0.0)
+    V = V_c_kn + rg * np.cos(np.radians(grid))
+    return V, np.maximum(h_c_ft + scale_ft_per_kn * rg * np.sin(np.radians(grid)), 0.0)
 
 
 def _radius_function(phi: np.ndarray, r: np.ndarray, ground: np.ndarray, h_c: float, c: float):
@@ -419,7 +420,8 @@ def _to_dataset(sub: xr.Dataset, heads, results, reasons_code, reasons, options,
 
 
 def _flags(long_name: str, names: tuple[str, ...], comment: str = "") -> dict:
-    out = {"long_name": long_name, "flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+    out = {"long_name": long_name, "flag_values": np.arange(len(names), dtype=np.int8),
+           "flag_meanings": " ".join(names)}
     if comment:
         out["comment"] = comment
     return out

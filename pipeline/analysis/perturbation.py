@@ -10,7 +10,7 @@ import xarray as xr
 
 from pipeline.analysis.boundary import RAY, Rays, point_reasons, ray_scale, smooth_curve
 from pipeline.errors import AnalysisError
-from pipeline.values import plain
+from pipeline.values import flag_codes, plain
 
 QUANTILES = (0.05, 0.5, 0.95)
 
@@ -68,7 +68,7 @@ def perturbation_table(ds: xr.Dataset, kappa_deg: float = 40.0) -> list[Perturba
     sensitive = "dh0_dp" in ds
     names = ["h0_ft", "V0_kn", "status", "quality"] + (["dh0_dp", "dV0_dp", "active_set"] if sensitive else [])
     sub = ds[names].isel({RAY: [k]}).load()
-    codes = dict(zip((int(v) for v in sub["status"].attrs["flag_values"]), sub["status"].attrs["flag_meanings"].split()))
+    codes = {v: k for k, v in flag_codes(sub["status"]).items()}
     params = ([str(p) for p in ds["perturbation_parameter"].values] if "perturbation_parameter" in ds.coords
               else [lab.split("=")[0] if "=" in lab else "none" for lab in labels])
     values = (ds["perturbation_value"].values if "perturbation_value" in ds.coords
@@ -168,8 +168,10 @@ def monte_carlo_band(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -
     coords[RAY] = sub[RAY]
     coords["quantile"] = ("quantile", np.asarray(quantiles, float), {"long_name": "quantile over the samples"})
     data = {
-        "V_kn": ((*heads, "quantile", RAY), V_q, {"units": "kn", "long_name": "quantile of the boundary speed on the ray"}),
-        "h_ft": ((*heads, "quantile", RAY), h_q, {"units": "ft", "long_name": "quantile of the boundary height on the ray"}),
+        "V_kn": ((*heads, "quantile", RAY), V_q,
+                 {"units": "kn", "long_name": "quantile of the boundary speed on the ray"}),
+        "h_ft": ((*heads, "quantile", RAY), h_q,
+                 {"units": "ft", "long_name": "quantile of the boundary height on the ray"}),
         "samples_used": ((*heads, RAY), used, {"units": "1", "long_name": "samples that entered the quantiles"}),
         "curve_V_kn": ((*heads, "quantile", "curve_point"), cV, {"units": "kn", "long_name": "quantile curve speed"}),
         "curve_h_ft": ((*heads, "quantile", "curve_point"), ch, {"units": "ft", "long_name": "quantile curve height"}),

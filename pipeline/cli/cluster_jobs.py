@@ -1,4 +1,5 @@
-"""Subcommands that run on a Dask cluster: the main job, sweeps, the WAT limit, the reproduction, the calibration study."""
+"""Subcommands that run on a Dask cluster: the main job, sweeps, the WAT limit, the reproduction, the calibration
+study."""
 
 from __future__ import annotations
 
@@ -158,7 +159,8 @@ def cmd_wat(args) -> int:
     print(f"{'PA ft':>7} {'ISA dev':>8} {'OAT C':>6} {'DA ft':>7} {'P_OEI hp':>9} {'weight lb':>10}  status")
     for r in rows:
         w = f"{r['safe_weight_lb']:,.0f}" if r["safe_weight_lb"] is not None else "-"
-        print(f"{r['pressure_altitude_ft']:7.0f} {r['isa_dev_c']:+8.0f} {r['oat_c']:6.1f} {r['density_altitude_ft']:7.0f} "
+        print(f"{r['pressure_altitude_ft']:7.0f} {r['isa_dev_c']:+8.0f} {r['oat_c']:6.1f} "
+              f"{r['density_altitude_ft']:7.0f} "
               f"{r['P_OEI_hp']:9.0f} {w:>10}  {r['status']}")
     print("wrote " + ", ".join(str(f) for f in files))
     return 0

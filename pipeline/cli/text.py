@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from pipeline.studies.targets import paper_targets, row_at
@@ -62,8 +63,11 @@ def point_text(r) -> str:
 
 def sensitivity_text(s, top: int = 12) -> str:
     """The parameters that move the boundary point most, ranked by |elasticity of h0| (a Sensitivity)."""
-    order = sorted(range(len(s.parameters)), key=lambda j: -abs(s.h0_elasticity[j]) if s.h0_elasticity[j] == s.h0_elasticity[j]
-                   else -abs(s.dh0_dp[j]))
+    def size(j: int) -> float:  # the elasticity where it is defined (not NaN), else the derivative
+        e = s.h0_elasticity[j]
+        return -abs(e) if not math.isnan(e) else -abs(s.dh0_dp[j])
+
+    order = sorted(range(len(s.parameters)), key=size)
     lines = [(f"sensitivities from the multipliers ({s.status}; active set {s.active.digest()}, "
              f"{len(s.active.bounds) + len(s.active.constraints)} active constraints)"),
              f"{'parameter':<22} {'value':>10} {'unit':>10} {'dh0/dp ft':>12} {'dV0/dp kn':>12} {'% h0 / % p':>11}"]

@@ -1,4 +1,5 @@
-"""Subcommands that solve one vehicle in this process: trim, calibrate, point, tables, the fits, the safe-VTOL weight."""
+"""Subcommands that solve one vehicle in this process: trim, calibrate, point, tables, the fits, the safe-VTOL
+weight."""
 
 from __future__ import annotations
 

@@ -44,7 +44,8 @@ from pipeline.report.sections import (
 from pipeline.report.vehicles import report_vehicles, vehicle_markdown
 
 __all__ = ["ReportOptions", "StoreInfo", "StudyCurve", "StudySpec", "build_report", "characteristic_markdown",
-           "diagram_products", "left_out_markdown", "manual_products", "run_products", "store_derived_groups", "write_points"]
+           "diagram_products", "left_out_markdown", "manual_products", "run_products", "store_derived_groups",
+           "write_points"]
 
 
 def write_points(bds: xr.Dataset, out: Path, stem: str = "characteristic_points") -> list[Path]:
@@ -90,7 +91,8 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     shown = sections.store_figures(out, infos, wats)
     solver = vehicles.main if options.solve_tables else None
     stores = [(i.name, i.ds) for i in infos]
-    md = [*sections.header(infos, options, vehicles), *sections.stores_section(infos, vehicles), *vehicle_markdown(vehicles),
+    md = [*sections.header(infos, options, vehicles), *sections.stores_section(infos, vehicles),
+          *vehicle_markdown(vehicles),
           *sections.tables_intro(), *sections.table1_section(out, vehicles),
           *sections.point_table_section(out, "table2", stores, solver),
           *sections.point_table_section(out, "table3", stores, solver), *table4.md,

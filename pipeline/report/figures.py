@@ -268,7 +268,8 @@ def tornado_figure(rows: Sequence, ds: xr.Dataset, stem: Path) -> list[Path]:
         nom = next((r.nominal_value for r in pert if r.parameter == p), None)
         names.append(f"{p} (nominal {nom:g})" if nom is not None else p)
     axes[0].set_yticks(range(len(params)), names, fontsize=8)
-    axes[0].legend([Line2D([], [], color="tab:red", lw=6, alpha=0.75), Line2D([], [], color="tab:blue", lw=6, alpha=0.75)],
+    axes[0].legend([Line2D([], [], color="tab:red", lw=6, alpha=0.75),
+                    Line2D([], [], color="tab:blue", lw=6, alpha=0.75)],
                    ["value above nominal", "value below nominal"], fontsize=7, loc="best", framealpha=0.9)
     head = "Table 4: effects of model parameter uncertainty"
     if nominal is not None and nominal.h0_ft is not None:
@@ -405,7 +406,8 @@ def manual_chart(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, wa
     weights = sorted(float(w) for w in bds["weight_lb"].values)
     colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
     labelled, open_top = False, False
-    curves = [(w, color, boundary_of(bds, **{**fixed, "weight_lb": w}), _no_flight_condition(ds, {**fixed, "weight_lb": w}))
+    curves = [(w, color, boundary_of(bds, **{**fixed, "weight_lb": w}),
+               _no_flight_condition(ds, {**fixed, "weight_lb": w}))
               for w, color in zip(weights, colors)]
     top = 1.12 * max([float(np.nanmax(b.h_ft)) for _, _, b, none in curves if b.h_ft.size and not none] + [1.0])
     for w, color, b, no_flight in reversed(curves):  # heaviest (largest area) first, lighter on top

@@ -156,7 +156,8 @@ def write_back(info: StoreInfo) -> None:
             with StoreLock(info.path):
                 bands.write_band(info.path)
         except OSError as exc:
-            raise AnalysisError(f"{info.path}: cannot write its '{bands.GROUP}' group ({exc.strerror or exc})") from None
+            raise AnalysisError(f"{info.path}: cannot write its '{bands.GROUP}' group"
+                                f" ({exc.strerror or exc})") from None
         info.written.append("band")
 
 

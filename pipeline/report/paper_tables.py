@@ -40,7 +40,8 @@ def table1(vehicle) -> list[dict]:
         rows.append({
             "speed_kn": ref["speed_kn"], "status": p.status,
             "w_kn": p.w_kn, "w_kn_paper": ref["w_kn"], "w_kn_diff": p.w_kn - ref["w_kn"],
-            "theta_deg": p.theta_deg, "theta_deg_paper": ref["theta_deg"], "theta_deg_diff": p.theta_deg - ref["theta_deg"],
+            "theta_deg": p.theta_deg, "theta_deg_paper": ref["theta_deg"],
+            "theta_deg_diff": p.theta_deg - ref["theta_deg"],
             "thrust_total_lb": p.thrust_total_lb, "thrust_total_lb_paper": ref["thrust_total_lb"],
             "thrust_rel_diff": p.thrust_total_lb / ref["thrust_total_lb"] - 1.0,
             "stick": p.stick, "stick_paper": ref["stick"], "stick_diff": p.stick - ref["stick"],
@@ -94,7 +95,8 @@ def sensitivity_point(stores: Sequence[tuple[str, xr.Dataset]], nodes: int, dela
                 reason, _ = point_reasons(one)
                 codes = dict(zip((int(v) for v in one["status"].attrs["flag_values"]),
                                  one["status"].attrs["flag_meanings"].split()))
-                found.append({"h0_ft": float(one["h0_ft"].values.ravel()[0]), "V0_kn": float(one["V0_kn"].values.ravel()[0]),
+                found.append({"h0_ft": float(one["h0_ft"].values.ravel()[0]),
+                              "V0_kn": float(one["V0_kn"].values.ravel()[0]),
                               "status": codes.get(int(one["status"].values.ravel()[0]), "?"),
                               "used": bool(reason.ravel()[0] == 0), "source": name})
     usable = [f for f in found if f["used"]]

@@ -171,7 +171,8 @@ def table4_store(out: Path, info: StoreInfo) -> Section:
     cols = TABLE4_COLUMNS[:-1] + (FIRST_ORDER_COLUMNS if one_solve else []) + TABLE4_COLUMNS[-1:]
     shown = [r.to_dict() | {"active_set_changed": {None: "", True: "changed", False: "same"}[r.active_set_changed]}
              for r in rows]
-    md = [f"From {info.name} (κ = {rows[0].kappa_deg:g}°; the paper's values are withheld):", "", markdown(shown, cols), ""]
+    md = [f"From {info.name} (κ = {rows[0].kappa_deg:g}°; the paper's values are withheld):", "",
+          markdown(shown, cols), ""]
     md += [FIRST_ORDER_NOTE, ""] if one_solve else []
     md += [f"CSV: [table4_{info.name}.csv](table4_{info.name}.csv)", ""]
     section = Section(md)
@@ -228,7 +229,8 @@ def characteristic_section(out: Path, infos: Sequence[StoreInfo]) -> list[str]:
     """The characteristic points of every store but the Monte Carlo ones (Markdown, CSV, JSON)."""
     md = ["## Characteristic points", "",
           ("Knee: the largest speed on the interpolated boundary; hovers at V = 0 (h: from the hover checks of the "
-           "reference search, e: extrapolated from the rays, r: a vertical ray). Area of the unsafe region in ft·kn."), ""]
+           "reference search, e: extrapolated from the rays, r: a vertical ray). Area of the unsafe region in"
+           " ft·kn."), ""]
     all_rows = []
     for info in infos:
         if info.kind == "monte_carlo":
@@ -255,7 +257,8 @@ def sensitivity_section(out: Path, infos: Sequence[StoreInfo]) -> list[str]:
     if not sensitive:
         return []
     md = ["## Sensitivities from the multipliers", "",
-          ("Per diagram the parameters that move its boundary most: the largest elasticity of h₀ in absolute value (percent h₀ "
+          ("Per diagram the parameters that move its boundary most: the largest elasticity of h₀ in absolute value"
+           " (percent h₀ "
            "per percent p) over its rays, where it peaks, and the range of dh₀/dp (ft per unit of p) over the "
            "rays; from each point's multipliers (model/ocp/sensitivity.py), of the nominal member where the store "
            "has variants."), ""]
@@ -318,7 +321,8 @@ def safe_weight_cases(infos: Sequence[StoreInfo], vehicles: Vehicles) -> list[tu
     return out
 
 
-def safe_weight_search(infos: Sequence[StoreInfo], vehicles: Vehicles, options: ReportOptions) -> tuple[list[dict], list[str]]:
+def safe_weight_search(infos: Sequence[StoreInfo], vehicles: Vehicles, options: ReportOptions
+                       ) -> tuple[list[dict], list[str]]:
     """The safe-VTOL search per case and Omega_min of the diagram stores, now (--safe-weight): records, Markdown."""
     from pipeline.studies.safe_weight import search
 
@@ -413,7 +417,8 @@ def diagram_products(info: StoreInfo, out: Path) -> tuple[list[Path], list[str]]
     ds, bds = info.ds, info.bds
     files, lines = [], []
     varying = varying_axes(bds)
-    for fixed in combos(bds, [d for d in BASE if d != "weight_lb"] + (["perturbation"] if "perturbation" in bds.dims else [])):
+    dims = [d for d in BASE if d != "weight_lb"] + (["perturbation"] if "perturbation" in bds.dims else [])
+    for fixed in combos(bds, dims):
         if fixed.get("perturbation", "nominal") != "nominal":
             continue
         tag = slug({k: fixed[k] for k in varying})

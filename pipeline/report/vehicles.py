@@ -104,7 +104,8 @@ def recorded(attrs: Mapping, fallback: Vehicle | None = None) -> tuple[Vehicle |
         return None, "records no vehicle", []
     missing = [n for n in FLAT_SCHEMA if n not in values]
     if missing:
-        return None, f"records an incomplete vehicle ({len(FLAT_SCHEMA) - len(missing)} of {len(FLAT_SCHEMA)} parameters)", []
+        have = len(FLAT_SCHEMA) - len(missing)
+        return None, f"records an incomplete vehicle ({have} of {len(FLAT_SCHEMA)} parameters)", []
     sources = _json(attrs, "vehicle_sources")
     sources = sources if isinstance(sources, dict) else {}
     path = str(attrs.get("vehicle_file", ""))

@@ -117,7 +117,8 @@ class Reproduction:
         lines = [f"{'spec':24s} {'points':>6s} {'solved':>6s} {'reused':>6s} {'wall s':>7s}  statuses"]
         for name, s in self.sweeps.items():
             counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items() if v)
-            lines.append(f"{name:24s} {s['points']:6d} {s['computed']:6d} {s['reused']:6d} {s['wall_s']:7.1f}  {counts}")
+            lines.append(f"{name:24s} {s['points']:6d} {s['computed']:6d} {s['reused']:6d} {s['wall_s']:7.1f}"
+                         f"  {counts}")
         solved = len(self.safe_weight) - self.safe_weight_reused
         lines.append(f"safe-VTOL searches: {len(self.safe_weight)} ({solved} run, {self.safe_weight_reused} reused)")
         lines.append(f"report: {self.report}; total wall {self.wall_s:.1f} s")

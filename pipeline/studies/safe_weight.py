@@ -37,7 +37,8 @@ class SafeWeightRecord:
         head += f", delay {self.delay_s:g} s)" if self.delay_s else ")"
         lo, hi = self.searched_lb
         if self.status == "bracketed":
-            lines = [(f"{head}: {self.weight_lb:,.0f} lb, bracket [{self.bracket_lb[0]:,.0f}, {self.bracket_lb[1]:,.0f}]"
+            low, high = self.bracket_lb
+            lines = [(f"{head}: {self.weight_lb:,.0f} lb, bracket [{low:,.0f}, {high:,.0f}]"
                      f" lb (tolerance {self.tolerance_lb:g} lb)")]
         elif self.status == "safe_throughout":
             lines = [f"{head}: none up to {hi:,.0f} lb: every hover height is safe at every weight searched"]

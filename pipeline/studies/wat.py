@@ -82,7 +82,7 @@ def dataset(vehicle: Vehicle, plan: WatPlan, records: dict, wall_s: float) -> xr
     status = np.zeros(shape, np.int8)
     for idx, a in plan.ambients().items():
         rec = records.get(idx, {"status": "not_run"})
-        status[idx] = STATUS.index(rec.get("status", "crashed")) if rec.get("status") in STATUS else STATUS.index("crashed")
+        status[idx] = STATUS.index(rec["status"] if rec.get("status") in STATUS else "crashed")
         moved = at_ambient(vehicle, a)
         out["oat_c"][idx], out["density_altitude_ft"][idx] = a.oat_c, a.density_altitude_ft
         out["P_OEI_hp"][idx], out["rho_slug_ft3"][idx] = moved["P_OEI_hp"], moved["rho_slug_ft3"]

@@ -197,7 +197,8 @@ class ChainGraph:
         st = self.state
         self.trims = {self.client.submit(trim_task, t, key=f"hv-trim-{self.run_id}-{'-'.join(map(str, t.index))}",
                                          pure=False): t
-                      for t in grid.trims if self.force or st is None or st.trim_hash[t.index] != np.uint64(t.trim_hash)}
+                      for t in grid.trims
+                      if self.force or st is None or st.trim_hash[t.index] != np.uint64(t.trim_hash)}
 
     def submit_chain(self, chain: Chain) -> None:
         todo = [i for i in chain.in_kappa_order() if i not in self.reusable]

@@ -27,7 +27,7 @@ class SweepSummary:
     dashboard: str = ""
     created_store: bool = False
     failures: list[dict] = field(default_factory=list)
-    quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (pipeline/analysis/quality.py)
+    quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (analysis/quality.py)
     improved: int = 0  # points the sweep back improved
     rescued: int = 0  # failed points solved from a neighbour in weight
     references: int = 0  # reference searches run

@@ -120,7 +120,8 @@ def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None
         return PointOutput(job.index, job.point_hash, result, carry, _worker(), result.message,
                            sensitivity=_sensitivity(job, result))
     except Exception as exc:  # noqa: BLE001 - a crash is a recorded status, never a lost chain
-        return PointOutput(job.index, job.point_hash, PointResult(status="crashed", solve_s=time.perf_counter() - start),
+        crashed = PointResult(status="crashed", solve_s=time.perf_counter() - start)
+        return PointOutput(job.index, job.point_hash, crashed,
                            warm, _worker(), _crash_message(exc))
 
 
