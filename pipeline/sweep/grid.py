@@ -241,6 +241,12 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
 def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, float] | None):
     """The sweep's vehicle (file, spec overrides, --set), the same at each ambient state, and those states."""
     origin = str(spec_path)
+    # Applied, such an override would be recorded as the sweep's vehicle while every point flies the axis' value.
+    for where, overrides in ((f"{origin}: overrides.", spec.overrides), ("--set ", extra_overrides or {})):
+        for name in overrides:
+            axis = axis_controlling(spec, name)
+            if axis is not None:
+                raise SpecError(f"{where}{name}: set at every point by the spec's {axis}; change the spec instead")
     try:
         base = load_vehicle(spec.vehicle_path(spec_path))
         base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
@@ -251,6 +257,21 @@ def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, 
     except ConfigError as exc:
         raise SpecError(f"{origin}: vehicle: {exc}" if spec.vehicle else str(exc)) from None
     return base, bases, ambient
+
+
+def axis_controlling(spec: SweepSpec, name: str) -> str | None:
+    """The part of the spec that sets vehicle parameter `name` at every point (None: nothing does)."""
+    if name == "weight_lb":
+        return "axes.weight_lb"
+    if name == "Omega_bar_min":
+        return "axes.omega_min"
+    if name in (spec.perturbations or {}):
+        return f"perturbations.{name}"
+    if spec.monte_carlo is not None and name in spec.monte_carlo.parameters:
+        return f"monte_carlo.parameters.{name}"
+    if name in ("rho_slug_ft3", "P_OEI_hp") and any(s is not None for s in spec.ambient_states().values()):
+        return "ambient condition (density and one-engine power follow from it)"
+    return None
 
 
 def _reference_heights(spec: SweepSpec, origin: str) -> np.ndarray:
