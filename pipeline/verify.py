@@ -172,7 +172,8 @@ def _grid(path: Path, attrs: dict, report: Report) -> Grid | None:
             raise TypeError("the vehicle attribute is not a mapping")
         # The stored vehicle holds every parameter value the sweep used (file, spec overrides, --set): given as
         # overrides of the default file they are exactly those values, whatever the files say today.
-        return build_grid(spec.model_copy(update={"vehicle": None}), Path(attrs.get("spec_file", "spec")), vehicle)
+        return build_grid(spec.model_copy(update={"vehicle": None}), Path(attrs.get("spec_file", "spec")),
+                          recorded_vehicle=vehicle)
     except Exception as exc:  # noqa: BLE001 - a spec that does not expand is one fault, whatever the reason
         report.findings.append(Finding("spec", "fault", "zarr.json: spec", "does not expand to a sweep grid"
                                        f" ({' '.join(str(exc).split())[:160]})"))

@@ -189,14 +189,18 @@ def _hash(content: dict) -> int:
     return int.from_bytes(hashlib.sha256(payload.encode()).digest()[:8], "little") or 1  # 0 means 'none'
 
 
-def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str, float] | None = None) -> Grid:
-    """Expand and check the whole grid before anything runs (every vehicle variant is validated here)."""
+def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str, float] | None = None,
+               recorded_vehicle: dict[str, float] | None = None) -> Grid:
+    """Expand and check the whole grid before anything runs (every vehicle variant is validated here).
+
+    extra_overrides: --set; recorded_vehicle: every parameter of the vehicle a store recorded (hv verify), applied
+    over the file and the spec's overrides as they were when it was written."""
     spec_path = Path(spec_path)
     origin = str(spec_path)
     n = grid_size(spec)
     if n > spec.max_points:
         raise SpecError(f"{origin}: max_points: the grid has {n} points, more than max_points = {spec.max_points}")
-    base, bases, ambient = _base_vehicles(spec, spec_path, extra_overrides)
+    base, bases, ambient = _base_vehicles(spec, spec_path, extra_overrides, recorded_vehicle)
     a = spec.axes
     variant_dim, members = variants(spec, origin, base)
     coords: dict[str, list] = {"case": list(a.case), "weight_lb": list(a.weight_lb), "omega_min": list(a.omega_min),
@@ -238,7 +242,8 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
                 ambient_dims, ambient)
 
 
-def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, float] | None):
+def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, float] | None,
+                   recorded_vehicle: dict[str, float] | None):
     """The sweep's vehicle (file, spec overrides, --set), the same at each ambient state, and those states."""
     origin = str(spec_path)
     # Applied, such an override would be recorded as the sweep's vehicle while every point flies the axis' value.
@@ -251,6 +256,7 @@ def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, 
         base = load_vehicle(spec.vehicle_path(spec_path))
         base = base.with_overrides(spec.overrides, origin=f"{origin}: overrides")
         base = base.with_overrides(extra_overrides or {}, origin="--set")
+        base = base.with_overrides(recorded_vehicle or {}, origin="the store's vehicle")
         ambient = spec.ambient_states()
         # The grid's vehicle stays the sea-level one (stored as the sweep's vehicle); its points fly at theirs.
         bases = {ia: base if state is None else at_ambient(base, state) for ia, state in ambient.items()}
