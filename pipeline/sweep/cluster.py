@@ -66,6 +66,12 @@ def connect(scheduler: str | None = None, workers: int | None = None,
         except ValueError as exc:  # an address distributed cannot parse
             raise UsageError(f"--scheduler {scheduler}: not a scheduler address ({exc})") from None
         with client:
+            # A scheduler without workers would take the tasks and never answer: the run would wait forever.
+            try:
+                client.wait_for_workers(1, timeout=timeout_s)
+            except TimeoutError:
+                raise SchedulerUnreachable(f"--scheduler {scheduler}: the scheduler has no workers (none joined"
+                                           f" within {timeout_s:g} s, --connect-timeout)") from None
             yield client
         return
     n = workers or os.cpu_count() or 1
