@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+# The largest YAML file read (the vehicle file is ~20 kB, the largest spec ~3 kB): a larger one, or a device
+# or pipe that never ends, is refused instead of read until memory runs out.
+MAX_YAML_BYTES = 4 << 20
 
 
 class YamlFileError(ValueError):
@@ -41,7 +47,7 @@ def read_yaml(path: Path | str, what: str = "YAML file") -> Any:
     unreadable, not UTF-8 text, or not valid YAML (with the problem and its line)."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        data = _read_regular(path, what)
     except FileNotFoundError:
         raise YamlFileError(f"{path}: file not found") from None
     except IsADirectoryError:
@@ -60,3 +66,22 @@ def read_yaml(path: Path | str, what: str = "YAML file") -> Any:
         raise YamlFileError(f"{path}: not valid YAML: {exc.problem or exc.context}{where}") from None
     except yaml.YAMLError as exc:  # e.g. a control character: the reader's error has no problem mark
         raise YamlFileError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+
+
+def _read_regular(path: Path, what: str) -> bytes:
+    """The bytes of a regular file of at most MAX_YAML_BYTES (opened without blocking: a FIFO would wait for a
+    writer forever)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise IsADirectoryError(path)
+        if not stat.S_ISREG(mode):
+            raise YamlFileError(f"{path}: not a regular file (a device, pipe or socket), expected a {what}")
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(MAX_YAML_BYTES + 1)
+    finally:
+        os.close(fd)
+    if len(data) > MAX_YAML_BYTES:
+        raise YamlFileError(f"{path}: larger than {MAX_YAML_BYTES >> 20} MiB, expected a {what}")
+    return data

@@ -4,6 +4,8 @@ there)."""
 
 from __future__ import annotations
 
+import os
+
 from model.limits import Limit
 from model.params import FLAT_SCHEMA
 
@@ -11,6 +13,11 @@ from model.params import FLAT_SCHEMA
 # build and every stored warm start grow with the nodes; 161 is four refinements of 11 and far past what any
 # table needs (Table 2 goes to 41), so more is a typo or a runaway, refused before anything is built.
 MAX_NODES = 161
+
+def _max_workers() -> int:
+    text = os.environ.get("HV_MAX_WORKERS", "")
+    return int(text) if text.isdigit() and int(text) > 0 else os.cpu_count() or 1
+
 
 _WEIGHT = FLAT_SCHEMA["weight_lb"]
 _OMEGA = FLAT_SCHEMA["Omega_bar_min"]
@@ -28,7 +35,10 @@ LIMITS: dict[str, Limit] = {
     "omega_min": Limit("", "fraction of the nominal rotor speed", gt=_OMEGA.gt, lt=_OMEGA.lt),
     "nodes": Limit("", "collocation nodes", ge=3, le=MAX_NODES),
     "delay_nodes": Limit("", "nodes of the delay phase", ge=2, le=MAX_NODES),
-    "workers": Limit("", "worker processes", ge=1, le=1024),
+    # One single-threaded worker process per core is the most that helps (each takes ~120 MB); more only
+    # oversubscribes. HV_MAX_WORKERS raises the cap (a test of oversubscription, a machine that hides cores).
+    "workers": Limit("", "worker processes of the embedded cluster: at most one per core, or HV_MAX_WORKERS",
+                     ge=1, le=_max_workers()),
     "timeout_s": Limit("s", "connect timeout", gt=0.0, le=3600.0),
     "tolerance_lb": Limit("lb", "bracket width", gt=0.0, le=10_000.0),
     "pressure_altitude_ft": Limit("ft", "pressure altitude", ge=-2000.0, le=36_089.0),  # model/atmosphere.py

@@ -16,6 +16,11 @@ from pipeline.yaml_schema import Strict, load_validated
 
 CASES = ("oei", "aei")
 DEFAULT_MAX_POINTS = 20_000
+# Hard caps, checked on the numbers before any list is built: beyond them a spec is a typo or a runaway (a
+# million points is days of solves on a workstation and gigabytes of store; raise max_points up to it).
+HARD_MAX_POINTS = 1_000_000
+MAX_AXIS_COUNT = 10_000  # values of one Range axis (10,000 rays are 0.018 deg apart)
+MAX_SAMPLES = 100_000
 
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -37,7 +42,7 @@ class Range(Strict):
 
     start: Finite
     stop: Finite
-    count: int = Field(ge=1)
+    count: int = Field(ge=1, le=MAX_AXIS_COUNT)
 
     def values(self) -> list[float]:
         if self.count == 1:
@@ -253,7 +258,7 @@ class MonteCarlo(Strict):
     samples + 1 members and sample 0 is the nominal set (coordinate `sample_is_nominal`), the expansion point
     of the linearized band and the seed of every sample's chain; the quantiles leave it out."""
 
-    samples: int = Field(ge=1)
+    samples: int = Field(ge=1, le=MAX_SAMPLES)
     seed: int = Field(default=0, ge=0)  # numpy's generators take seeds >= 0
     parameters: dict[str, Distribution] = Field(min_length=1)
     stop_when_stable: StopWhenStable | None = None
@@ -400,7 +405,7 @@ class SweepSpec(Strict):
     solver: Solver = Solver()
     continuation: Continuation = Continuation()
     trim: Trim = Trim()
-    max_points: int = Field(default=DEFAULT_MAX_POINTS, ge=1)
+    max_points: int = Field(default=DEFAULT_MAX_POINTS, ge=1, le=HARD_MAX_POINTS)
     # Every verified point also gets its first-order sensitivities to every vehicle parameter, from the
     # solution's multipliers (model/ocp/sensitivity.py): dh0_dp, dV0_dp, elasticities in the store.
     sensitivities: bool = False
