@@ -5,8 +5,10 @@ tasks (code) from anyone who can connect, and the dashboard shows the run."""
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import logging
 import os
+import re
 import signal
 import threading
 from collections.abc import Iterator
@@ -44,7 +46,20 @@ def dashboard_address(text: str) -> str:
     if not host:
         raise ValueError(f"{text!r}: name the host: {LOOPBACK}:{port} (this machine only) or 0.0.0.0:{port}"
                          f" (every interface)")
+    if host.startswith("[") or ":" in host:
+        raise ValueError(f"{text!r}: an IPv6 host is not supported for the dashboard; use {LOOPBACK}:{port}")
+    if host.replace(".", "").isdigit():  # numbers only: '0' or '127.1' would be read as an address silently
+        try:
+            host = str(ipaddress.IPv4Address(host))  # four dotted parts, each 0-255
+        except ValueError:
+            raise ValueError(f"{text!r}: '{host}' is not a dotted IPv4 address (e.g. {LOOPBACK}, or 0.0.0.0 for"
+                             f" every interface)") from None
+    elif not _HOSTNAME.fullmatch(host):
+        raise ValueError(f"{text!r}: '{host}' is not a host name or IPv4 address")
     return f"{host}:{int(port)}"
+
+
+_HOSTNAME = re.compile(r"[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*")
 
 
 CONNECT_TIMEOUT_S = 5.0
