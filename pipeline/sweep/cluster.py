@@ -46,8 +46,16 @@ def dashboard_address(text: str) -> str:
     if not host:
         raise ValueError(f"{text!r}: name the host: {LOOPBACK}:{port} (this machine only) or 0.0.0.0:{port}"
                          f" (every interface)")
-    if host.startswith("[") or ":" in host:
-        raise ValueError(f"{text!r}: an IPv6 host is not supported for the dashboard; use {LOOPBACK}:{port}")
+    if host.startswith("[") and host.endswith("]"):  # an IPv6 literal, as dask writes it
+        try:
+            ip = ipaddress.IPv6Address(host[1:-1])
+        except ValueError:
+            raise ValueError(f"{text!r}: '{host}' is not an IPv6 address") from None
+        if ip.is_unspecified:  # the dashboard fails to start on it, after the cluster did
+            raise ValueError(f"{text!r}: every interface is 0.0.0.0:{port} (IPv6 '[::]' is not supported)")
+        return f"[{ip}]:{int(port)}"
+    if ":" in host or "[" in host:
+        raise ValueError(f"{text!r}: an IPv6 host is written in brackets, e.g. [::1]:{port}")
     if host.replace(".", "").isdigit():  # numbers only: '0' or '127.1' would be read as an address silently
         try:
             host = str(ipaddress.IPv4Address(host))  # four dotted parts, each 0-255
