@@ -32,6 +32,7 @@ LIMITS: dict[str, Limit] = {
     "delay_s": Limit("s", "pilot delay", ge=0.0, le=10.0),
     "rate_scale": Limit("", "factor on the control-rate limits", gt=0.0, le=100.0),
     "tf_max_s": Limit("s", "upper bound of the flight time", gt=1.0, le=300.0),
+    "tf_guess_s": Limit("s", "flight-time guess of a cold start", gt=0.0, le=300.0),
     "omega_min": Limit("", "fraction of the nominal rotor speed", gt=_OMEGA.gt, lt=_OMEGA.lt),
     "nodes": Limit("", "collocation nodes", ge=3, le=MAX_NODES),
     "delay_nodes": Limit("", "nodes of the delay phase", ge=2, le=MAX_NODES),

@@ -74,3 +74,12 @@ def test_a_dashboard_address_that_would_bind_silently_or_crash_later_is_refused(
     _refused(capsys, ["sweep", str(QUICK), "--store", str(tmp_path / "s.zarr"), "--dashboard-address", address],
              "--dashboard-address", says)
     assert not (tmp_path / "s.zarr").exists()
+
+
+@pytest.mark.parametrize(("changes", "says"), [
+    ({"solver__tf_guesses_s": [-5.0, 4.0]}, "solver.tf_guesses_s: -5: must be > 0 s"),
+    ({"perturbations": {}}, "perturbations: empty"),
+    ({"reference__h_c_ft": {"oei": {float("nan"): 30.0, 14000.0: 40.0}}}, "reference.h_c_ft.oei"),
+])
+def test_spec_values_without_meaning_are_refused(tmp_path, capsys, changes, says):
+    _refused(capsys, ["sweep", _spec(tmp_path, **changes), "--store", str(tmp_path / "s.zarr"), "--dry-run"], says)

@@ -142,7 +142,7 @@ class Axes(Strict):
         return self.kappa_deg.values() if isinstance(self.kappa_deg, Range) else list(self.kappa_deg)
 
 
-HeightByWeight = dict[float, Finite]
+HeightByWeight = dict[Finite, Finite]  # weight (lb, finite) -> h_c (ft)
 Auto = Literal["auto"]
 
 
@@ -341,6 +341,12 @@ class Solver(Strict):
     max_iter: int = Field(default=500, ge=1)
     max_wall_time_s: Finite = Field(default=60.0, gt=0)  # a point's total over its attempts (and each IPOPT call's)
 
+    @field_validator("tf_guesses_s")
+    @classmethod
+    def _tf_guesses(cls, v):
+        _within(v, "tf_guess_s")
+        return v
+
 
 
 class Continuation(Strict):
@@ -417,6 +423,8 @@ class SweepSpec(Strict):
     def _variants(self):
         if self.perturbations is not None and self.monte_carlo is not None:
             raise ValueError("perturbations and monte_carlo: choose one per sweep")
+        if self.perturbations == {}:
+            raise ValueError("perturbations: empty (name at least one parameter, or leave the key out)")
         for name, values in (self.perturbations or {}).items():
             if not values:
                 raise ValueError(f"perturbations.{name}: empty axis")
