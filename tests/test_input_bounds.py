@@ -83,3 +83,16 @@ def test_a_dashboard_address_that_would_bind_silently_or_crash_later_is_refused(
 ])
 def test_spec_values_without_meaning_are_refused(tmp_path, capsys, changes, says):
     _refused(capsys, ["sweep", _spec(tmp_path, **changes), "--store", str(tmp_path / "s.zarr"), "--dry-run"], says)
+
+
+@pytest.mark.parametrize("kind", ["dangling", "newline", "long"])
+def test_a_store_path_that_would_fail_after_the_solves_is_refused_first(tmp_path, capsys, kind):
+    if kind == "dangling":
+        store = tmp_path / "link.zarr"
+        store.symlink_to(tmp_path / "nowhere")
+        says = "a symbolic link to nothing"
+    else:
+        store = tmp_path / ("a\nb.zarr" if kind == "newline" else "x" * 300 + ".zarr")
+        says = "control characters or a component over 255 bytes"
+    _refused(capsys, ["sweep", str(QUICK), "--store", str(store)], "--store", says)
+    _refused(capsys, ["run", "--out", str(store)], "--out", says) if kind != "dangling" else None

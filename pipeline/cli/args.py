@@ -67,10 +67,17 @@ def _existing_ancestor(path: Path) -> Path:
     return next(p for p in (path, *path.parents) if p.exists())
 
 
+def _path(text: str, option: str) -> Path:
+    """A path the file system can take and a log line can show: printable, no component over 255 bytes."""
+    if not text.isprintable() or any(len(part.encode()) > 255 for part in Path(text).parts):
+        raise UsageError(f"{option} {text!r}: a name with control characters or a component over 255 bytes")
+    return Path(text)
+
+
 def output_dir(text: str, option: str) -> Path:
     """A directory to write into: existing and writable, or creatable (its nearest existing ancestor is a
     writable directory)."""
-    path = Path(text)
+    path = _path(text, option)
     if path.exists() and not path.is_dir():
         raise UsageError(f"{option} {text}: exists and is not a directory")
     base = _existing_ancestor(path.absolute())
@@ -84,7 +91,7 @@ def output_dir(text: str, option: str) -> Path:
 def output_file(text: str, option: str, suffixes: tuple[str, ...] = ()) -> Path:
     """A file to write: not a directory, with one of `suffixes` (if given), in a writable directory that
     exists or can be made."""
-    path = Path(text)
+    path = _path(text, option)
     if path.is_dir():
         example = f", e.g. {path / ('out' + (suffixes[0] if suffixes else '.txt'))}"
         raise UsageError(f"{option} {text}: is a directory; name the file to write{example}")
@@ -101,7 +108,9 @@ def output_file(text: str, option: str, suffixes: tuple[str, ...] = ()) -> Path:
 def store_path(text: str, option: str = "--store", write: bool = True) -> Path:
     """A Zarr store to create or resume: a directory if it exists; its parent exists (a mistyped path creates
     no tree of directories) and, to write, is writable (the lock file goes beside the store)."""
-    path = Path(text)
+    path = _path(text, option)
+    if path.is_symlink() and not path.exists():  # creating the store through it would fail after the solves
+        raise UsageError(f"{option} {text}: a symbolic link to nothing ({os.readlink(path)})")
     if path.exists() and not path.is_dir():
         raise UsageError(f"{option} {text}: exists and is not a directory (a Zarr store is one)")
     parent = path.absolute().parent
