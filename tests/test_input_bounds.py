@@ -95,4 +95,5 @@ def test_a_store_path_that_would_fail_after_the_solves_is_refused_first(tmp_path
         store = tmp_path / ("a\nb.zarr" if kind == "newline" else "x" * 300 + ".zarr")
         says = "control characters or a component over 255 bytes"
     _refused(capsys, ["sweep", str(QUICK), "--store", str(store)], "--store", says)
-    _refused(capsys, ["run", "--out", str(store)], "--out", says) if kind != "dangling" else None
+    if kind != "dangling":  # an output directory is created through a link; the store's rename is not
+        _refused(capsys, ["run", "--out", str(store)], "--out", says)
