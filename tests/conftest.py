@@ -1,12 +1,26 @@
-"""Shared fixtures: the default vehicle and a helper to write a broken copy of its config."""
+"""Shared fixtures: the default vehicle, a helper to write a broken copy of its config, the session's one
+LocalCluster, and a small real sweep store. Shared helpers that are not fixtures: tests/helpers.py."""
 
 from pathlib import Path
 
 import pytest
 import yaml
+from helpers import cheap_solver
 
 from model.params import load_vehicle
 from model.paths import VEHICLE_CONFIG
+
+# Fixtures whose use puts a test in a marker group (so that `-m "not cluster"` leaves out every test that
+# needs a cluster, however it gets one).
+FIXTURE_MARKERS = {"cluster": ("cluster", "scheduler_address", "small_store", "store_copy"),
+                   "solver": ("small_store", "store_copy")}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        for marker, fixtures in FIXTURE_MARKERS.items():
+            if set(fixtures) & set(getattr(item, "fixturenames", ())):
+                item.add_marker(marker)
 
 
 @pytest.fixture(scope="session")
@@ -34,22 +48,37 @@ SMALL_SPEC = {
     "name": "small",
     "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40, 50]},
     "reference": {"h_c_ft": 40.0},
-    "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [4.0]},
+    "solver": cheap_solver(),
     "trim": {"speeds_kn": [0, 20]},
 }
 
 
 @pytest.fixture(scope="session")
-def small_store(tmp_path_factory):
+def cluster():
+    """The session's one real dask.distributed LocalCluster (2 single-threaded worker processes on loopback,
+    as `hv sweep` starts it), started at its first use: a client on it. Tests share it; a test that kills a
+    worker, changes the cluster's configuration or counts its memory starts its own."""
     from pipeline.sweep.cluster import connect
+
+    with connect(workers=2, dashboard_address="127.0.0.1:0") as client:
+        yield client
+
+
+@pytest.fixture(scope="session")
+def scheduler_address(cluster) -> str:
+    """The shared cluster's scheduler, for `hv ... --scheduler ADDR`."""
+    return cluster.scheduler.address
+
+
+@pytest.fixture(scope="session")
+def small_store(tmp_path_factory, cluster):
     from pipeline.sweep.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("small")
     spec = tmp / "small.yaml"
     spec.write_text(yaml.safe_dump(SMALL_SPEC))
     store = tmp / "small.zarr"
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        summary = run_sweep(spec, store, client, progress=False)
+    summary = run_sweep(spec, store, cluster, progress=False)
     assert summary.counts["verified"] == 3, summary.counts
     return spec, store
 

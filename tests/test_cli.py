@@ -1,35 +1,54 @@
-"""The `hv` command as a user runs it: JSON keys, readable tables, one-line errors with exit code 2."""
+"""The `hv` command as a user runs it: JSON keys, readable tables, one-line errors with exit code 2. Most run
+the real `main` in this process (tests/helpers.py run_main); the main job and --version run the `hv`
+console script as a process of its own."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 import xarray as xr
+from helpers import hv, run_main
 
 from pipeline.verify import verify
 
 REQUIRED = {"speed_kn", "w_kn", "theta_deg", "thrust_total_lb", "stick", "power_required_hp", "status"}
 
 
-def hv(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args], capture_output=True, text=True, timeout=300,
-                          check=False)
-
-
-def test_trim_json():
-    r = hv("trim", "--weight", "13000", "--speeds", "0,10,20,40", "--json")
-    assert r.returncode == 0, r.stderr
-    rows = json.loads(r.stdout)
+@pytest.mark.solver
+def test_trim_json(capsys):
+    code, out, err = run_main(["trim", "--weight", "13000", "--speeds", "0,10,20,40", "--json"], capsys)
+    assert code == 0, err
+    rows = json.loads(out)
     assert [row["speed_kn"] for row in rows] == pytest.approx([0, 10, 20, 40])
     assert all(REQUIRED <= set(row) for row in rows)
     assert all(row["status"] == "trimmed" for row in rows)
 
 
-def test_trim_table_shows_table1_beside():
-    r = hv("trim", "--speeds", "0,20")
-    assert r.returncode == 0, r.stderr
-    assert "T1" in r.stdout and "13870" in r.stdout
+@pytest.mark.solver
+def test_trim_table_shows_the_computed_trim_and_table1_beside(capsys, vehicle):
+    """Each row: the trim this model computes (which differs from the paper's), then Table 1's published row."""
+    from model.trim import trim_sweep
+    from pipeline.studies.targets import paper_targets
+
+    code, out, err = run_main(["trim", "--speeds", "0,20"], capsys)
+    assert code == 0, err
+    points = trim_sweep(vehicle.with_weight(13000), [0.0, 20.0], 90.0)
+    published = paper_targets()["table1"]["rows"]
+    lines = out.splitlines()
+    assert len(points) == 2 and all(p.status == "trimmed" for p in points)
+    for p in points:
+        (line,) = [ln for ln in lines if ln.split()[:1] == [f"{p.speed_kn:.1f}"]]
+        ours, sep, theirs = line.partition("| T1")
+        assert sep, line
+        # u, w, theta, 2T, stick, P_req, status: the model's numbers as the table rounds them
+        assert ours.split() == [f"{p.speed_kn:.1f}", f"{p.w_kn:.2f}", f"{p.theta_deg:.2f}",
+                                f"{p.thrust_total_lb:.0f}", f"{p.stick:.3f}", f"{p.power_required_hp:.0f}",
+                                "trimmed"], line
+        (paper,) = [r for r in published if abs(r["speed_kn"] - p.speed_kn) < 1e-9]
+        assert [float(x) for x in theirs.split()] == pytest.approx(
+            [paper["w_kn"], paper["theta_deg"], paper["thrust_total_lb"], paper["stick"]]), line
+        # The computed trim is the model's own, not the paper's: a table echoing Table 1 on both sides fails.
+        assert abs(p.thrust_total_lb - paper["thrust_total_lb"]) > 1 or abs(p.theta_deg - paper["theta_deg"]) > 0.005
+    assert "all-engines power available 2,920 hp" in out
 
 
 @pytest.mark.reliability
@@ -45,18 +64,20 @@ def test_trim_table_shows_table1_beside():
         (("point", "--delay", "0.5", "--delay-nodes", "500"), "--delay-nodes 500: must be <= 161"),
     ],
 )
-def test_errors_are_one_line_exit_2(args, expected):
-    r = hv(*args)
-    assert r.returncode == 2
-    assert expected in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
-    assert r.stdout == ""
+def test_errors_are_one_line_exit_2(args, expected, capsys):
+    code, out, err = run_main(list(args), capsys)
+    assert code == 2
+    assert expected in err
+    assert len(err.strip().splitlines()) == 1
+    assert out == ""
 
 
+@pytest.mark.e2e
+@pytest.mark.solver
+@pytest.mark.cluster
 def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "run", "--out", str(out), "--workers", "2"],
-                          capture_output=True, text=True, timeout=600, check=False)
+    proc = hv("run", "--out", out, "--workers", "2", installed=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "| T1" in proc.stdout  # the trim table beside Table 1
     assert (out / "aero_fits.png").stat().st_size > 10_000 and (out / "trim.json").exists()
@@ -73,16 +94,16 @@ def test_main_job_leaves_the_trim_table_the_figure_and_a_verified_quick_sweep(tm
     assert report.clean and not report.skipped, report.text()
 
 
-def test_fits_figure_says_what_it_wrote(tmp_path):
-    r = hv("fits-figure", "--out", str(tmp_path / "fits.svg"))
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == f"wrote {tmp_path / 'fits.svg'}"
+def test_fits_figure_says_what_it_wrote(tmp_path, capsys):
+    code, out, err = run_main(["fits-figure", "--out", tmp_path / "fits.svg"], capsys)
+    assert code == 0, err
+    assert out.strip() == f"wrote {tmp_path / 'fits.svg'}"
     assert (tmp_path / "fits.svg").stat().st_size > 10_000
 
 
 def test_version_names_the_package_and_the_model_code():
     from model.version import code_fingerprint
 
-    r = hv("--version")
+    r = hv("--version", installed=True)  # the console script pyproject installs
     assert r.returncode == 0 and r.stderr == ""
     assert r.stdout.startswith("hv ") and f"model code {code_fingerprint()[:12]}" in r.stdout

@@ -1,54 +1,58 @@
-"""The sweep on a real LocalCluster (2 worker processes): store layout, serial equivalence, resume, staleness."""
+"""The sweep on a real LocalCluster (2 worker processes, the session's shared one): store layout, serial
+equivalence, resume, staleness."""
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import xarray as xr
 import yaml
 import zarr
+from helpers import cheap_solver, run_main
 
 from pipeline.store.core import CODE, FLAGS
-from pipeline.sweep.cluster import connect
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import plan_sweep, run_sweep
 from pipeline.sweep.spec import SpecError, load_spec
 from pipeline.sweep.tasks import solve_task, sweep_back
 
-# One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb).
+pytestmark = [pytest.mark.solver, pytest.mark.cluster]
+
+# One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb: IPOPT never
+# meets the constraints, max_violation stays above 1). max_iter 60 caps every attempt of the failing chain (11
+# a point, a cold start and the rescue rungs, and again in the sweep back and the weight rescue), so that it
+# fails for that reason in a fraction of the time 150 took; the 14,000 lb points converge in at most 45.
 SPEC = {
     "name": "test",
     "axes": {"case": ["oei"], "weight_lb": [14000, 30000], "omega_min": [0.78], "kappa_deg": [30, 40, 50],
              "nodes": [11]},
     "reference": {"V_c_kn": 0, "h_c_ft": 40},
-    "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [8.0], "max_iter": 150},
+    "solver": cheap_solver(tf_guesses_s=[8.0], max_iter=60),
     "trim": {"speeds_kn": [0, 20]},
 }
 DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes", "kappa_deg")
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory):
+def sweep(tmp_path_factory, cluster):
     tmp = tmp_path_factory.mktemp("sweep")
     spec_path = tmp / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(SPEC))
     store = tmp / "store.zarr"
-    with connect(workers=2, dashboard_address="127.0.0.1:0") as client:
-        assert len(client.nthreads()) == 2
-        first = run_sweep(spec_path, store, client, progress=False)
-        before = xr.open_zarr(store).load()
-        second = run_sweep(spec_path, store, client, progress=False)
-        after_rerun = xr.open_zarr(store).load()
-        # Make two points stale (as a changed parameter or code would) and run again.
-        g = zarr.open_group(store, mode="r+")
-        stale = [(0, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 2)]
-        for idx in stale:
-            g["point_hash"][idx] = f"{12345:016x}"  # hashes are stored as 16 hex digits
-        third = run_sweep(spec_path, store, client, progress=False)
-        after_stale = xr.open_zarr(store).load()
+    client = cluster
+    assert len(client.nthreads()) == 2
+    first = run_sweep(spec_path, store, client, progress=False)
+    before = xr.open_zarr(store).load()
+    second = run_sweep(spec_path, store, client, progress=False)
+    after_rerun = xr.open_zarr(store).load()
+    # Make two points stale (as a changed parameter or code would) and run again.
+    g = zarr.open_group(store, mode="r+")
+    stale = [(0, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 2)]
+    for idx in stale:
+        g["point_hash"][idx] = f"{12345:016x}"  # hashes are stored as 16 hex digits
+    third = run_sweep(spec_path, store, client, progress=False)
+    after_stale = xr.open_zarr(store).load()
     return {"spec_path": spec_path, "store": store, "first": first, "second": second, "third": third,
             "before": before, "after_rerun": after_rerun, "after_stale": after_stale, "stale": stale}
 
@@ -142,14 +146,14 @@ def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path)
 
 
 @pytest.mark.reliability
-def test_cli_resumes_the_store_on_an_embedded_cluster(sweep):
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(sweep["spec_path"]), "--store",
-                           str(sweep["store"]), "--workers", "1", "--dashboard-address", "127.0.0.1:0", "--json"],
-                          capture_output=True, text=True, timeout=300, check=False)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
+def test_cli_resumes_the_store_on_an_embedded_cluster(sweep, capsys):
+    """`hv sweep` (its real main, in this process) starting its own 1-worker LocalCluster."""
+    code, out, err = run_main(["sweep", sweep["spec_path"], "--store", sweep["store"], "--workers", "1",
+                               "--dashboard-address", "127.0.0.1:0", "--json"], capsys)
+    assert code == 0, err
+    summary = json.loads(out)
     assert summary["computed"] == 0 and summary["reused"] == 6
-    assert "dashboard: http" in proc.stderr
+    assert "dashboard: http" in err
 
 
 @pytest.mark.reliability
@@ -161,13 +165,14 @@ def test_a_crashing_task_is_a_status_not_a_lost_chain(sweep):
 
 
 @pytest.mark.reliability
-def test_dry_run_says_what_would_be_solved_without_touching_anything(sweep):
+def test_dry_run_says_what_would_be_solved_without_touching_anything(sweep, capsys):
     mtime = (sweep["store"] / "zarr.json").stat().st_mtime_ns
-    args = [sys.executable, "-m", "pipeline.cli.main", "sweep", str(sweep["spec_path"]), "--store", str(sweep["store"]),
-            "--dry-run", "--json"]
-    plan = json.loads(subprocess.run(args, capture_output=True, text=True, timeout=120, check=True).stdout)
+    args = ["sweep", sweep["spec_path"], "--store", sweep["store"], "--dry-run", "--json"]
+    code, out, err = run_main(args, capsys)
+    assert code == 0, err
+    plan = json.loads(out)
     assert plan["points"] == 6 and plan["to_solve"] == 0 and plan["to_reuse"] == 6 and plan["chains"] == 2
-    forced = json.loads(subprocess.run(args + ["--force"], capture_output=True, text=True, timeout=120,
-                                       check=True).stdout)
-    assert forced["to_solve"] == 6
+    code, out, err = run_main(args + ["--force"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["to_solve"] == 6
     assert (sweep["store"] / "zarr.json").stat().st_mtime_ns == mtime
