@@ -2,12 +2,11 @@
 level standard leaving everything as it was, and the boundary growing with altitude and temperature."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from helpers import cheap_solver, run_main
 
 from model.atmosphere import (
     Ambient,
@@ -116,15 +115,17 @@ def test_a_spec_ambient_is_validated_and_reaches_every_point(tmp_path):
     assert float(ds["density_altitude_ft"]) == pytest.approx(job.vehicle.ambient["density_altitude_ft"])
 
 
-def test_hv_trim_at_an_ambient_condition_marks_the_level_flight_both_engines_cannot_give():
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "trim", "--weight", "15000", "--speeds", "0,40",
-                          "--pressure-altitude-ft", "7000", "--isa-dev-c", "20"], check=True, cwd=ROOT,
-                         capture_output=True, text=True, timeout=120).stdout
+@pytest.mark.solver
+def test_hv_trim_at_an_ambient_condition_marks_the_level_flight_both_engines_cannot_give(capsys):
+    code, out, err = run_main(["trim", "--weight", "15000", "--speeds", "0,40", "--pressure-altitude-ft", "7000",
+                               "--isa-dev-c", "20"], capsys)
+    assert code == 0, err
     hover, forty = (line for line in out.splitlines() if line.strip().startswith(("0.0", "40.0")))
     assert "OVER POWER" in hover and "OVER POWER" not in forty
     assert "T1" not in out and "all-engines power available 2,314 hp" in out  # no sea-level Table 1 beside it
 
 
+@pytest.mark.solver
 def test_at_14000_lb_oei_the_boundary_rises_with_altitude_and_with_temperature(vehicle):
     """Real solves on the Table 4 ray: thinner air and a weaker engine put the boundary higher."""
     cond = Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0)
@@ -137,37 +138,36 @@ def test_at_14000_lb_oei_the_boundary_rises_with_altitude_and_with_temperature(v
     assert h0["sea level"] < h0["4,000 ft ISA"] < h0["4,000 ft ISA+20"], h0
 
 
-def test_hv_point_takes_the_ambient_condition_and_says_what_it_made_of_it():
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "point", "--weight", "14000", "--no-refine",
-                          "--pressure-altitude-ft", "4000", "--isa-dev-c", "20", "--json"], check=False, cwd=ROOT,
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    a = json.loads(out.stdout)["ambient"]
+@pytest.mark.solver
+def test_hv_point_takes_the_ambient_condition_and_says_what_it_made_of_it(capsys):
+    code, out, err = run_main(["point", "--weight", "14000", "--no-refine", "--pressure-altitude-ft", "4000",
+                               "--isa-dev-c", "20", "--json"], capsys)
+    assert code == 0, err
+    a = json.loads(out)["ambient"]
     assert a["pressure_altitude_ft"] == 4000 and a["isa_dev_c"] == pytest.approx(20)
     assert a["P_OEI_hp"] < 1250 and a["rho_slug_ft3"] < 0.002377
-    bad = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "point", "--oat-c", "99"], check=False, cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "--oat-c" in bad.stderr
+    code, out, err = run_main(["point", "--oat-c", "99"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--oat-c" in err and out == ""
 
 
-def test_ambient_axes_sweep_into_dimensions_of_the_store(tmp_path):
+@pytest.mark.solver
+def test_ambient_axes_sweep_into_dimensions_of_the_store(tmp_path, cluster):
     import numpy as np
     import xarray as xr
 
-    from pipeline.sweep.cluster import connect
     from pipeline.sweep.run import run_sweep
     from pipeline.verify import verify
 
     spec = {"name": "ambient_axes", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
                                              "kappa_deg": [40, 70], "nodes": [11],
                                              "pressure_altitude_ft": [0, 4000], "isa_dev_c": [0, 20]},
-            "reference": {"V_c_kn": 0, "h_c_ft": 40}, "solver": {"branch_search": False, "max_nodes": 11},
+            "reference": {"V_c_kn": 0, "h_c_ft": 40}, "solver": cheap_solver(branch_search=False),
             "trim": {"speeds_kn": [0]}}
     path, store = tmp_path / "amb.yaml", tmp_path / "amb.zarr"
     path.write_text(yaml.safe_dump(spec))
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        first = run_sweep(path, store, client, progress=False)
-        again = run_sweep(path, store, client, progress=False)
+    client = cluster  # the session's shared LocalCluster (tests/conftest.py)
+    first = run_sweep(path, store, client, progress=False)
+    again = run_sweep(path, store, client, progress=False)
     assert first.counts["verified"] == 8 and again.computed == 0 and again.trims == 0
     ds = xr.open_zarr(store)
     assert ds["h0_ft"].dims[5:7] == ("pressure_altitude_ft", "isa_dev_c")

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from helpers import cheap_solver
 
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import SpecError, load_spec
 
 SPEC = {"name": "delay_rule", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
                                        "kappa_deg": [-40, 40], "nodes": [11]},
-        "reference": {"V_c_kn": 0, "h_c_ft": 40}, "solver": {"branch_search": False, "max_nodes": 11},
+        "reference": {"V_c_kn": 0, "h_c_ft": 40}, "solver": cheap_solver(branch_search=False),
         "problem": {"delay_rule": {"upper_s": 1.0, "lower_s": 0.0, "split_kappa_deg": 0,
                                    "basis": "civil: 1 s upper, 0 s lower"}},
         "trim": {"speeds_kn": [0]}}
@@ -38,8 +39,7 @@ def test_the_rule_sets_each_rays_delay_and_is_refused_beside_a_delay_axis(tmp_pa
         load_spec(worse)
 
 
-def test_a_swept_rule_delays_the_upper_branch_only(tmp_path):
-    from pipeline.sweep.cluster import connect
+def test_a_swept_rule_delays_the_upper_branch_only(tmp_path, cluster):
     from pipeline.sweep.run import run_sweep
     from pipeline.verify import verify
 
@@ -48,9 +48,9 @@ def test_a_swept_rule_delays_the_upper_branch_only(tmp_path):
     for name, spec in (("rule", SPEC), ("plain", plain)):
         paths[name] = tmp_path / f"{name}.yaml"
         paths[name].write_text(yaml.safe_dump(spec))
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        for name, path in paths.items():
-            assert run_sweep(path, tmp_path / f"{name}.zarr", client, progress=False).counts["verified"] == 2
+    client = cluster  # the session's shared LocalCluster (tests/conftest.py)
+    for name, path in paths.items():
+        assert run_sweep(path, tmp_path / f"{name}.zarr", client, progress=False).counts["verified"] == 2
     rule, base = (xr.open_zarr(tmp_path / f"{n}.zarr") for n in ("rule", "plain"))
     np.testing.assert_array_equal(rule["pilot_delay_s"].values, [0.0, 1.0])
     assert "civil" in rule["pilot_delay_s"].attrs["comment"]

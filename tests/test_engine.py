@@ -1,12 +1,12 @@
 """The embedded cluster listens on loopback only, and the dashboard opens wider only when asked to."""
 
-import subprocess
-import sys
 from urllib.parse import urlparse
 
 import psutil
 import pytest
+from helpers import run_main
 
+from model.paths import CONFIG_DIR
 from pipeline.sweep.cluster import DEFAULT_DASHBOARD, connect, dashboard_address
 
 pytestmark = pytest.mark.reliability
@@ -25,7 +25,9 @@ def listening() -> set[tuple[str, int]]:
     return out
 
 
+@pytest.mark.cluster
 def test_an_embedded_cluster_listens_on_loopback_only():
+    """Its own cluster: connect's defaults (the dashboard on 127.0.0.1:8787), not the session's."""
     before = listening()
     with connect(workers=1) as client:  # connect's defaults, as hv sweep and hv run use them
         opened = listening() - before
@@ -55,11 +57,10 @@ def test_bad_dashboard_addresses_are_refused(text, message):
 
 
 @pytest.mark.parametrize("command", ["sweep", "run"])
-def test_cli_refuses_a_bare_port_in_one_line_before_anything_starts(command, tmp_path):
-    args = (["sweep", "configs/sweeps/quick.yaml", "--store", str(tmp_path / "q.zarr")] if command == "sweep"
-            else ["run", "--out", str(tmp_path / "out")])
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args, "--dashboard-address", ":8787"],
-                          capture_output=True, text=True, timeout=120, check=False)
-    assert proc.returncode == 2 and proc.stdout == ""
-    assert proc.stderr.count("\n") == 1 and "--dashboard-address ':8787': name the host" in proc.stderr
+def test_cli_refuses_a_bare_port_in_one_line_before_anything_starts(command, tmp_path, capsys):
+    args = (["sweep", CONFIG_DIR / "sweeps" / "quick.yaml", "--store", tmp_path / "q.zarr"] if command == "sweep"
+            else ["run", "--out", tmp_path / "out"])
+    code, out, err = run_main([*args, "--dashboard-address", ":8787"], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "--dashboard-address ':8787': name the host" in err
     assert not any(tmp_path.iterdir())

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from helpers import cheap_solver
 
 from pipeline.cli.main import build_parser, main
 from pipeline.store.core import IPOPT_FLAGS
@@ -13,14 +14,14 @@ from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_task
 
-pytestmark = pytest.mark.reliability
+pytestmark = [pytest.mark.reliability, pytest.mark.solver]
 
 # One ray that cannot be solved: 30,000 lb on one engine, with an iteration cap that keeps each attempt short.
 FAILING = {
     "name": "failing",
     "axes": {"case": ["oei"], "weight_lb": [30000], "omega_min": [0.78], "kappa_deg": [40]},
     "reference": {"h_c_ft": 40.0},
-    "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [8.0], "max_iter": 15},
+    "solver": cheap_solver(tf_guesses_s=[8.0], max_iter=15),
     "trim": {"speeds_kn": [0]},
 }
 
@@ -43,10 +44,10 @@ def test_a_failed_point_keeps_ipopt_status_and_the_last_violation(failing_spec):
     assert r.max_violation == r.attempts[-1]["max_violation"]  # the attempt whose status the point reports
 
 
-def test_fail_on_gives_its_own_exit_code_and_the_store_says_why(failing_spec, tmp_path, capfd):
+def test_fail_on_gives_its_own_exit_code_and_the_store_says_why(failing_spec, tmp_path, capfd, scheduler_address):
     store = tmp_path / "failing.zarr"
-    run = ["sweep", str(failing_spec), "--store", str(store), "--workers", "1", "--no-progress",
-           "--dashboard-address", "127.0.0.1:0"]
+    # on the session's cluster (--scheduler), not an embedded one started for each of the four runs
+    run = ["sweep", str(failing_spec), "--store", str(store), "--scheduler", scheduler_address, "--no-progress"]
     assert main([*run, "--fail-on", "nonsense"]) == 2 and not store.exists()  # checked before anything runs
     assert "--fail-on nonsense: 'nonsense' is no status" in capfd.readouterr().err
     assert main([*run, "--fail-on", "failed"]) == 5

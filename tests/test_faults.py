@@ -6,7 +6,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import psutil
 import pytest
 import yaml
 import zarr
+from helpers import cheap_solver, hv, hv_command, run_main
 
 from pipeline.store.core import CODE, StoreWriter
 from pipeline.sweep.cluster import connect
@@ -27,31 +27,26 @@ SPEC = {
     "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [10, 20, 30, 40, 50, 60, 70, 80],
              "nodes": [11]},
     "reference": {"V_c_kn": 0, "h_c_ft": 40},
-    "solver": {"max_nodes": 11, "coarse_first": False, "multistart": True, "tf_guesses_s": [4.0, 8.0], "max_iter": 150,
-               "branch_search": False},
+    "solver": cheap_solver(multistart=True, tf_guesses_s=[4.0, 8.0], max_iter=150, branch_search=False),
     "continuation": {"points_per_task": 1, "sweep_back": False, "weight_rescue": False},
     "trim": {"speeds_kn": [0]},
 }
-CLI = [sys.executable, "-m", "pipeline.cli.main"]
-
-
-def hv(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout, check=False)
+CLI = hv_command()
 
 
 @pytest.mark.parametrize("where", ["vehicle", "spec"])
-def test_a_yaml_tag_that_would_run_code_is_refused_and_runs_nothing(tmp_path, where):
+def test_a_yaml_tag_that_would_run_code_is_refused_and_runs_nothing(tmp_path, where, capsys):
     marker = tmp_path / "ran"
     tag = f'!!python/object/apply:os.system ["touch {marker}"]'
     path = tmp_path / f"{where}.yaml"
     if where == "vehicle":
         path.write_text(f"mass: {tag}\n")
-        proc = hv("trim", "--config", str(path))
+        code, out, err = run_main(["trim", "--config", path], capsys)
     else:
         path.write_text(f"name: tagged\naxes: {tag}\n")
-        proc = hv("sweep", str(path), "--store", str(tmp_path / "s.zarr"))
-    assert proc.returncode == 2 and proc.stdout == ""
-    assert proc.stderr.count("\n") == 1 and f"{path}: not valid YAML" in proc.stderr
+        code, out, err = run_main(["sweep", path, "--store", tmp_path / "s.zarr"], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and f"{path}: not valid YAML" in err
     assert not marker.exists() and not (tmp_path / "s.zarr").exists()
 
 
@@ -79,8 +74,8 @@ def _wait_for_a_result(proc: subprocess.Popen, store: Path, timeout: float = 300
 
 
 def _resume(spec: Path, store: Path) -> dict:
-    proc = hv("sweep", str(spec), "--store", str(store), "--workers", "2", "--dashboard-address", "127.0.0.1:0",
-              "--no-progress", "--json")
+    proc = hv("sweep", spec, "--store", store, "--workers", "2", "--dashboard-address", "127.0.0.1:0",
+              "--no-progress", "--json", timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout)
 
@@ -93,7 +88,7 @@ def test_a_second_sweep_is_refused_and_a_killed_driver_resumes_keeping_its_resul
         _wait_for_a_result(first, store)
         for child in psutil.Process(first.pid).children(recursive=True):
             child.suspend()  # its workers held mid-solve (SIGSTOP): the first sweep cannot finish meanwhile
-        second = hv("sweep", str(spec), "--store", str(store), "--workers", "1", "--dashboard-address",
+        second = hv("sweep", spec, "--store", store, "--workers", "1", "--dashboard-address",
                     "127.0.0.1:0", "--no-progress", timeout=300)
         assert first.poll() is None
         assert second.returncode == 2 and second.stdout == ""

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from helpers import cheap_solver
 
 from model.ocp.result import PointResult
 from pipeline.analysis.bands import (
@@ -200,10 +201,9 @@ def test_linearized_band_without_sensitivities_or_nominal_says_so():
         linearized_band(ds.drop_vars("sample_is_nominal"))
 
 
-def test_a_real_sweep_stops_once_the_band_is_stable(tmp_path):
+def test_a_real_sweep_stops_once_the_band_is_stable(tmp_path, cluster):
     """11 nodes, one ray, 20 draws judged every 5 with a wide tolerance, one point in flight at a time: the
     sweep stops after 10 draws (two batches), records where, leaves the rest not run, and writes the band."""
-    from pipeline.sweep.cluster import connect
     from pipeline.sweep.run import run_sweep
 
     spec = tmp_path / "stop.yaml"
@@ -212,12 +212,11 @@ def test_a_real_sweep_stops_once_the_band_is_stable(tmp_path):
         "axes": dict(AXES, kappa_deg=[40]), "reference": {"h_c_ft": 40.0},
         "monte_carlo": {"samples": 20, "seed": 5, "parameters": PARAMS,
                         "stop_when_stable": {"batch": 5, "tolerance_ft": 1000.0, "tolerance_kn": 1000.0}},
-        "solver": {"branch_search": False, "max_nodes": 11, "coarse_first": False, "multistart": False,
-                   "tf_guesses_s": [4.0]},
+        "solver": cheap_solver(branch_search=False),
         "continuation": {"sweep_back": False, "max_points_in_flight": 1}, "trim": {"speeds_kn": [0]}}))
     store = tmp_path / "stop.zarr"
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        summary = run_sweep(spec, store, client, progress=False)
+    client = cluster  # the session's shared LocalCluster (tests/conftest.py)
+    summary = run_sweep(spec, store, client, progress=False)
     assert summary.stopped_early["samples"] == 10 and summary.stopped_early["compared_with"] == 5
     assert summary.stopped_early["not_submitted"] >= 9  # one chain (sample 11) may have been in flight
     ds = xr.open_zarr(store)

@@ -2,8 +2,6 @@
 --sensitivities`, the sweep store (a `parameter` dimension), Table 4 from one solve."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import casadi as ca
@@ -11,6 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from helpers import cheap_solver, run_main
 
 from model.dynamics import model_functions
 from model.ocp.problem import Conditions, Structure, bounds, point_parameters
@@ -86,21 +85,18 @@ def test_the_symbolic_parameter_and_bound_maps_are_the_solvers_numbers(vehicle, 
     np.testing.assert_allclose(g, g_n, rtol=1e-12, atol=1e-12)
 
 
-def test_hv_point_json_gains_dh0_dp_and_dV0_dp_keyed_by_the_vehicle_files_names():
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "point", "--weight", "14000", "--sensitivities",
-                          "--json", "--no-refine"], check=False, cwd=ROOT, capture_output=True, text=True,
-                         timeout=300)
-    assert out.returncode == 0, out.stderr
-    d = json.loads(out.stdout)
+def test_hv_point_json_gains_dh0_dp_and_dV0_dp_keyed_by_the_vehicle_files_names(capsys):
+    code, out, err = run_main(["point", "--weight", "14000", "--sensitivities", "--json", "--no-refine"], capsys)
+    assert code == 0, err
+    d = json.loads(out)
     assert d["status"] == "verified" and d["sensitivity_status"] in ("ok", "degenerate")
     assert set(d["dh0_dp"]) == set(FLAT_SCHEMA) == set(d["dV0_dp"]) == set(d["h0_elasticity"])
     assert d["dh0_dp"]["K_ind"] > 0 and d["dV0_dp"]["eta_p"] < 0
     assert d["units"]["weight_lb"] == "lb"
 
 
-def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_its_first_order_columns(tmp_path):
+def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_its_first_order_columns(tmp_path, cluster):
     from pipeline.analysis.perturbation import perturbation_table
-    from pipeline.sweep.cluster import connect
     from pipeline.sweep.run import run_sweep
     from pipeline.verify import verify
 
@@ -108,12 +104,12 @@ def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_i
                                         "kappa_deg": [40], "nodes": [11]},
             "reference": {"V_c_kn": 0, "h_c_ft": 40}, "sensitivities": True,
             "perturbations": {"K_ind": [1.17], "eta_p": [0.94]},
-            "solver": {"branch_search": False, "max_nodes": 11}, "trim": {"speeds_kn": [0]}}
+            "solver": cheap_solver(branch_search=False), "trim": {"speeds_kn": [0]}}
     path = tmp_path / "t4.yaml"
     path.write_text(yaml.safe_dump(spec))
     store = tmp_path / "t4.zarr"
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        summary = run_sweep(path, store, client, progress=False)
+    client = cluster  # the session's shared LocalCluster (tests/conftest.py)
+    summary = run_sweep(path, store, client, progress=False)
     assert summary.counts["verified"] == 3
     ds = xr.open_zarr(store)
     assert ds["dh0_dp"].dims[-1] == "parameter" and list(ds["parameter"].values) == list(FLAT_SCHEMA)

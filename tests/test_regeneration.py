@@ -14,8 +14,9 @@ import pytest
 import xarray as xr
 import yaml
 import zarr
+from helpers import cheap_solver
 
-pytestmark = pytest.mark.reliability
+pytestmark = [pytest.mark.reliability, pytest.mark.e2e, pytest.mark.solver, pytest.mark.cluster]
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = {
@@ -23,8 +24,7 @@ SPEC = {
     "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [40, 50], "nodes": [11]},
     "reference": {"V_c_kn": 0, "h_c_ft": 40},
     # the cheapest real solves: one cold start, no branch search, no sweep back or rescue
-    "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [8.0], "max_iter": 150,
-               "branch_search": False},
+    "solver": cheap_solver(tf_guesses_s=[8.0], max_iter=150, branch_search=False),
     "continuation": {"sweep_back": False, "weight_rescue": False},
     "trim": {"speeds_kn": [0]},
 }

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
+from helpers import hv, run_main
 from matplotlib.image import imread
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,11 +34,12 @@ def _plan(tmp: Path, **extra) -> Path:
 
 
 def _hv(*args: str) -> subprocess.CompletedProcess:
-    env = os.environ | {"PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "pipeline.cli.main", *args], check=False, capture_output=True, text=True,
-                          env=env, cwd=ROOT, timeout=900)
+    return hv(*args, installed=True, env={"PYTHONPATH": str(ROOT)}, cwd=ROOT, timeout=900)
 
 
+@pytest.mark.e2e
+@pytest.mark.solver
+@pytest.mark.cluster
 def test_reproduce_cold_then_warm(tmp_path):
     out = tmp_path / "paper"
     plan = _plan(tmp_path)
@@ -81,12 +81,13 @@ def test_reproduce_cold_then_warm(tmp_path):
     ({"safe_weight": {"range_lb": [15000, 11000]}}, "range_lb"),
     ({"spec": ["report_small"]}, "spec"),
 ])
-def test_bad_plan_is_refused_before_anything_is_written(tmp_path, extra, key):
+def test_bad_plan_is_refused_before_anything_is_written(tmp_path, extra, key, capsys):
     out = tmp_path / "paper"
-    r = _hv("reproduce", "--out", str(out), "--plan", str(_plan(tmp_path, **extra)), "--workers", "1")
-    assert r.returncode == 2
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and key in lines[0], r.stderr
+    code, _out, err = run_main(["reproduce", "--out", out, "--plan", _plan(tmp_path, **extra), "--workers", "1"],
+                               capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0], err
     assert not out.exists()
 
 

@@ -7,8 +7,6 @@ import os
 import pickle
 import socket
 import struct
-import subprocess
-import sys
 import time
 import zlib
 from pathlib import Path
@@ -18,6 +16,7 @@ import pytest
 import xarray as xr
 import yaml
 import zarr
+from helpers import run_main
 
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
@@ -361,14 +360,13 @@ def test_a_malformed_journal_is_refused_whole_naming_the_file_and_the_store_is_u
 
 
 @pytest.mark.reliability
-def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path):
+def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path, capsys):
     _, store = fresh_store(tmp_path)
     _, header, payload = _valid_record(store)
     (store / StoreWriter.JOURNAL).write_bytes(_tamper("wrong shape", header, payload))
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(tmp_path / "s.yaml"), "--store",
-                           str(store), "--dry-run"], capture_output=True, text=True, timeout=120, check=False)
-    assert proc.returncode == 2 and proc.stdout == ""
-    assert proc.stderr.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in proc.stderr
+    code, out, err = run_main(["sweep", tmp_path / "s.yaml", "--store", store, "--dry-run"], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in err
 
 
 @pytest.mark.reliability

@@ -14,7 +14,6 @@ import zarr
 
 from pipeline.cli.main import main
 from pipeline.store.core import CODE, LAYOUT_VERSION, WARM_GROUP, StoreWriter, hash_hex, read_state
-from pipeline.sweep.cluster import connect
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import preview, run_sweep
 from pipeline.sweep.spec import load_spec
@@ -125,13 +124,13 @@ def test_results_warm_starts_and_hashes_are_stored_for_users_and_export_to_netcd
     assert np.array_equal(back.h0_ft.values, ds.h0_ft.values) and list(back.status.values.ravel()) == [1, 1, 1]
 
 
-def test_a_changed_reference_height_is_the_stored_h_c(store_copy):
+def test_a_changed_reference_height_is_the_stored_h_c(store_copy, cluster):
     spec, store = store_copy
     raw = yaml.safe_load(spec.read_text())
     raw["reference"]["h_c_ft"] = 45.0
     spec.write_text(yaml.safe_dump(raw))
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        summary = run_sweep(spec, store, client, progress=False)
+    client = cluster  # the session's shared LocalCluster (tests/conftest.py)
+    summary = run_sweep(spec, store, client, progress=False)
     assert summary.computed == 3  # every point's hash has the new h_c
     ds = xr.open_zarr(store)
     assert json.loads(ds.attrs["spec"])["reference"]["h_c_ft"] == 45.0
@@ -143,7 +142,7 @@ def test_a_changed_reference_height_is_the_stored_h_c(store_copy):
     assert [(f.check, f.where) for f in report.findings] == [("reference", "h_c_ft")], report.text()
 
 
-def test_dry_run_after_a_crash_counts_the_results_in_the_journal(store_copy):
+def test_dry_run_after_a_crash_counts_the_results_in_the_journal(store_copy, cluster):
     spec, store = store_copy
     grid = build_grid(load_spec(spec), spec)
     # A crash after two results were journalled but before they reached the arrays: the arrays hold nothing
@@ -162,8 +161,8 @@ def test_dry_run_after_a_crash_counts_the_results_in_the_journal(store_copy):
     assert plan["to_reuse"] == 3 and plan["to_solve"] == 0  # said 'solve 2, reuse 1' before
     report = verify(store)
     assert ("journal", "pending") in {(f.check, f.kind) for f in report.findings}, report.text()
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        summary = run_sweep(spec, store, client, progress=False)
+    client = cluster  # the session's shared LocalCluster (tests/conftest.py)
+    summary = run_sweep(spec, store, client, progress=False)
     assert summary.reused == plan["to_reuse"] and summary.computed == plan["to_solve"]
     assert verify(store).clean, verify(store).text()
 

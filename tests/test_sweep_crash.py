@@ -7,6 +7,7 @@ import dask
 import pytest
 import xarray as xr
 import yaml
+from helpers import cheap_solver
 
 from pipeline.store.core import CODE
 from pipeline.sweep.cluster import connect
@@ -14,7 +15,7 @@ from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import run_sweep
 from pipeline.sweep.spec import load_spec
 
-pytestmark = pytest.mark.reliability
+pytestmark = [pytest.mark.reliability, pytest.mark.e2e, pytest.mark.solver, pytest.mark.cluster]
 
 
 class DyingVehicle:
@@ -41,13 +42,14 @@ def spec_path(tmp_path):
         "name": "crash",
         "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40, 50, 60]},
         "reference": {"h_c_ft": 40.0},
-        "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [4.0]},
+        "solver": cheap_solver(),
         "continuation": {"points_per_task": 1},
     }))
     return path
 
 
 def test_a_dead_worker_marks_its_point_crashed_and_the_chain_goes_on(spec_path, tmp_path):
+    # Its own cluster: a worker dies in it, and it allows no failures (the session's cluster is left alone).
     grid = build_grid(load_spec(spec_path), spec_path)
     start = grid.chains[0].start  # kappa 40: both branches hang on it
     grid.jobs[start] = dataclasses.replace(grid.jobs[start], vehicle=DyingVehicle(grid.jobs[start].vehicle))

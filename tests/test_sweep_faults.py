@@ -8,7 +8,6 @@ import os
 import resource
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -17,20 +16,18 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
+from helpers import HV, cheap_solver
 
 from pipeline.cli.main import EXIT_INTERRUPTED, EXIT_WRITE
 
-HV = Path(sys.executable).parent / "hv"
-
-pytestmark = pytest.mark.reliability
+pytestmark = [pytest.mark.reliability, pytest.mark.e2e, pytest.mark.solver, pytest.mark.cluster]
 
 # Four rays at a fixed h_c, one point per task, no searches: a few seconds of solving once the cluster is up.
 SPEC = {
     "name": "faults",
     "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78], "kappa_deg": [30, 40, 50, 60]},
     "reference": {"h_c_ft": 40.0},
-    "solver": {"max_nodes": 11, "coarse_first": False, "multistart": False, "tf_guesses_s": [4.0],
-               "branch_search": False},
+    "solver": cheap_solver(branch_search=False),
     "continuation": {"points_per_task": 1, "sweep_back": False, "weight_rescue": False},
     "trim": {"speeds_kn": [0.0]},
 }

@@ -1,12 +1,11 @@
 """Sweep specs: validation (one line, exit 2, no store touched), grid expansion, chains and content hashes."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from helpers import run_main
 
 from model.paths import CONFIG_DIR
 from pipeline.sweep.grid import build_grid
@@ -78,13 +77,12 @@ def test_bad_specs_name_the_key(tmp_path, path, value, key):
 
 
 @pytest.mark.reliability
-def test_cli_spec_error_is_one_line_exit_2_and_no_store(tmp_path):
+def test_cli_spec_error_is_one_line_exit_2_and_no_store(tmp_path, capsys):
     spec_path = write(tmp_path, with_(["axes", "kappa_deg"], []))
     store = tmp_path / "out.zarr"
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(spec_path), "--store", str(store)],
-                          capture_output=True, text=True, timeout=120, check=False)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().count("\n") == 0 and "axes.kappa_deg" in proc.stderr
+    code, _out, err = run_main(["sweep", spec_path, "--store", store], capsys)
+    assert code == 2
+    assert err.strip().count("\n") == 0 and "axes.kappa_deg" in err
     assert not store.exists()
 
 

@@ -1,18 +1,13 @@
 """The WAT limit (hv wat, pipeline/studies/wat.py) on a real cluster, its store and chart, and the flight-manual chart
 of the report beside it."""
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import xarray as xr
+from helpers import run_main
 from matplotlib.image import imread
 
 from pipeline.studies.wat import WatPlan, open_wat, table_rows, wat_limits, write
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _drawn(path) -> bool:
@@ -21,17 +16,16 @@ def _drawn(path) -> bool:
 
 
 @pytest.fixture(scope="module")
-def wat_store(vehicle, tmp_path_factory):
-    from pipeline.sweep.cluster import connect
-
+def wat_store(vehicle, tmp_path_factory, cluster):
     # One air (4,000 ft ISA), a narrow range around its limit (10,555 lb measured with 25 lb tolerance).
     plan = WatPlan("oei", (4000.0,), (0.0,), None, 11, 10400.0, 10700.0, 100.0)
-    with connect(workers=1, dashboard_address="127.0.0.1:0") as client:
-        ds = wat_limits(vehicle, plan, client)
+    ds = wat_limits(vehicle, plan, cluster)
     out = tmp_path_factory.mktemp("wat")
     return write(ds, out), out
 
 
+@pytest.mark.solver
+@pytest.mark.cluster
 def test_the_wat_limit_at_4000_ft_is_bracketed_below_the_sea_level_one(wat_store):
     _files, out = wat_store
     ds = xr.open_zarr(out / "wat_oei.zarr")  # plain xarray reads it
@@ -45,6 +39,8 @@ def test_the_wat_limit_at_4000_ft_is_bracketed_below_the_sea_level_one(wat_store
     assert _drawn(out / "wat_oei.png")
 
 
+@pytest.mark.solver
+@pytest.mark.cluster
 def test_the_report_draws_the_manual_chart_beside_the_wat_chart(small_store, wat_store, tmp_path):
     from pipeline.report.build import ReportOptions, build_report
 
@@ -64,15 +60,13 @@ def test_the_report_draws_the_manual_chart_beside_the_wat_chart(small_store, wat
     (["--isa-dev", "99"], "--isa-dev"),
     (["--low", "13000", "--high", "12000"], "--low"),
 ])
-def test_hv_wat_refuses_bad_input_in_one_line_before_any_cluster(args, word, tmp_path):
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "wat", "--out", str(tmp_path / "w"), *args],
-                         check=False, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and word in out.stderr
+def test_hv_wat_refuses_bad_input_in_one_line_before_any_cluster(args, word, tmp_path, capsys):
+    code, out, err = run_main(["wat", "--out", tmp_path / "w", *args], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and word in err and out == ""
     assert not (tmp_path / "w").exists()
 
 
-def test_hv_report_refuses_a_wat_option_that_is_no_wat_store(small_store, tmp_path):
+def test_hv_report_refuses_a_wat_option_that_is_no_wat_store(small_store, tmp_path, capsys):
     _, store = small_store
-    out = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "report", str(store), "--out", str(tmp_path / "r"),
-                          "--wat", str(store)], check=False, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 2 and "--wat" in out.stderr and "not a WAT store" in out.stderr
+    code, _out, err = run_main(["report", store, "--out", tmp_path / "r", "--wat", store], capsys)
+    assert code == 2 and "--wat" in err and "not a WAT store" in err
