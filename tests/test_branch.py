@@ -15,6 +15,8 @@ from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_segment, sweep_back
 
+pytestmark = pytest.mark.solver  # real IPOPT solves
+
 N11 = Structure(nodes=11)
 
 

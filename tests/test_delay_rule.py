@@ -39,6 +39,7 @@ def test_the_rule_sets_each_rays_delay_and_is_refused_beside_a_delay_axis(tmp_pa
         load_spec(worse)
 
 
+@pytest.mark.solver
 def test_a_swept_rule_delays_the_upper_branch_only(tmp_path, cluster):
     from pipeline.sweep.run import run_sweep
     from pipeline.verify import verify

@@ -10,6 +10,8 @@ from model.ocp.problem import Conditions, Structure
 from model.ocp.solve import PointOptions, solve_point
 from model.ocp.verify import ground_margin, newton_inflow
 
+pytestmark = pytest.mark.solver  # real IPOPT solves
+
 N11 = Structure(nodes=11)
 ONE_COLD = PointOptions(tf_guesses_s=(4.0,), multistart=False, max_nodes=11, coarse_first=False)
 

@@ -201,6 +201,7 @@ def test_linearized_band_without_sensitivities_or_nominal_says_so():
         linearized_band(ds.drop_vars("sample_is_nominal"))
 
 
+@pytest.mark.solver
 def test_a_real_sweep_stops_once_the_band_is_stable(tmp_path, cluster):
     """11 nodes, one ray, 20 draws judged every 5 with a wide tolerance, one point in flight at a time: the
     sweep stops after 10 draws (two batches), records where, leaves the rest not run, and writes the band."""

@@ -17,6 +17,8 @@ from model.ocp.sensitivity import PARAMETERS, _derivative_function, check_by_res
 from model.ocp.solve import solve_point
 from model.params import FLAT_SCHEMA
 
+pytestmark = pytest.mark.solver  # real IPOPT solves
+
 ROOT = Path(__file__).resolve().parents[1]
 TABLE4 = ("u_cr_ft_s", "K_ind", "c_d", "eta_p", "eta_ss", "eta_i", "eta_hs")
 TABLE4_POINT = Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0)

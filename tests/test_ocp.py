@@ -15,6 +15,8 @@ from model.ocp.solve import PointOptions, solve_point
 from model.ocp.verify import DEFAULT_TOLERANCE, verify
 from model.units import DEG, KN_TO_FT_S
 
+pytestmark = pytest.mark.solver  # real IPOPT solves
+
 COND = Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0, V_c_kn=0.0)
 N11 = Structure(nodes=11)
 FAST = PointOptions(max_nodes=11, coarse_first=False)  # may cluster the 11 nodes, never adds any
@@ -137,7 +139,7 @@ def test_a_points_wall_time_budget_covers_all_its_attempts(vehicle):
     options = PointOptions(solver=SolverOptions(max_iter=150, max_wall_time_s=0.02), refine=False)
     r = solve_point(vehicle.with_weight(30000), COND, N11, options)
     assert r.status == "time_limit" and len(r.attempts) == 1, r.attempts
-    assert r.trajectory is None and r.warm is None and r.solve_s < 1.0
+    assert r.trajectory is None and r.warm is None  # its solve_s (about 0.02 s): benchmarks/bench_timings.py
 
 
 @pytest.mark.reliability

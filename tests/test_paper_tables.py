@@ -11,6 +11,7 @@ from pipeline.store.synthetic import ellipse, synthetic_store
 from pipeline.studies.tables import Row
 
 
+@pytest.mark.solver
 def test_table1_beside_the_paper(vehicle, tmp_path):
     rows = paper_tables.table1(vehicle)
     assert [r["speed_kn"] for r in rows] == [0.0, 10.0, 20.0, 40.0]

@@ -7,7 +7,11 @@ searched (the paper: no VTOL in AEI), which one hover check shows.
 
 import json
 
+import pytest
+
 from pipeline.cli.main import main
+
+pytestmark = pytest.mark.solver  # real IPOPT solves
 
 
 def run(capsys, *args) -> dict:

@@ -7,7 +7,6 @@ import os
 import pickle
 import socket
 import struct
-import time
 import zlib
 from pathlib import Path
 
@@ -203,14 +202,12 @@ def test_processes_racing_for_a_stale_lock_never_both_win(tmp_path):
         Path(f"{store}.lock").write_text(f"{socket.gethostname()} 999999999")
     barrier, results = ctx.Barrier(4, timeout=20), ctx.Queue()
     procs = [ctx.Process(target=_contend, args=(rank, trials, barrier, results)) for rank in range(4)]
-    start = time.perf_counter()
-    for proc in procs:
+    for proc in procs:  # how long the race takes: benchmarks/bench_timings.py
         proc.start()
     outcomes = [results.get(timeout=30) for _ in range(sum(n for _, n in trials))]
     for proc in procs:
         proc.join(timeout=30)
         assert proc.exitcode == 0
-    assert time.perf_counter() - start < 10
     for store, contenders in trials:
         mine = [o for s, _, o in outcomes if s == store]
         assert len(mine) == contenders and mine.count("won") == 1, (store, mine)
@@ -396,7 +393,8 @@ def test_a_record_cut_short_is_dropped_and_later_results_win(tmp_path):
     assert xr.open_zarr(store).h0_ft.values[point] == 77.0
 
 
-def test_a_journal_record_round_trips_exactly_and_appends_in_well_under_a_millisecond(tmp_path):
+def test_a_journal_record_round_trips_exactly(tmp_path):
+    """How long an append takes (well under a millisecond): benchmarks/bench_timings.py."""
     _, store = fresh_store(tmp_path)
     writer = StoreWriter(store, flush_interval_s=1e9)
     n_w, n_g = writer._arrays["warm_w"].shape[-1], writer._arrays["warm_lam_g"].shape[-1]
@@ -408,13 +406,9 @@ def test_a_journal_record_round_trips_exactly_and_appends_in_well_under_a_millis
     warm = WarmStart(structure, w, rng.normal(size=n_w), rng.normal(size=n_g))
     result = PointResult(status="unverified", h0_ft=71.5, V0_kn=np.nan, iterations=17, warm=warm,
                          ipopt_status="Solve_Succeeded", mesh={"nodes": 41, "delay_nodes": 0, "grading": 1.6})
-    times = []
     for k in range(200):
         out = PointOutput((k % 2, k % 2, 0, 0, 0, k % 3), k + 1, result, None, "w")
-        t0 = time.perf_counter()
         writer.write_point(out)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 1e-3, f"median append {1e3 * np.median(times):.2f} ms"
     (index, values), = read_journal(store / StoreWriter.JOURNAL, writer._layout)[-1:]
     expected = writer.point_values(out)
     assert index == out.index and set(values) == set(expected)

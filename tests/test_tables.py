@@ -1,6 +1,10 @@
 """The paper's Tables 2 and 3 recomputed within the issue's targets (about ten IPOPT multi-starts each, ~10 s)."""
 
+import pytest
+
 from pipeline.studies.tables import table2, table3
+
+pytestmark = pytest.mark.solver  # real IPOPT solves
 
 
 def test_table2_node_count(vehicle):

@@ -11,6 +11,8 @@ from model.trim import trim, trim_sweep, trim_unknowns
 from model.units import DEG, KN_TO_FT_S
 from pipeline.studies.targets import paper_targets
 
+pytestmark = pytest.mark.solver  # real IPOPT solves
+
 TABLE1 = paper_targets()["table1"]
 
 
