@@ -127,7 +127,8 @@ def test_overrides_need_no_rebuild_and_move_the_point(solved, heavy):
 
 @pytest.mark.reliability
 def test_impossible_case_is_a_status_not_an_exception(vehicle):
-    options = PointOptions(solver=SolverOptions(max_iter=150, max_wall_time_s=30), refine=False)
+    # 60 iterations an attempt: every attempt of the ladder ends with the constraints violated at 30,000 lb
+    options = PointOptions(solver=SolverOptions(max_iter=60, max_wall_time_s=30), refine=False)
     r = solve_point(vehicle.with_weight(30000), COND, N11, options)
     assert r.status in ("infeasible", "iteration_limit", "time_limit", "solver_error")
     assert r.trajectory is None and r.attempts

@@ -82,3 +82,90 @@ def test_every_option_with_a_default_shows_it_in_help():
                 continue
             assert action.help, f"hv {name} {action.option_strings[0]}: no help (so no default shown)"
             assert "default" in formatter._expand_help(action), f"hv {name} {action.option_strings[0]}"
+
+
+# `[--opt VALUE]` in a row's usage, or `[--a 1 --b 2]`, or `[--a 1 | --b 2]`: VALUE is a default shown, unless
+# it is a placeholder (upper case: N, ADDR, HOST:PORT, NAME=VALUE).
+BRACKET = re.compile(r"\[([^\]]+)\]")
+PLACEHOLDER = re.compile(r"^[A-Z][A-Z0-9_:=]*$")
+
+
+def shown_defaults() -> list[tuple[str, str, str]]:
+    """(command, option, value) for every default the README's command table shows."""
+    out = []
+    for command, row in rows().items():
+        usage = row.split("` |")[0]
+        for group in BRACKET.findall(usage):
+            parts = [part.split() for part in re.split(r"\s*\\?\|\s*", group)]  # --oat-c 15 | --isa-dev-c 0
+            if any(not tokens[0].startswith("--") for tokens in parts):  # `--which 2|3|all`: choices, no default
+                continue
+            for tokens in parts:
+                for option, value in zip(tokens, tokens[1:] + [""]):
+                    if option.startswith("--") and value and not value.startswith("--") \
+                            and not PLACEHOLDER.match(value):
+                        out.append((command, option, value))
+    return out
+
+
+def effective_default(command: str, option: str):
+    """What `hv COMMAND` uses when OPTION is not given: argparse's default, or where that is None (resolved
+    later), the value the command resolves it to, as its help says ("the config's weight_lb", "default 0")."""
+    from model.atmosphere import Ambient
+    from model.params import load_vehicle
+    from pipeline.studies.targets import paper_targets
+
+    (action,) = [a for a in subcommands()[command]._actions if option in a.option_strings]
+    if action.default is not None:
+        return action.default
+    vehicle, air = load_vehicle(), Ambient()
+    resolved = {"--pressure-altitude-ft": ("default 0", air.pressure_altitude_ft),
+                "--oat-c": ("the ISA day", air.oat_c),
+                "--isa-dev-c": ("", air.isa_dev_c),
+                "--omega-min": ("the config", vehicle["Omega_bar_min"])}
+    if option == "--weight":
+        resolved["--weight"] = (("default 13,000", paper_targets()["table1"]["weight_lb"]) if command == "run"
+                                else ("the config's weight_lb", vehicle["weight_lb"]))
+    if option not in resolved:
+        return None  # no default: the README shows an example value
+    said, value = resolved[option]
+    assert said in " ".join((action.help or "").split()), (command, option, action.help)
+    return value
+
+
+def same(shown: str, default) -> bool:
+    if isinstance(default, bool) or default is None:
+        return False
+    if isinstance(default, (int, float)):
+        return float(shown.replace(",", "")) == float(default)
+    try:  # a comma-separated list of numbers, as --speeds takes it
+        return [float(x) for x in shown.split(",")] == [float(x) for x in str(default).split(",")]
+    except ValueError:
+        return shown == str(default)
+
+
+# Where the README's command table shows a default that is not hv's (the README is not this test's to edit).
+README_DISAGREES = {
+    ("point", "--weight"): "README shows hv point [--weight 14000]; the default is the config's weight_lb, 13000",
+    ("point", "--delay"): "README shows hv point [--delay 0.5]; the default is 0.0 (no pilot delay)",
+    ("inside", "--case"): "README shows hv inside [--case oei]; there is no default (needed when the store has "
+                          "both cases)",
+}
+
+
+def _default_cases():
+    for command, option, value in shown_defaults():
+        marks = ()
+        if (command, option) in README_DISAGREES:
+            marks = pytest.mark.xfail(strict=True, reason=README_DISAGREES[command, option])
+        yield pytest.param(command, option, value, id=f"{command} {option} {value}", marks=marks)
+
+
+def test_the_readme_shows_defaults_at_all():
+    shown = shown_defaults()
+    assert len(shown) >= 30 and ("trim", "--nacelle", "90") in shown and ("wat", "--tolerance", "25") in shown
+
+
+@pytest.mark.parametrize("command, option, value", list(_default_cases()))
+def test_a_default_the_readme_shows_is_the_default_hv_uses(command, option, value):
+    default = effective_default(command, option)
+    assert same(value, default), f"README: hv {command} [{option} {value}]; hv's default: {default!r}"
