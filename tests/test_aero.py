@@ -325,23 +325,66 @@ def test_htail_cl_is_polynomial_in_elevator(aero, fits):
 # ------------------------------------------------------------------------------------------------
 
 
-def _assert_same(a, b, path="fits"):
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and a.keys() == b.keys(), path
-        for k in a:
-            _assert_same(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
+# Rebuilt coefficients and error statistics against the stored ones: equal to within this (relative to the
+# value, at least 1 absolute). BLAS kernels and library versions move the least-squares solutions in the last
+# digits, never by this much.
+FIT_TOLERANCE = 1e-7
+ERRORS = "_abs_error_by_node"  # beside each rebuilt record's statistics: (node, |fit - table|) at every node
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= FIT_TOLERANCE * max(1.0, abs(a), abs(b))
+
+
+def _assert_same(rebuilt, stored, path="fits"):
+    """rebuilt (with ERRORS beside its statistics) against stored: keys, lengths, numbers within
+    FIT_TOLERANCE. Where the maximum error sits (max_error_at_*) may differ only between ties: the
+    rebuilt fit's error at the stored location must then equal its maximum within the tolerance."""
+    if isinstance(rebuilt, dict):
+        errors = rebuilt.get(ERRORS)
+        assert isinstance(stored, dict) and rebuilt.keys() - {ERRORS} == stored.keys(), path
+        for k in stored:
+            if k.startswith("max_error_at_") and rebuilt[k] != stored[k]:
+                assert errors is not None, (path, k, "no errors recorded for this record")
+                at = {node: err for node, err in errors}
+                assert stored[k] in at, (f"{path}.{k}", stored[k], "is not a node")
+                assert _close(at[stored[k]], rebuilt["max_abs_error"]), (
+                    f"{path}.{k}", rebuilt[k], stored[k], "not a tie", at[stored[k]], rebuilt["max_abs_error"])
+                continue
+            _assert_same(rebuilt[k], stored[k], f"{path}.{k}")
+    elif isinstance(rebuilt, list):
+        assert isinstance(stored, list) and len(rebuilt) == len(stored), path
+        for i, (x, y) in enumerate(zip(rebuilt, stored)):
             _assert_same(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) or isinstance(b, float):
-        assert abs(a - b) <= 1e-9 * max(1.0, abs(a)), (path, a, b)
+    elif isinstance(rebuilt, float) or isinstance(stored, float):
+        assert _close(rebuilt, stored), (path, rebuilt, stored)
     else:
-        assert a == b, (path, a, b)
+        assert rebuilt == stored, (path, rebuilt, stored)
 
 
-def test_json_is_reproduced_by_fitting_code(fits):
+def test_json_is_reproduced_by_fitting_code(fits, monkeypatch):
+    real = aero_fit.error_stats
+
+    def error_stats(fit_values, alpha_nodes, values):  # the real statistics, and every node's error kept
+        errors = np.abs(np.asarray(fit_values) - np.asarray(values))
+        return real(fit_values, alpha_nodes, values) | {
+            ERRORS: [[float(a), float(e)] for a, e in zip(alpha_nodes, errors)]}
+
+    monkeypatch.setattr(aero_fit, "error_stats", error_stats)
     _assert_same(json.loads(json.dumps(aero_fit.build_fits(GTRS_DIR))), fits)
+
+
+def test_a_different_maximum_location_is_accepted_only_at_a_tie(fits):
+    """The comparison above lets max_error_at_* differ only where the errors tie: not where they do not."""
+    record = {"max_abs_error": 2.0, "max_error_at_alpha_deg": 10.0,
+              ERRORS: [[10.0, 2.0], [20.0, 2.0 * (1 - 1e-12)], [30.0, 1.5]]}
+    _assert_same(record, {"max_abs_error": 2.0, "max_error_at_alpha_deg": 20.0})  # a tie
+    with pytest.raises(AssertionError, match="not a tie"):
+        _assert_same(record, {"max_abs_error": 2.0, "max_error_at_alpha_deg": 30.0})
+    with pytest.raises(AssertionError):
+        _assert_same({"max_abs_error": 2.0 + 1e-3}, {"max_abs_error": 2.0})
+    stored = fits["fuselage"]["D_over_q_ft2"]
+    assert stored["max_error_at_alpha_deg"] in (-28.0, -152.0)  # the tie this tolerance is for
 
 
 def test_figure_is_written(tmp_path, aero):
