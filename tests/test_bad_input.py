@@ -10,20 +10,18 @@ from __future__ import annotations
 import hashlib
 import os
 import random
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 import yaml
+from helpers import hv, run_main
 
 from model.paths import CONFIG_DIR, VEHICLE_CONFIG
-from pipeline.cli.main import EXIT_SCHEDULER, main
+from pipeline.cli.main import EXIT_SCHEDULER
 
 pytestmark = pytest.mark.reliability
 
-HV = Path(sys.executable).parent / "hv"
 
 # A sweep that would run in seconds, were it valid: the bad specs are edits of it.
 GOOD_SPEC = {
@@ -233,16 +231,6 @@ def expand(argv: list[str], root: Path) -> list[str]:
     return out
 
 
-def run_main(argv: list[str], capsys) -> tuple[int, str, str]:
-    """The real `hv` entry point in this process: exit code, stdout, stderr."""
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse's own errors and --help exit
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def assert_refused(code: int, out: str, err: str, expected: str) -> None:
     assert code == 2, (code, err)
     lines = err.strip().splitlines()
@@ -309,8 +297,7 @@ def test_dry_run_previews_a_store_in_a_read_only_directory(corpus, readonly_dir,
 
 def test_non_numeric_value_from_the_installed_script_is_one_line():
     """argparse prints a usage block and the error (three lines); hv prints the error alone."""
-    r = subprocess.run([str(HV), "point", "--nodes", "eleven"], capture_output=True, text=True, timeout=120,
-                       check=False)
+    r = hv("point", "--nodes", "eleven", installed=True, timeout=120)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
         "hv point: error: argument --nodes: invalid int value: 'eleven' (see hv point --help)"]
@@ -321,9 +308,8 @@ def test_an_unreachable_scheduler_is_one_line_and_its_own_exit_code(corpus):
     """No scheduler at the address: one line, exit 3 (not 1, a crashed point), after --connect-timeout."""
     before = snapshot(corpus)
     t0 = time.perf_counter()
-    r = subprocess.run([str(HV), "sweep", str(corpus / "good.yaml"), "--store", str(corpus / "s.zarr"),
-                        "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"],
-                       capture_output=True, text=True, timeout=120, check=False, cwd=corpus)
+    r = hv("sweep", corpus / "good.yaml", "--store", corpus / "s.zarr", "--scheduler", "tcp://127.0.0.1:9",
+           "--connect-timeout", "1", installed=True, timeout=120, cwd=corpus)
     elapsed = time.perf_counter() - t0
     assert r.returncode == EXIT_SCHEDULER == 3, r.stderr
     assert r.stderr.strip().splitlines() == [
