@@ -14,7 +14,7 @@ import pytest
 import xarray as xr
 import yaml
 import zarr
-from helpers import cheap_solver
+from helpers import HV, cheap_solver
 
 pytestmark = [pytest.mark.reliability, pytest.mark.e2e, pytest.mark.solver, pytest.mark.cluster]
 
@@ -40,7 +40,7 @@ def cron_command(spec: Path, store: Path, log: Path) -> str:
     command = line.split(None, 5)[5]  # minute hour day month weekday command
     hv = ROOT / ".venv" / "bin" / "hv"
     if not hv.exists():  # another environment than the checkout's own .venv: its hv
-        command = command.replace(".venv/bin/hv", str(Path(sys.executable).parent / "hv"))
+        command = command.replace(".venv/bin/hv", str(HV))
     for old, new in (("/opt/tiltrotor-hv", ROOT), ("configs/sweeps/fig4_oei.yaml", spec),
                      ("/data/hv/fig4.zarr", store), ("/var/log/hv-fig4.log", log)):
         assert old in command, old

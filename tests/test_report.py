@@ -93,6 +93,8 @@ def not_blank(path: Path) -> bool:
 
 
 @pytest.mark.slow
+@pytest.mark.solver
+@pytest.mark.cluster
 def test_report_from_a_small_real_store(store, tmp_path):
     out = tmp_path / "report"
     assert main(["report", str(store), "--out", str(out)]) == 0
@@ -166,6 +168,8 @@ def test_bad_input_is_one_line_exit_2(synthetic, tmp_path, capsys, args, expecte
 
 
 @pytest.mark.slow
+@pytest.mark.solver
+@pytest.mark.cluster
 def test_table4_and_monte_carlo_from_small_real_stores(store, tmp_path_factory, tmp_path):
     """Real perturbation and Monte Carlo stores (tests/specs/table4_small.yaml, monte_carlo_small.yaml): Table 4
     rows beside the nominal, the tornado, the band with the nominal curve of the diagram store."""
