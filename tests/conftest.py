@@ -12,7 +12,7 @@ from model.paths import VEHICLE_CONFIG
 
 # Fixtures whose use puts a test in a marker group (so that `-m "not cluster"` leaves out every test that
 # needs a cluster, however it gets one).
-FIXTURE_MARKERS = {"cluster": ("cluster", "scheduler_address", "small_store", "store_copy"),
+FIXTURE_MARKERS = {"cluster": ("shared_cluster", "cluster", "scheduler_address", "small_store", "store_copy"),
                    "solver": ("small_store", "store_copy")}
 
 
@@ -54,31 +54,52 @@ SMALL_SPEC = {
 
 
 @pytest.fixture(scope="session")
-def cluster():
-    """The session's one real dask.distributed LocalCluster (2 single-threaded worker processes on loopback,
-    as `hv sweep` starts it), started at its first use: a client on it. Tests share it; a test that kills a
-    worker, changes the cluster's configuration or counts its memory starts its own."""
-    from pipeline.sweep.cluster import connect
+def shared_cluster():
+    """The session's one real dask.distributed LocalCluster, started at its first use: 2 single-threaded worker
+    processes on loopback with the settings `hv sweep`'s embedded cluster has (pipeline/sweep/cluster.py
+    connect: THREAD_ENV, QUIET, LOOPBACK), and a client on it. Tests share it; a test that kills a worker,
+    changes the cluster's configuration or counts its memory starts its own.
 
-    with connect(workers=2, dashboard_address="127.0.0.1:0") as client:
+    The client is the current one only inside `with shared_cluster.as_current():` (what the `cluster` fixture
+    does for a test): run_sweep needs its client to be the current one (it calls as_completed, which takes
+    the default client), as connect's is while a command runs; outside, dask and xarray stay local."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    from pipeline.sweep.cluster import LOOPBACK, QUIET, THREAD_ENV
+
+    with dask.config.set(QUIET):
+        local = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, env=THREAD_ENV, host=LOOPBACK,
+                             dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    with local, Client(local, set_as_default=False) as client:
         yield client
 
 
+@pytest.fixture
+def cluster(shared_cluster):
+    """The shared cluster's client, the current (default) one for this test."""
+    with shared_cluster.as_current():
+        yield shared_cluster
+
+
 @pytest.fixture(scope="session")
-def scheduler_address(cluster) -> str:
+def scheduler_address(shared_cluster) -> str:
     """The shared cluster's scheduler, for `hv ... --scheduler ADDR`."""
-    return cluster.scheduler.address
+    return shared_cluster.scheduler.address
 
 
 @pytest.fixture(scope="session")
-def small_store(tmp_path_factory, cluster):
+def small_store(tmp_path_factory, shared_cluster):
     from pipeline.sweep.run import run_sweep
 
     tmp = tmp_path_factory.mktemp("small")
     spec = tmp / "small.yaml"
     spec.write_text(yaml.safe_dump(SMALL_SPEC))
     store = tmp / "small.zarr"
-    summary = run_sweep(spec, store, cluster, progress=False)
+    with shared_cluster.as_current():
+        summary = run_sweep(spec, store, shared_cluster, progress=False)
     assert summary.counts["verified"] == 3, summary.counts
     return spec, store
 

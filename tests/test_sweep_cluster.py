@@ -35,24 +35,25 @@ DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes", "kappa_deg")
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory, cluster):
+def sweep(tmp_path_factory, shared_cluster):
     tmp = tmp_path_factory.mktemp("sweep")
     spec_path = tmp / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(SPEC))
     store = tmp / "store.zarr"
-    client = cluster
-    assert len(client.nthreads()) == 2
-    first = run_sweep(spec_path, store, client, progress=False)
-    before = xr.open_zarr(store).load()
-    second = run_sweep(spec_path, store, client, progress=False)
-    after_rerun = xr.open_zarr(store).load()
-    # Make two points stale (as a changed parameter or code would) and run again.
-    g = zarr.open_group(store, mode="r+")
-    stale = [(0, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 2)]
-    for idx in stale:
-        g["point_hash"][idx] = f"{12345:016x}"  # hashes are stored as 16 hex digits
-    third = run_sweep(spec_path, store, client, progress=False)
-    after_stale = xr.open_zarr(store).load()
+    client = shared_cluster
+    with client.as_current():  # as connect's client is during a sweep
+        assert len(client.nthreads()) == 2
+        first = run_sweep(spec_path, store, client, progress=False)
+        before = xr.open_zarr(store).load()
+        second = run_sweep(spec_path, store, client, progress=False)
+        after_rerun = xr.open_zarr(store).load()
+        # Make two points stale (as a changed parameter or code would) and run again.
+        g = zarr.open_group(store, mode="r+")
+        stale = [(0, 0, 0, 0, 0, 0), (0, 1, 0, 0, 0, 2)]
+        for idx in stale:
+            g["point_hash"][idx] = f"{12345:016x}"  # hashes are stored as 16 hex digits
+        third = run_sweep(spec_path, store, client, progress=False)
+        after_stale = xr.open_zarr(store).load()
     return {"spec_path": spec_path, "store": store, "first": first, "second": second, "third": third,
             "before": before, "after_rerun": after_rerun, "after_stale": after_stale, "stale": stale}
 

@@ -16,10 +16,11 @@ def _drawn(path) -> bool:
 
 
 @pytest.fixture(scope="module")
-def wat_store(vehicle, tmp_path_factory, cluster):
+def wat_store(vehicle, tmp_path_factory, shared_cluster):
     # One air (4,000 ft ISA), a narrow range around its limit (10,555 lb measured with 25 lb tolerance).
     plan = WatPlan("oei", (4000.0,), (0.0,), None, 11, 10400.0, 10700.0, 100.0)
-    ds = wat_limits(vehicle, plan, cluster)
+    with shared_cluster.as_current():
+        ds = wat_limits(vehicle, plan, shared_cluster)
     out = tmp_path_factory.mktemp("wat")
     return write(ds, out), out
 
