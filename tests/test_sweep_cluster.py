@@ -20,15 +20,17 @@ from pipeline.sweep.tasks import solve_task, sweep_back
 pytestmark = [pytest.mark.solver, pytest.mark.cluster]
 
 # One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb: IPOPT never
-# meets the constraints, max_violation stays above 1). max_iter 60 caps every attempt of the failing chain (11
-# a point, a cold start and the rescue rungs, and again in the sweep back and the weight rescue), so that it
-# fails for that reason in a fraction of the time 150 took; the 14,000 lb points converge in at most 45.
+# meets the constraints, max_violation stays above 1). The failing chain is capped so that it fails for that
+# reason in seconds, not minutes: max_iter 60 for each of its attempts (the 14,000 lb points converge in at
+# most 45), and no weight rescue (its attempts from the 14,000 lb solutions took as long again and cannot help
+# a weight that cannot be flown; the 14,000 lb chain never needs it).
 SPEC = {
     "name": "test",
     "axes": {"case": ["oei"], "weight_lb": [14000, 30000], "omega_min": [0.78], "kappa_deg": [30, 40, 50],
              "nodes": [11]},
     "reference": {"V_c_kn": 0, "h_c_ft": 40},
     "solver": cheap_solver(tf_guesses_s=[8.0], max_iter=60),
+    "continuation": {"weight_rescue": False},
     "trim": {"speeds_kn": [0, 20]},
 }
 DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes", "kappa_deg")
@@ -147,10 +149,11 @@ def test_a_different_grid_is_refused_without_touching_the_store(sweep, tmp_path)
 
 
 @pytest.mark.reliability
-def test_cli_resumes_the_store_on_an_embedded_cluster(sweep, capsys):
-    """`hv sweep` (its real main, in this process) starting its own 1-worker LocalCluster."""
-    code, out, err = run_main(["sweep", sweep["spec_path"], "--store", sweep["store"], "--workers", "1",
-                               "--dashboard-address", "127.0.0.1:0", "--json"], capsys)
+def test_cli_resumes_the_store_on_a_running_scheduler(sweep, capsys, scheduler_address):
+    """`hv sweep --scheduler` (its real main, in this process) on the session's cluster. On an embedded
+    cluster of its own: the e2e stage (tests/test_sweep_faults.py, tests/test_regeneration.py, hv run)."""
+    code, out, err = run_main(["sweep", sweep["spec_path"], "--store", sweep["store"], "--scheduler",
+                               scheduler_address, "--json"], capsys)
     assert code == 0, err
     summary = json.loads(out)
     assert summary["computed"] == 0 and summary["reused"] == 6
