@@ -7,9 +7,6 @@ import os
 import pickle
 import socket
 import struct
-import subprocess
-import sys
-import time
 import zlib
 from pathlib import Path
 
@@ -18,6 +15,7 @@ import pytest
 import xarray as xr
 import yaml
 import zarr
+from helpers import run_main
 
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
@@ -205,14 +203,12 @@ def test_processes_racing_for_a_stale_lock_never_both_win(tmp_path):
         Path(f"{store}.lock").write_text(f"{socket.gethostname()} 999999999")
     barrier, results = ctx.Barrier(4, timeout=20), ctx.Queue()
     procs = [ctx.Process(target=_contend, args=(rank, trials, barrier, results)) for rank in range(4)]
-    start = time.perf_counter()
-    for proc in procs:
+    for proc in procs:  # how long the race takes: benchmarks/bench_timings.py
         proc.start()
     outcomes = [results.get(timeout=30) for _ in range(sum(n for _, n in trials))]
     for proc in procs:
         proc.join(timeout=30)
         assert proc.exitcode == 0
-    assert time.perf_counter() - start < 10
     for store, contenders in trials:
         mine = [o for s, _, o in outcomes if s == store]
         assert len(mine) == contenders and mine.count("won") == 1, (store, mine)
@@ -362,14 +358,13 @@ def test_a_malformed_journal_is_refused_whole_naming_the_file_and_the_store_is_u
 
 
 @pytest.mark.reliability
-def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path):
+def test_cli_refuses_a_malformed_journal_in_one_line_with_exit_2(tmp_path, capsys):
     _, store = fresh_store(tmp_path)
     _, header, payload = _valid_record(store)
     (store / StoreWriter.JOURNAL).write_bytes(_tamper("wrong shape", header, payload))
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli.main", "sweep", str(tmp_path / "s.yaml"), "--store",
-                           str(store), "--dry-run"], capture_output=True, text=True, timeout=120, check=False)
-    assert proc.returncode == 2 and proc.stdout == ""
-    assert proc.stderr.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in proc.stderr
+    code, out, err = run_main(["sweep", tmp_path / "s.yaml", "--store", store, "--dry-run"], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and f"{store / StoreWriter.JOURNAL}: record 1" in err
 
 
 @pytest.mark.reliability
@@ -399,7 +394,8 @@ def test_a_record_cut_short_is_dropped_and_later_results_win(tmp_path):
     assert xr.open_zarr(store).h0_ft.values[point] == 77.0
 
 
-def test_a_journal_record_round_trips_exactly_and_appends_in_well_under_a_millisecond(tmp_path):
+def test_a_journal_record_round_trips_exactly(tmp_path):
+    """How long an append takes (well under a millisecond): benchmarks/bench_timings.py."""
     _, store = fresh_store(tmp_path)
     writer = StoreWriter(store, flush_interval_s=1e9)
     n_w, n_g = writer._arrays["warm_w"].shape[-1], writer._arrays["warm_lam_g"].shape[-1]
@@ -411,13 +407,9 @@ def test_a_journal_record_round_trips_exactly_and_appends_in_well_under_a_millis
     warm = WarmStart(structure, w, rng.normal(size=n_w), rng.normal(size=n_g))
     result = PointResult(status="unverified", h0_ft=71.5, V0_kn=np.nan, iterations=17, warm=warm,
                          ipopt_status="Solve_Succeeded", mesh={"nodes": 41, "delay_nodes": 0, "grading": 1.6})
-    times = []
     for k in range(200):
         out = PointOutput((k % 2, k % 2, 0, 0, 0, k % 3), k + 1, result, None, "w")
-        t0 = time.perf_counter()
         writer.write_point(out)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 1e-3, f"median append {1e3 * np.median(times):.2f} ms"
     (index, values), = read_journal(store / StoreWriter.JOURNAL, writer._layout)[-1:]
     expected = writer.point_values(out)
     assert index == out.index and set(values) == set(expected)
