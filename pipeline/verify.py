@@ -460,22 +460,34 @@ def _check_journal(path: Path, report: Report) -> None:
 
 
 def _check_boundary(path: Path, nodes: dict, report: Report) -> None:
-    from pipeline.analysis.derived import GROUP, is_current
+    """The derived groups (`boundary`, `band`): written from the store as it is now, and their values those they
+    were written with (a content digest). A damaged or stale group is a finding: it is computed again, never
+    trusted, and never a reason to refuse the store."""
+    from pipeline.analysis import bands
+    from pipeline.analysis.derived import DIGEST, GROUP, intact, is_current
 
-    if GROUP not in nodes:
-        return
-    report.checks.append("boundary")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            current = is_current(xr.open_zarr(path, group=GROUP, consolidated=False, chunks=None),
-                                 xr.open_zarr(path, consolidated=False, chunks=None))
-    except Exception as exc:  # noqa: BLE001 - damaged arrays are reported by the checks above
-        report.skipped["boundary"] = f"the group cannot be opened ({type(exc).__name__})"
-        return
-    if not current:
-        report.findings.append(Finding("boundary", "stale", GROUP, f"computed before the store's last run"
-                                       f" (hv boundary {path} computes it again)"))
+    for group in (GROUP, bands.GROUP):
+        if group not in nodes:
+            continue
+        report.checks.append(group)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                derived = xr.open_zarr(path, group=group, consolidated=False, chunks=None)
+                ok = intact(derived)
+                current = is_current(derived, xr.open_zarr(path, consolidated=False, chunks=None)) \
+                    if group == GROUP else True
+        except Exception as exc:  # noqa: BLE001 - a group that cannot be opened is one finding, whatever the cause
+            report.findings.append(Finding(group, "fault", group, f"cannot be read ({type(exc).__name__}); it is"
+                                           f" computed again when needed"))
+            continue
+        if not ok:
+            why = "has no content digest" if DIGEST not in derived.attrs else "its values are not those written"
+            report.findings.append(Finding(group, "fault", group, f"{why} (content_sha256); it is computed again"
+                                           f" when needed (hv boundary {path} rewrites the boundary group)"))
+        elif not current:
+            report.findings.append(Finding(group, "stale", group, f"computed before the store's last run"
+                                           f" (hv boundary {path} computes it again)"))
 
 
 def _coord_text(coords: dict) -> str:

@@ -30,6 +30,7 @@ import zarr
 from scipy import stats
 
 from pipeline.analysis.boundary import RAY, Rays, point_reasons, ray_scale
+from pipeline.analysis.derived import stamped
 from pipeline.analysis.perturbation import QUANTILES, monte_carlo_band
 from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS, quality_flags
 from pipeline.errors import AnalysisError
@@ -298,7 +299,7 @@ def write_band(path: str | Path) -> Path:
         for name in ("dh0_dp", "dV0_dp", "sensitivity_status"):
             if name in full:
                 ds[name] = full[name].load()
-        out = band_dataset(ds)
+        out = stamped(band_dataset(ds))
         enc = {name: {"fill_value": None} for name in out.data_vars if out[name].dtype.kind == "f"}
         out.to_zarr(p, group=GROUP, mode="w", zarr_format=3, consolidated=True, encoding=enc)
         zarr.consolidate_metadata(p)

@@ -2,16 +2,49 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from pipeline.analysis.boundary import DEFAULT_OPTIONS, RAY, BoundaryOptions, analyze
 from pipeline.errors import AnalysisError
 
 GROUP = "boundary"
+DIGEST = "content_sha256"  # a derived group's attribute: the digest of its own values, checked before it answers
+
+
+def content_digest(group: xr.Dataset) -> str:
+    """sha256 over a derived group's variables and coordinates (names, dtypes, shapes, values): a group edited
+    or damaged after it was written no longer matches the digest it was written with."""
+    digest = hashlib.sha256()
+    for name in sorted(map(str, group.variables)):
+        values = np.asarray(group[name].values)
+        if values.dtype.kind in "biufcmM":
+            digest.update(f"{name}|{values.dtype.str}|{values.shape}|".encode())
+            digest.update(np.ascontiguousarray(values).tobytes())
+        else:  # text: its characters (fixed-width, object or StringDType alike: a round trip may change which)
+            digest.update(f"{name}|text|{values.shape}|".encode())
+            digest.update("\x1f".join(map(str, values.ravel())).encode())
+    return digest.hexdigest()
+
+
+def intact(group: xr.Dataset) -> bool:
+    """Whether a derived group's values are those it was written with (False for one written without a digest)."""
+    try:
+        return group.attrs.get(DIGEST) == content_digest(group)
+    except Exception:  # noqa: BLE001 - an array that cannot be read is not intact, whatever the codec raises
+        return False
+
+
+def stamped(group: xr.Dataset) -> xr.Dataset:
+    """The group with its content digest as an attribute, ready to write."""
+    out = group.copy()
+    out.attrs = {k: v for k, v in group.attrs.items() if k != DIGEST} | {DIGEST: content_digest(group)}
+    return out
 
 
 def _open(p: Path, group: str | None = None) -> xr.Dataset:
@@ -51,14 +84,16 @@ def open_boundary(path: str | Path) -> xr.Dataset:
 
 
 def is_current(bds: xr.Dataset, ds: xr.Dataset) -> bool:
-    """Whether a boundary group was computed from the store as it is now (same sweep, same runs)."""
+    """Whether a boundary group was computed from the store as it is now (same sweep, same runs) and its values
+    are those it was written with (its content digest)."""
     try:
         runs = json.loads(ds.attrs.get("runs", "[]"))
     except (TypeError, ValueError):
         runs = []
     last = str(runs[-1].get("id", "")) if runs and isinstance(runs[-1], dict) else ""
     return (bds.attrs.get("source_sweep_hash") == str(ds.attrs.get("sweep_hash", ""))
-            and int(bds.attrs.get("source_runs", -1)) == len(runs) and bds.attrs.get("source_last_run") == last)
+            and str(bds.attrs.get("source_runs", "")) == str(len(runs)) and bds.attrs.get("source_last_run") == last
+            and intact(bds))
 
 
 def boundary_for(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS) -> tuple[xr.Dataset, str]:
@@ -89,7 +124,7 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
 
     p = Path(path)
     open_store(p)
-    out = bds
+    out = stamped(bds)
     enc = {name: {"fill_value": None} for name in out.data_vars if out[name].dtype.kind == "f"}
     try:
         with StoreLock(p), warnings.catch_warnings():

@@ -20,7 +20,7 @@ import xarray as xr
 from pipeline.analysis import bands
 from pipeline.analysis import boundary as boundary_analysis
 from pipeline.analysis.boundary import BoundaryOptions
-from pipeline.analysis.derived import is_current, open_boundary, open_store, write_boundary
+from pipeline.analysis.derived import intact, is_current, open_boundary, open_store, write_boundary
 from pipeline.analysis.perturbation import monte_carlo_band
 from pipeline.errors import AnalysisError
 
@@ -108,9 +108,9 @@ def band_is_current(band: xr.Dataset, ds: xr.Dataset) -> bool:
         runs = len(json.loads(ds.attrs.get("runs", "[]")))
     except (TypeError, ValueError):
         runs = 0
-    return (all(v in band for v in BAND_VARS) and int(band.attrs.get("runs", -1)) == runs
-            and int(band.attrs.get("samples", -1)) == int(bands.drawn(ds).size)
-            and np.array_equal(band["quantile"].values, np.asarray(BAND_QUANTILES)))
+    return (all(v in band for v in BAND_VARS) and str(band.attrs.get("runs", "")) == str(runs)
+            and str(band.attrs.get("samples", "")) == str(int(bands.drawn(ds).size))
+            and np.array_equal(band["quantile"].values, np.asarray(BAND_QUANTILES)) and intact(band))
 
 
 def stored_band(path: Path, ds: xr.Dataset) -> tuple[xr.Dataset | None, str]:

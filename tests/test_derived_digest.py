@@ -1,0 +1,67 @@
+"""Derived groups (`boundary`, `band`) answer only while their values are those they were written with
+(issue 22, item 4): an edited or damaged group is a finding of hv verify, and hv inside computes the boundary
+from the rays instead of trusting it."""
+
+from __future__ import annotations
+
+import warnings
+
+import zarr
+
+from pipeline.analysis.boundary import analyze
+from pipeline.analysis.derived import (
+    GROUP,
+    boundary_for,
+    is_current,
+    open_boundary,
+    open_store,
+    write_boundary,
+)
+from pipeline.analysis.membership import inside
+from pipeline.store.synthetic import ellipse, synthetic_store
+from pipeline.verify import verify
+
+
+def _store(tmp_path):
+    ds = synthetic_store(lambda at: ellipse(30.0, 100.0, 80.0), {}, [-80.0, -40.0, 0.0, 40.0, 80.0], 60.0)
+    path = tmp_path / "s.zarr"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ds.to_zarr(path, zarr_format=3, consolidated=True)
+    write_boundary(path, analyze(open_store(path)))
+    return path
+
+
+def test_a_scaled_boundary_curve_is_not_trusted(tmp_path):
+    path = _store(tmp_path)
+    assert is_current(open_boundary(path), open_store(path))
+    assert boundary_for(path)[1] == "boundary group"
+    before = inside(path, 14000.0, 20.0, 60.0)
+    _scale_curve(path)  # the edit of issue 22: 'outside' for a point the rays put inside
+    assert not is_current(open_boundary(path), open_store(path))
+    assert boundary_for(path)[1] == "computed"
+    after = inside(path, 14000.0, 20.0, 60.0)
+    assert after.inside == before.inside and after.source != before.source
+
+
+def test_verify_finds_an_edited_boundary_group_of_a_real_store(store_copy):
+    _, path = store_copy
+    write_boundary(path, analyze(open_store(path)))
+    assert not [f for f in verify(path).findings if f.check == GROUP]
+    _scale_curve(path)
+    findings = [f for f in verify(path).findings if f.check == GROUP]
+    assert len(findings) == 1 and findings[0].kind == "fault" and "content_sha256" in findings[0].message
+
+
+def _scale_curve(path) -> None:
+    curve = zarr.open_group(path, mode="r+")[f"{GROUP}/curve_V_kn"]
+    curve[...] = curve[...] * 0.1
+
+
+def test_a_garbled_source_runs_attribute_is_not_current_and_no_traceback(tmp_path):
+    path = _store(tmp_path)
+    group = zarr.open_group(path, mode="r+")[GROUP]
+    group.attrs["source_runs"] = "abc"
+    zarr.consolidate_metadata(path)
+    assert not is_current(open_boundary(path), open_store(path))
+    assert inside(path, 14000.0, 20.0, 60.0).source != "boundary group"
