@@ -31,7 +31,7 @@ import zarr
 from pipeline.analysis.boundary import analyze, boundary_of
 from pipeline.analysis.derived import open_store, write_boundary
 from pipeline.analysis.membership import covers
-from pipeline.store.core import WARM_GROUP
+from pipeline.store.schema import WARM_GROUP
 from pipeline.store.synthetic import TRAJECTORY, bell, synthetic_store, write_store
 
 WARM_SIZES = {"warm_w": 830, "warm_lam_x": 830, "warm_lam_g": 1029}  # an 11-node store's NLP (nlp_w, nlp_g)

@@ -25,28 +25,24 @@ from model.ocp.problem import start_on_ray
 from model.ocp.verify import GROUND_TOLERANCE_FT
 from model.version import code_fingerprint
 from pipeline.analysis.quality import QUALITY_MASKS, quality_flags
-from pipeline.store.core import (
+from pipeline.store.compat import layout_of, root_attributes
+from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.store.journal import journal_layout, read_journal
+from pipeline.store.layout import LAYOUT_VERSION, open_arrays, skeleton, warm_skeleton
+from pipeline.store.schema import (
     CODE,
     FLAGS,
+    HOLDS_BOUNDARY,
     IPOPT_FLAGS,
-    LAYOUT_VERSION,
     REFERENCE_CODE,
     REFERENCE_FLAGS,
     START_KINDS,
     TRIM_CODE,
     TRIM_FLAGS,
     WARM_GROUP,
-    StoreWriter,
     hash_ints,
-    journal_layout,
-    layout_of,
-    open_arrays,
-    read_journal,
-    root_attributes,
-    skeleton,
-    warm_skeleton,
 )
-from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.grid import Grid, build_grid
 from pipeline.sweep.spec import SpecError, SweepSpec
 
@@ -321,7 +317,7 @@ class _Points:
                      ground & ~(v["h0_ft"] == 0))
         self.add("values", "fault", "finished_unix_s", "a result without the time it was written",
                  (status != CODE["not_run"]) & ~finite["finished_unix_s"])
-        failed = ~np.isin(status, [CODE[s] for s in ("verified", "unverified", "ground")])
+        failed = ~np.isin(status, [CODE[s] for s in HOLDS_BOUNDARY])
         self.add("values", "fault", "h0_ft", "no answer (failed or not run) but a boundary height",
                  failed & finite["h0_ft"])
         self.add("values", "fault", "finished_unix_s", "not run but a time it was written",

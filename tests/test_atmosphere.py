@@ -109,7 +109,7 @@ def test_a_spec_ambient_is_validated_and_reaches_every_point(tmp_path):
     job = next(iter(grid.jobs.values()))
     assert job.vehicle["rho_slug_ft3"] < 0.002377 * 0.86 and job.vehicle["P_OEI_hp"] < 1250 * 0.9
     assert job.vehicle.ambient["density_altitude_ft"] > 6000
-    from pipeline.store.core import skeleton
+    from pipeline.store.layout import skeleton
 
     ds, _ = skeleton(grid, {})
     assert float(ds["pressure_altitude_ft"]) == 4000 and ds["oat_c"].attrs["units"] == "degC"

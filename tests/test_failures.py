@@ -8,7 +8,7 @@ import xarray as xr
 import yaml
 
 from pipeline.cli.main import build_parser, main
-from pipeline.store.core import IPOPT_FLAGS
+from pipeline.store.schema import IPOPT_FLAGS
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_task

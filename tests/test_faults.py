@@ -15,7 +15,8 @@ import pytest
 import yaml
 import zarr
 
-from pipeline.store.core import CODE, StoreWriter
+from pipeline.store.schema import CODE
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.cluster import connect
 from pipeline.sweep.run import run_sweep
 

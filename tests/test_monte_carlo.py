@@ -21,8 +21,10 @@ from pipeline.analysis.bands import (
     moments,
 )
 from pipeline.analysis.perturbation import monte_carlo_band
-from pipeline.store.core import SAMPLE_CHUNK, StoreWriter, prepare, store_attrs
+from pipeline.store.compat import prepare
+from pipeline.store.layout import SAMPLE_CHUNK, store_attrs
 from pipeline.store.synthetic import SCALE_FT_PER_KN, ellipse, ray_points, synthetic_store
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import PointOutput

@@ -4,7 +4,7 @@ import numpy as np
 import xarray as xr
 
 from pipeline.analysis.quality import BIT, quality_counts, quality_flags
-from pipeline.store.core import CODE, FLAGS
+from pipeline.store.schema import CODE, FLAGS
 
 KAPPA = np.array([-60.0, -30.0, 0.0, 30.0, 60.0, 90.0])
 

@@ -22,21 +22,17 @@ import zarr
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
-from pipeline.store.core import (
-    CODE,
-    REFERENCE_CODE,
-    StoreLock,
-    StoreWriter,
-    encode_record,
-    prepare,
-    read_journal,
-    read_state,
-    read_warm,
-    store_attrs,
-)
+from pipeline.store.compat import prepare
+from pipeline.store.journal import encode_record, read_journal
+from pipeline.store.layout import store_attrs
+from pipeline.store.lock import StoreLock
+from pipeline.store.schema import CODE, REFERENCE_CODE
+from pipeline.store.state import read_state
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import SpecError, load_spec
 from pipeline.sweep.tasks import PointOutput
+from pipeline.sweep.warm import read_warm
 
 AXES = {"case": ["oei", "aei"], "weight_lb": [13000, 14000], "omega_min": [0.78], "kappa_deg": [0, 45, 90]}
 
@@ -265,7 +261,7 @@ def test_a_hostile_pickle_journal_of_an_earlier_version_is_never_run(tmp_path, c
     legacy = store / StoreWriter.LEGACY_JOURNAL
     legacy.write_bytes(len(record).to_bytes(8, "little") + record)  # exactly the old journal's framing
     prepare(store, grid_for(tmp_path), {})  # the checks before a sweep read no pickle either
-    with caplog.at_level(logging.WARNING, logger="pipeline.store.core"):
+    with caplog.at_level(logging.WARNING, logger="pipeline.store.writer"):
         writer = StoreWriter(store)
     assert not marker.exists()
     assert writer.replayed == 0 and read_state(store).status.max() == 0

@@ -13,7 +13,10 @@ import yaml
 import zarr
 
 from pipeline.cli.main import main
-from pipeline.store.core import CODE, LAYOUT_VERSION, WARM_GROUP, StoreWriter, hash_hex, read_state
+from pipeline.store.layout import LAYOUT_VERSION
+from pipeline.store.schema import CODE, WARM_GROUP, hash_hex
+from pipeline.store.state import read_state
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.cluster import connect
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import preview, run_sweep
@@ -171,7 +174,8 @@ def test_dry_run_after_a_crash_counts_the_results_in_the_journal(store_copy):
 def stored_output(store, idx, point_hash):
     """A stored point as the PointOutput the sweep wrote it from (what its journal record held)."""
     from model.ocp.result import PointResult, Trajectory
-    from pipeline.store.core import IPOPT_FLAGS, SCALARS, START_KINDS, TRAJECTORY, read_warm
+    from pipeline.store.schema import IPOPT_FLAGS, SCALARS, START_KINDS, TRAJECTORY
+    from pipeline.sweep.warm import read_warm
 
     g = zarr.open_group(store, mode="r")
     scalars = {n: g[n][idx].item() for n in SCALARS if not n.startswith("mesh_") and n not in (

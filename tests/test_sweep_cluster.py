@@ -11,7 +11,7 @@ import xarray as xr
 import yaml
 import zarr
 
-from pipeline.store.core import CODE, FLAGS
+from pipeline.store.schema import CODE, FLAGS
 from pipeline.sweep.cluster import connect
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import plan_sweep, run_sweep

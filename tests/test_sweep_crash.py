@@ -8,7 +8,7 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline.store.core import CODE
+from pipeline.store.schema import CODE
 from pipeline.sweep.cluster import connect
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import run_sweep

@@ -10,7 +10,8 @@ import pytest
 import zarr
 
 from pipeline.cli.main import main
-from pipeline.store.core import CODE, WARM_GROUP, StoreWriter
+from pipeline.store.schema import CODE, WARM_GROUP
+from pipeline.store.writer import StoreWriter
 from pipeline.verify import verify
 
 pytestmark = pytest.mark.reliability

@@ -84,7 +84,7 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
     lock so that no sweep writes meanwhile, and refresh the consolidated metadata."""
     import zarr
 
-    from pipeline.store.core import StoreLock  # imported here: it loads the model's solver layout
+    from pipeline.store.lock import StoreLock
 
     p = Path(path)
     open_store(p)

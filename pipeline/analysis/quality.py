@@ -12,21 +12,8 @@ import itertools
 import numpy as np
 import xarray as xr
 
-QUALITY_FLAGS = (
-    "reference_safe",  # rho = 0: the reference point itself can land on this ray (no boundary found on it)
-    "tf_at_bound",  # the free flight time sits on a bound: t_f carries no meaning, and may shape the answer
-    "improved",  # a neighbour's solution or another start beat the plain chain's answer
-    "mesh_dependent",  # the answer moves more than 2 % on the finer mesh (stored where the check ran)
-    "on_ground",  # the ray is unsafe down to the ground: the boundary lies on the ground (status 'ground')
-    "family_change",  # t_f differs by more than 2x from a verified neighbour's: another solution family
-    "spike",  # V0 more than 8 kn above both verified neighbours
-    "ground_contact",  # an interior node below 0.5 ft (the first ground contact is not the touchdown)
-    "backward",  # touchdown moving backward (u_f < -1 ft/s)
-    "not_verified",  # no verified answer (status other than verified, ground, no_region)
-    "no_region",  # the reference search found no unsafe start: nothing to bound
-    "over_power",  # the start needs more power than both engines give there: not a flight condition
-)
-QUALITY_MASKS = np.array([1 << i for i in range(len(QUALITY_FLAGS))], dtype=np.int16)
+from pipeline.store.schema import QUALITY_FLAGS, QUALITY_MASKS  # the vocabulary, with each flag's meaning
+
 BIT = dict(zip(QUALITY_FLAGS, (int(m) for m in QUALITY_MASKS)))
 
 SPIKE_KN = 8.0

@@ -19,15 +19,11 @@ import numpy as np
 import shapely
 import xarray as xr
 
-from model.ocp.result import STATUSES
-from pipeline.analysis.quality import QUALITY_FLAGS, QUALITY_MASKS
+from pipeline.store.schema import CODE, FLAGS, QUALITY_FLAGS, QUALITY_MASKS, REFERENCE_FLAGS
 
-# The store's status codes (pipeline/store/core.py): 0 (the fill) is not_run, then the solver's vocabulary.
-FLAGS = ("not_run",) + tuple(s for s in STATUSES if s != "not_run")
-CODE = {name: i for i, name in enumerate(FLAGS)}
-REFERENCE_FLAGS = ("not_run", "fixed", "hover", "off_hover", "no_region", "crashed")
 BASE_DIMS = ("case", "weight_lb", "omega_min", "delay_s", "nodes")
 SCALE_FT_PER_KN = 2.736  # 100 * 1.6878 / Omega_0 of the XV-15 model: h_bar = h / R, V_bar = 100 V / (Omega_0 R)
+# The trajectory variables in this module's own order (the order the synthetic datasets hold them).
 TRAJECTORY = ("t_s", "h_ft", "x_ft", "u_ft_s", "w_ft_s", "theta_deg", "q_deg_s", "Omega_bar", "C_T", "stick",
               "i_n_deg", "inflow_bar", "power_required_hp", "power_available_hp", "thrust_total_lb")
 KN_TO_FT_S = 1.6878098571

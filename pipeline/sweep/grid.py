@@ -12,12 +12,16 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from model.atmosphere import at_ambient
+from model.atmosphere import at_ambient, power_available_aeo_hp
 from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure
 from model.ocp.reference import Branch, ReferenceSearch
-from model.ocp.sensitivity import SENSITIVITY_VERSION
+from model.ocp.result import STATUSES
+from model.ocp.sensitivity import PARAMETERS as SENSITIVITY_PARAMETERS
+from model.ocp.sensitivity import SENSITIVITY_STATUS, SENSITIVITY_VERSION
+from model.ocp.sensitivity import UNITS as SENSITIVITY_UNITS
 from model.ocp.solve import PointOptions
+from model.ocp.transcription import nlp_dimensions
 from model.params import ConfigError, Vehicle, load_vehicle
 from model.version import code_fingerprint
 from pipeline.sweep.spec import SpecError, SweepSpec, grid_size
@@ -121,6 +125,30 @@ class Grid:
     @property
     def shape(self) -> tuple[int, ...]:
         return tuple(len(self.coords[d]) for d in self.dims)
+
+    @property
+    def store_inputs(self):
+        """What the store's layout takes from the solver and the vehicle model, as plain data
+        (pipeline.store.layout.StoreInputs): the store itself imports nothing of model/."""
+        return store_inputs(self)
+
+
+def store_inputs(grid: Grid):
+    """The store's plain-data inputs for this grid: the largest NLP's sizes (nodes, variables, constraints), the
+    sensitivity parameters and their units, the all-engines power available per trim. Checks first that the
+    solver's vocabularies are the ones the store records (pipeline/store/schema.py)."""
+    from pipeline.store.layout import StoreInputs  # here: the workers that import this module need no Zarr
+    from pipeline.store.schema import FLAGS, SENSITIVITY_FLAGS
+
+    if sorted(STATUSES) != sorted(FLAGS) or tuple(SENSITIVITY_STATUS) != SENSITIVITY_FLAGS:
+        raise RuntimeError("the solver's statuses differ from the store's (pipeline/store/schema.py): a status the"
+                           " store cannot record; add it there, at the end (stored codes must not change)")
+    dims = [nlp_dimensions(s) for s in grid.largest.values()]
+    n_node, n_w, n_g = (max(d[i] for d in dims) for i in range(3))
+    aeo = np.full(tuple(len(grid.coords[d]) for d in grid.trim_dims), np.nan)
+    for job in grid.trims:
+        aeo[job.index] = power_available_aeo_hp(job.vehicle)
+    return StoreInputs(n_node, n_w, n_g, tuple(SENSITIVITY_PARAMETERS), tuple(SENSITIVITY_UNITS), aeo, NOMINAL_SAMPLE)
 
 
 def point_options(spec: SweepSpec) -> PointOptions:

@@ -26,20 +26,14 @@ from model.ocp.result import PointResult
 from model.version import code_fingerprint
 from pipeline.analysis import bands as uncertainty
 from pipeline.analysis.boundary import AnalysisError
-from pipeline.analysis.quality import QUALITY_FLAGS
-from pipeline.store.core import (
-    CODE,
-    FLAGS,
-    REFERENCE_CODE,
-    REFERENCE_FLAGS,
-    StoreLock,
-    StoreWriter,
-    check_compatible,
-    prepare,
-    read_state,
-    read_warm,
-    store_attrs,
-)
+from pipeline.analysis.quality import QUALITY_FLAGS, quality_flags
+from pipeline.store.compat import check_compatible, prepare
+from pipeline.store.labels import StartLabel
+from pipeline.store.layout import store_attrs
+from pipeline.store.lock import StoreLock
+from pipeline.store.schema import ANSWERED, BOUNDARY, CODE, FAILED, FLAGS, REFERENCE_CODE, REFERENCE_FLAGS
+from pipeline.store.state import read_state
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.cluster import worker_threads
 from pipeline.sweep.grid import Chain, Grid, build_grid
 from pipeline.sweep.spec import SpecError, load_spec
@@ -52,6 +46,7 @@ from pipeline.sweep.tasks import (
     sweep_back,
     trim_task,
 )
+from pipeline.sweep.warm import read_warm
 
 log = logging.getLogger(__name__)
 
@@ -106,9 +101,9 @@ class SweepSummary:
                 f"{stop}")
 
 
-# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
-# ground, not without a region), or a quality flag (pipeline/analysis/quality.py).
-FAIL_ON_CATEGORIES = {"failed": tuple(s for s in FLAGS if s not in ("verified", "ground", "no_region"))}
+# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: pipeline/store/schema.py's
+# FAILED), or a quality flag (pipeline/analysis/quality.py).
+FAIL_ON_CATEGORIES = {"failed": FAILED}
 
 
 def parse_fail_on(text: str) -> tuple[str, ...]:
@@ -261,7 +256,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
 
     wall = time.perf_counter() - start
     threads = worker_threads(client)
-    quality = writer.write_quality()
+    quality = writer.write_quality(quality_flags(writer.results()))
     final = read_state(store_path).status
     counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
     computed = Counter(run.latest[i].result.status for i in run.computed_points)
@@ -509,7 +504,7 @@ class _Run:
                 chain = self.backs.pop(fut)
                 if fut.status == "finished":
                     outs = fut.result()
-                    self.improved += sum(o.result.improved and o.result.start.count("@pass") > 0 for o in outs)
+                    self.improved += sum(o.result.improved and StartLabel.parse(o.result.start).pass_ is not None for o in outs)
                     for out in outs:
                         self.write(out, count=False)
                     self.writer.mark_swept_back([i for i in chain.in_kappa_order() if i not in self.latest
@@ -563,7 +558,7 @@ class _Run:
         self.writer.flush()  # slim records' solutions are read back from the store
         for _ in range(max(n_w - 1, 0)):
             failed = [i for i in sorted(self.computed_points)
-                      if self.latest[i].result.status not in ("verified", "ground", "no_region")]
+                      if self.latest[i].result.status not in ANSWERED]
             futures = {}
             for idx in failed:
                 source = self.weight_neighbour(idx, w_axis, n_w)
@@ -579,7 +574,7 @@ class _Run:
                 if fut.status != "finished":
                     continue
                 out = fut.result()
-                if out.result.status in ("verified", "ground"):
+                if out.result.status in BOUNDARY:
                     self.rescued += 1
                     self.write(out, count=False)
                     chain = self.chain_of[out.index]
@@ -617,7 +612,7 @@ class _Run:
         out = []
         for idx in sorted(self.computed_points):
             r = self.latest[idx]
-            if r.result.status not in ("verified", "ground"):
+            if r.result.status not in ANSWERED:  # no_region is an answer, not a failure
                 out.append({"status": r.result.status, "message": r.message, "worker": r.worker,
                             **{d: _coord(self.grid, d, i) for d, i in zip(self.grid.dims, idx)}})
         return out

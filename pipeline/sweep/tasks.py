@@ -21,6 +21,7 @@ from model.ocp.result import PointResult, WarmStart
 from model.ocp.sensitivity import Sensitivity, point_sensitivities, prepare_sensitivities
 from model.ocp.solve import Start, solve_point
 from model.trim import TrimPoint, trim_sweep
+from pipeline.store.labels import StartLabel
 from pipeline.sweep.grid import PointJob, ReferenceJob, TrimJob
 
 # Which answers a neighbour may improve, and which may seed one: the chain's verified points.
@@ -183,7 +184,7 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
                 if out.result.status == "verified" and (not _verified(dst) or
                                                         out.result.rho < _rho(dst) * (1 - IMPROVE_TOL) - 1e-9):
                     out.result.improved = True
-                    out.result.start = f"{out.result.start}@pass{n_pass}"
+                    out.result.start = StartLabel.parse(out.result.start).in_pass(n_pass).label
                     state[b] = improved[b] = out
                     version[b] += 1
                     changed = True
