@@ -504,7 +504,8 @@ class _Run:
                 chain = self.backs.pop(fut)
                 if fut.status == "finished":
                     outs = fut.result()
-                    self.improved += sum(o.result.improved and StartLabel.parse(o.result.start).pass_ is not None for o in outs)
+                    self.improved += sum(o.result.improved and StartLabel.parse(o.result.start).pass_ is not None
+                                         for o in outs)
                     for out in outs:
                         self.write(out, count=False)
                     self.writer.mark_swept_back([i for i in chain.in_kappa_order() if i not in self.latest
