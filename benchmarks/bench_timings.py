@@ -32,7 +32,10 @@ import yaml
 from model.ocp.problem import Structure
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.transcription import nlp_dimensions
-from pipeline.store.core import StoreLock, StoreWriter, prepare, store_attrs
+from pipeline.store.compat import prepare
+from pipeline.store.layout import store_attrs
+from pipeline.store.lock import StoreLock
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import SpecError, load_spec
 from pipeline.sweep.tasks import PointOutput

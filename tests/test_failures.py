@@ -9,7 +9,7 @@ import yaml
 from helpers import cheap_solver
 
 from pipeline.cli.main import build_parser, main
-from pipeline.store.core import IPOPT_FLAGS
+from pipeline.store.schema import IPOPT_FLAGS
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_task

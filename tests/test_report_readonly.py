@@ -162,8 +162,8 @@ def test_a_missing_group_is_computed_once_per_store(stores, tmp_path, monkeypatc
 
 def _swept_store(path: Path, overrides: dict) -> Path:
     """A synthetic diagram store with the root attributes a real sweep of tests/specs/report_small.yaml with
-    `hv sweep --set` of `overrides` records (pipeline/store/core.py store_attrs): its vehicle, file, sources."""
-    from pipeline.store.core import store_attrs
+    `hv sweep --set` of `overrides` records (pipeline/store/layout.py store_attrs): its vehicle, file, sources."""
+    from pipeline.store.layout import store_attrs
     from pipeline.sweep.grid import build_grid
     from pipeline.sweep.spec import load_spec
 

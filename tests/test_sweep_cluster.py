@@ -12,7 +12,7 @@ import zarr
 from helpers import cheap_solver, run_main
 
 from pipeline.errors import SpecError
-from pipeline.store.core import CODE, FLAGS
+from pipeline.store.schema import CODE, FLAGS
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.run import plan_sweep, run_sweep
 from pipeline.sweep.spec import load_spec

@@ -150,7 +150,7 @@ def write_back(info: StoreInfo) -> None:
         write_boundary(info.path, info.bds)
         info.written.append("boundary")
     if info.kind == "monte_carlo" and info.band_source != "band group":
-        from pipeline.store.core import StoreLock  # imported here: it loads the model's solver layout
+        from pipeline.store.lock import StoreLock
 
         try:
             with StoreLock(info.path):

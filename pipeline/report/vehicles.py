@@ -2,7 +2,7 @@
 use: the one each store recorded, never today's --config where a store says otherwise.
 
 A sweep records its base vehicle (the file and the spec's and --set overrides; the axes such as weight and
-Omega_min are applied per point) as root attributes (pipeline/store/core.py store_attrs): `vehicle` (every
+Omega_min are applied per point) as root attributes (pipeline/store/layout.py store_attrs): `vehicle` (every
 parameter's value, JSON), `vehicle_file` and `vehicle_sources` (where each value came from: the file's
 source, or "override (ORIGIN)"). The engine model's constants are not among the values: they are taken from
 the recorded file (or, where it cannot be read, the --config vehicle) with the spec's overrides applied.

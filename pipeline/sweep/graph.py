@@ -14,7 +14,8 @@ from distributed import Client, Future, as_completed
 from model.ocp.reference import ReferencePoint
 from model.ocp.result import PointResult
 from pipeline.analysis import bands as uncertainty
-from pipeline.store.core import CODE, FLAGS, REFERENCE_CODE, REFERENCE_FLAGS, read_warm
+from pipeline.store.labels import StartLabel
+from pipeline.store.schema import ANSWERED, BOUNDARY, CODE, FLAGS, REFERENCE_CODE, REFERENCE_FLAGS
 from pipeline.sweep.grid import Chain, Grid
 from pipeline.sweep.tasks import (
     PointOutput,
@@ -25,6 +26,7 @@ from pipeline.sweep.tasks import (
     sweep_back,
     trim_task,
 )
+from pipeline.sweep.warm import read_warm
 
 Index = tuple[int, ...]
 
@@ -296,7 +298,8 @@ class ChainGraph:
                 chain = self.backs.pop(fut)
                 if fut.status == "finished":
                     outs = fut.result()
-                    self.tally.improved += sum(o.result.improved and o.result.start.count("@pass") > 0 for o in outs)
+                    self.tally.improved += sum(o.result.improved and StartLabel.parse(o.result.start).pass_ is not None
+                                              for o in outs)
                     for out in outs:
                         self.write(out, count=False)
                     self.writer.mark_swept_back([i for i in chain.in_kappa_order() if i not in self.latest
@@ -351,7 +354,7 @@ class ChainGraph:
         self.writer.flush()  # slim records' solutions are read back from the store
         for _ in range(max(n_w - 1, 0)):
             failed = [i for i in sorted(self.computed_points)
-                      if self.latest[i].result.status not in ("verified", "ground", "no_region")]
+                      if self.latest[i].result.status not in ANSWERED]
             futures = {}
             for idx in failed:
                 source = self.weight_neighbour(idx, w_axis, n_w)
@@ -367,7 +370,7 @@ class ChainGraph:
                 if fut.status != "finished":
                     continue
                 out = fut.result()
-                if out.result.status in ("verified", "ground"):
+                if out.result.status in BOUNDARY:
                     self.tally.rescued += 1
                     self.write(out, count=False)
                     chain = self.chain_of[out.index]
@@ -405,7 +408,7 @@ class ChainGraph:
         out = []
         for idx in sorted(self.computed_points):
             r = self.latest[idx]
-            if r.result.status not in ("verified", "ground"):
+            if r.result.status not in ANSWERED:  # no_region is an answer, not a failure
                 out.append({"status": r.result.status, "message": r.message, "worker": r.worker,
                             **{d: _coord(self.grid, d, i) for d, i in zip(self.grid.dims, idx)}})
         return out

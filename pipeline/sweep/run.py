@@ -21,17 +21,14 @@ from distributed import Client
 
 from model.version import code_fingerprint
 from pipeline.analysis import bands as uncertainty
+from pipeline.analysis.quality import quality_flags
 from pipeline.errors import AnalysisError, SpecError
-from pipeline.store.core import (
-    CODE,
-    FLAGS,
-    StoreLock,
-    StoreWriter,
-    check_compatible,
-    prepare,
-    read_state,
-    store_attrs,
-)
+from pipeline.store.compat import check_compatible, prepare
+from pipeline.store.layout import store_attrs
+from pipeline.store.lock import StoreLock
+from pipeline.store.schema import CODE, FLAGS
+from pipeline.store.state import read_state
+from pipeline.store.writer import StoreWriter
 from pipeline.sweep.cluster import worker_threads
 from pipeline.sweep.graph import ChainGraph
 from pipeline.sweep.grid import Grid, build_grid
@@ -149,7 +146,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     wall = time.perf_counter() - start
     threads = worker_threads(client)
     tally = run.tally
-    quality = writer.write_quality()
+    quality = writer.write_quality(quality_flags(writer.results()))
     final = read_state(store_path).status
     counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
     computed = Counter(run.latest[i].result.status for i in run.computed_points)

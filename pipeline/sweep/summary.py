@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from pipeline.analysis.quality import QUALITY_FLAGS
-from pipeline.store.core import FLAGS
+from pipeline.store.schema import FAILED, FLAGS
 
 
 @dataclass
@@ -58,9 +58,9 @@ class SweepSummary:
                 f"{stop}")
 
 
-# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: not verified, not on the
-# ground, not without a region), or a quality flag (pipeline/analysis/quality.py).
-FAIL_ON_CATEGORIES = {"failed": tuple(s for s in FLAGS if s not in ("verified", "ground", "no_region"))}
+# What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: pipeline/store/schema.py's
+# FAILED), or a quality flag (pipeline/analysis/quality.py).
+FAIL_ON_CATEGORIES = {"failed": FAILED}
 
 
 def parse_fail_on(text: str) -> tuple[str, ...]:
