@@ -144,12 +144,8 @@ def same(shown: str, default) -> bool:
 
 
 # Where the README's command table shows a default that is not hv's (the README is not this test's to edit).
-README_DISAGREES = {
-    ("point", "--weight"): "README shows hv point [--weight 14000]; the default is the config's weight_lb, 13000",
-    ("point", "--delay"): "README shows hv point [--delay 0.5]; the default is 0.0 (no pilot delay)",
-    ("inside", "--case"): "README shows hv inside [--case oei]; there is no default (needed when the store has "
-                          "both cases)",
-}
+# (command, option) -> why the README's shown default is not hv's (an expected failure until the README is mended)
+README_DISAGREES: dict[tuple[str, str], str] = {}
 
 
 def _default_cases():
@@ -169,3 +165,21 @@ def test_the_readme_shows_defaults_at_all():
 def test_a_default_the_readme_shows_is_the_default_hv_uses(command, option, value):
     default = effective_default(command, option)
     assert same(value, default), f"README: hv {command} [{option} {value}]; hv's default: {default!r}"
+
+
+def _commands() -> list[str]:
+    """The command lines of the README's "The two commands" section."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## The two commands"):]
+    section = section[:section.index("\n## ", 3)]
+    return [ln for ln in section.splitlines() if ln.startswith("python3.11 -m venv")]
+
+
+def test_ci_runs_the_readmes_test_command_verbatim_and_both_install_from_the_lock():
+    main_job, tests = _commands()
+    assert "hv run" in main_job and "pytest" in tests
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert tests in [ln.strip() for ln in ci]
+    for line in (main_job, tests):
+        assert "-r requirements.lock" in line
+    assert (ROOT / "requirements.lock").is_file()
