@@ -46,10 +46,11 @@ def layout_of(attrs: dict) -> int | None:
     return v if type(v) is int else None
 
 
-def prepare(path: Path, grid: Grid, attrs: dict) -> bool:
-    """Create the store, or check an existing one holds this grid. True if it was created."""
+def prepare(path: Path, grid: Grid, attrs: dict, chunks: bool = True) -> bool:
+    """Create the store, or check an existing one holds this grid (with `chunks`, every chunk decoded too).
+    True if it was created."""
     if path.exists():
-        check_compatible(path, grid, chunks=True)
+        check_compatible(path, grid, chunks=chunks)
         return False
     ds, enc = skeleton(grid, attrs)
     warm, warm_enc = warm_skeleton(grid)

@@ -113,6 +113,7 @@ class Grid:
     largest: dict[int, Structure] = field(default_factory=dict)  # per nodes value: finest reachable mesh
     ambient_dims: tuple[str, ...] = ()  # the spec's ambient axes (after BASE_DIMS)
     ambient: dict = field(default_factory=dict)  # index over ambient_dims -> model.atmosphere.Ambient (or None)
+    chunks_checked: str | None = None  # the store whose every chunk plan_sweep decoded for this grid
 
     @property
     def dims(self) -> tuple[str, ...]:

@@ -62,6 +62,7 @@ def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[st
     grid = build_grid(load_spec(spec_path), spec_path, overrides)
     if store_path.exists():
         check_compatible(store_path, grid, chunks=True)
+        grid.chunks_checked = str(store_path)
     return grid
 
 
@@ -121,7 +122,9 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     created = not store_path.exists()
     writer = state = None
     if not created:
-        prepare(store_path, grid, attrs)  # checks the grid once more
+        # The grid and metadata once more, now under the lock; every chunk was decoded by plan_sweep before the
+        # cluster started (decoding them again doubled a rerun's reading of the store).
+        prepare(store_path, grid, attrs, chunks=grid.chunks_checked != str(store_path))
         writer = StoreWriter(store_path)  # replays what an interrupted run journalled but never moved into the arrays
         state = read_state(store_path)
     run = ChainGraph(grid, store_path, client, state, reusable_points(grid, state, force, retry_failed), force,
