@@ -86,7 +86,7 @@ def test_a_start_needing_more_power_than_both_engines_give_is_flagged():
 
 def test_the_report_says_which_diagrams_start_beyond_the_power_available():
     from pipeline.analysis.quality import QUALITY_FLAGS
-    from pipeline.report.build import over_power_lines
+    from pipeline.report.sections import over_power_lines
 
     q = np.zeros((2, 3), np.int16)
     q[1, :] = BIT["over_power"]
