@@ -48,7 +48,10 @@ def build(points: int, warm: bool, path: Path) -> tuple[float, int]:
         g = (at["weight_lb"] - 12000.0) / 3000.0 * (1 + 0.3 * at["delay_s"]) * (at["omega_min"] / 0.78)
         return bell(20.0 - 8 * g, 80 + 150 * g, 5 + 25 * g, 0.2, 1.0)
 
-    ds = synthetic_store(curve, axes, np.linspace(-85, 85, n_kappa), lambda at: 50.0 + 70.0 * (at["weight_lb"] - 12000) / 3000,
+    def h_c(at):
+        return 50.0 + 70.0 * (at["weight_lb"] - 12000) / 3000
+
+    ds = synthetic_store(curve, axes, np.linspace(-85, 85, n_kappa), h_c,
                          hover_checks=True, node_size=44, name="bench_analysis")
     t = time.perf_counter()
     write_store(ds, path)
@@ -114,9 +117,11 @@ def main() -> None:
             "points": n, "diagrams": int(bds["boundary_status"].size), "rays_per_diagram": int(ds.sizes["kappa_deg"]),
             "build_s": round(build_s, 2), "write_store_s": round(write_s, 2), "store_on_disk_MiB": round(disk_mb, 1),
             "store_in_memory_MiB": round(all_mb, 1), "not_read_MiB (trajectories, warm starts)": round(skipped_mb, 1),
-            "analysis_s": round(analyze_s, 3), "analysis_ms_per_diagram": round(1e3 * analyze_s / bds["boundary_status"].size, 2),
+            "analysis_s": round(analyze_s, 3),
+            "analysis_ms_per_diagram": round(1e3 * analyze_s / bds["boundary_status"].size, 2),
             "analysis_peak_traced_MiB": round(peak / 2**20, 1), "write_boundary_group_s": round(write_s_group, 3),
-            "membership_100k_points_s": round(query_s, 4), "boundary_statuses": {int(k): int(v) for k, v in statuses.items()},
+            "membership_100k_points_s": round(query_s, 4),
+            "boundary_statuses": {int(k): int(v) for k, v in statuses.items()},
             "process_max_rss_MiB": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             "shapely": shapely.__version__, "trajectory_variables": len(TRAJECTORY),
         }

@@ -56,7 +56,8 @@ def main() -> None:
     finally:
         if not args.out:
             shutil.rmtree(out, ignore_errors=True)
-    print(f"{'spec':<20} {'wall s':>8} {'points':>7} {'solved':>7} {'verified':>9} {'ref. searches':>14} {'points/min':>11}")
+    print(f"{'spec':<20} {'wall s':>8} {'points':>7} {'solved':>7} {'verified':>9} {'ref. searches':>14}"
+          f" {'points/min':>11}")
     for name, wall, points, computed, verified, refs in rows:
         print(f"{name:<20} {wall:8.0f} {points:7d} {computed:7d} {verified:9d} {refs:14d} {60 * computed / wall:11.1f}")
 

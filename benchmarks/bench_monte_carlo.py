@@ -65,7 +65,8 @@ def child(samples: int, workers: int, paper_style: bool) -> dict:
 
     def sample() -> None:  # the client's RSS each second: does it level off while the run goes on?
         while not done.wait(1.0):
-            samples_rss.append(int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20)
+            pages = int(Path("/proc/self/statm").read_text().split()[1])
+            samples_rss.append(pages * os.sysconf("SC_PAGE_SIZE") / 2**20)
 
     with connect(workers=workers, dashboard_address="127.0.0.1:0") as client:
         before = _peak_mib()
@@ -126,7 +127,8 @@ def main() -> None:
         counts = ", ".join(f"{k} {v}" for k, v in r["counts"].items() if v)
         print(f"{r['samples']:>7} {r['workers']:>7} {r['points']:>6} {r['wall_s']:>7.1f} {r['points_per_min']:>8.1f} "
               f"{r['client_cpu_ms_per_point']:>16.1f} {r['client_peak_mib']:>15.0f} "
-              f"{r['client_peak_before_run_mib']:>12.0f} {r['client_rss_mid_mib']:>5.0f}/{r['client_rss_90_mib']:<5.0f} {' '.join(f'{w:.0f}' for w in r['worker_peak_mib']):>18}  {counts}")
+              f"{r['client_peak_before_run_mib']:>12.0f} {r['client_rss_mid_mib']:>5.0f}/{r['client_rss_90_mib']:<5.0f}"
+              f" {' '.join(f'{w:.0f}' for w in r['worker_peak_mib']):>18}  {counts}")
     one, two = runs[0], runs[1]
     print(f"speed-up 2 vs 1 worker ({one['samples']} samples): {two['points_per_min'] / one['points_per_min']:.2f}x")
     if len(runs) > 2:

@@ -1,5 +1,6 @@
 """Boundary-point speed: median wall time and iterations per verified point at N = 11, 21, 41, cold (multistart,
-and the first verified start only) and warm, and the same NLP solved the paper's way (finite-difference gradients, SciPy SLSQP standing in for NPSOL).
+and the first verified start only) and warm, and the same NLP solved the paper's way (finite-difference
+gradients, SciPy SLSQP standing in for NPSOL).
 
 Run: taskset -c 1 .venv/bin/python benchmarks/bench_point.py [--nodes 11,21,41] [--baseline-nodes 11]
 One thread (BLAS/OpenMP pinned to 1), so the figures are per core. Solver builds are excluded (once per

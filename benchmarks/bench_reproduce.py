@@ -48,7 +48,8 @@ def main() -> None:
     print(f"{'spec':24s} {'points':>6s} {'cold solved':>11s} {'cold s':>8s} {'warm solved':>11s} {'warm s':>7s}")
     for name, s in c["sweeps"].items():
         ws = w["sweeps"][name]
-        print(f"{name:24s} {s['points']:6d} {s['computed']:11d} {s['wall_s']:8.1f} {ws['computed']:11d} {ws['wall_s']:7.1f}")
+        print(f"{name:24s} {s['points']:6d} {s['computed']:11d} {s['wall_s']:8.1f} {ws['computed']:11d}"
+              f" {ws['wall_s']:7.1f}")
     print(f"safe-VTOL searches: cold {len(c['safe_weight']) - c['safe_weight_reused']} run, warm "
           f"{w['safe_weight_reused']} reused")
     print(f"hv reproduce on {args.workers} workers: cold {cold:.0f} s, warm {warm:.0f} s (process wall, cluster start "

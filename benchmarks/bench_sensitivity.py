@@ -85,7 +85,8 @@ def table4(vehicle) -> None:
     print(f"    {'perturbation':<16} {'dh0 re-solve':>12} {'first order':>12} {'dV0 re-solve':>12} {'first order':>12}"
           f" {'active set':>10}")
     for label, dh, ph, dv, pv, changed in rows:
-        print(f"    {label:<16} {dh:>+12.2f} {ph:>+12.2f} {dv:>+12.3f} {pv:>+12.3f} {'changed' if changed else 'same':>10}")
+        verdict = "changed" if changed else "same"
+        print(f"    {label:<16} {dh:>+12.2f} {ph:>+12.2f} {dv:>+12.3f} {pv:>+12.3f} {verdict:>10}")
     err = [abs(ph - dh) for _, dh, ph, *_ in rows]
     print(f"    |first order - re-solve| in h0: median {statistics.median(err):.2f} ft, max {max(err):.2f} ft; "
           f"active set changed in {sum(r[-1] for r in rows)} of {n}")

@@ -60,12 +60,14 @@ def main() -> None:
             r = rows[-1]
             print(f"workers {n}: {r['points']} points, wall {r['wall_s']:.1f} s, summed solve {r['solve_s']:.1f} s, "
                   f"overhead {100 * r['overhead']:.1f} %, {r['points_per_min']:.1f} points/min, "
-                  f"client+scheduler CPU {r['client_ms_per_point']:.1f} ms/point, solver builds {r['prebuild_s']:.1f} s/worker "
+                  f"client+scheduler CPU {r['client_ms_per_point']:.1f} ms/point, "
+                  f"solver builds {r['prebuild_s']:.1f} s/worker "
                   f"before the clock (+{r['late_build_s']:.1f} s during the run), statuses {r['counts']}", flush=True)
     if len(rows) >= 2:
         base, top = rows[0], rows[-1]
         print(f"speed-up {top['workers']} vs {base['workers']} workers: {base['wall_s'] / top['wall_s']:.2f} "
-              f"(target >= 1.8 for 2 vs 1); overhead at {top['workers']}: {100 * top['overhead']:.1f} % (target <= 10 %)")
+              f"(target >= 1.8 for 2 vs 1); overhead at {top['workers']}: {100 * top['overhead']:.1f} %"
+              " (target <= 10 %)")
 
 
 if __name__ == "__main__":

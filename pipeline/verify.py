@@ -4,9 +4,10 @@ The checks, in order: the layout version; every node's metadata on disk against 
 readers use; every chunk decoded; the grid the `spec` attribute expands to (with the stored vehicle) against the
 store's coordinates; each point's hash against the one the spec and the current code give (stale points);
 statuses against values (a verified point has finite values within the problem's bounds, lies on its ray,
-passed the check and, where the spec asks, has its sensitivities; a failed one holds no boundary value; one not run holds nothing); the quality flags recomputed
-from the values; the reference points and trims against the spec; the journal a crashed run left. Reads only:
-metadata as JSON, chunks through Zarr's codecs, attributes as JSON; nothing from the store is evaluated.
+passed the check and, where the spec asks, has its sensitivities; a failed one holds no boundary value; one not
+run holds nothing); the quality flags recomputed from the values; the reference points and trims against the
+spec; the journal a crashed run left; the derived groups' digests. Reads only: metadata as JSON, chunks through
+Zarr's codecs, attributes as JSON; nothing from the store is evaluated.
 """
 
 from __future__ import annotations

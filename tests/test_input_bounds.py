@@ -69,7 +69,8 @@ def test_a_spec_or_config_that_is_no_regular_file_or_too_large_is_refused(tmp_pa
 
 
 @pytest.mark.parametrize(("address", "says"), [("0:8791", "not a dotted IPv4 address"),
-                                               ("[::]:8787", "every interface is 0.0.0.0"), ("::1:80", "in brackets"), ("a b:1", "not a host name")])
+                                               ("[::]:8787", "every interface is 0.0.0.0"), ("::1:80", "in brackets"),
+                                               ("a b:1", "not a host name")])
 def test_a_dashboard_address_that_would_bind_silently_or_crash_later_is_refused(tmp_path, capsys, address, says):
     _refused(capsys, ["sweep", str(QUICK), "--store", str(tmp_path / "s.zarr"), "--dashboard-address", address],
              "--dashboard-address", says)

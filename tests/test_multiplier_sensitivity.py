@@ -36,7 +36,8 @@ def test_the_multiplier_derivatives_agree_with_central_resolves_at_the_table4_po
     v, r = table4_point
     rows = check_by_resolves(v, TABLE4_POINT, r.warm, TABLE4 + ("weight_lb", "P_OEI_hp"), relative_step=1e-3)
     by = {row.parameter: row for row in rows}
-    assert all(row.verdict in ("agrees", "active set changes") for row in rows), [(r.parameter, r.verdict) for r in rows]
+    verdicts = [(r.parameter, r.verdict) for r in rows]
+    assert all(row.verdict in ("agrees", "active set changes") for row in rows), verdicts
     agreeing = [row for row in rows if row.verdict == "agrees"]
     assert len(agreeing) >= 7
     for row in agreeing:
@@ -97,7 +98,8 @@ def test_hv_point_json_gains_dh0_dp_and_dV0_dp_keyed_by_the_vehicle_files_names(
     assert d["units"]["weight_lb"] == "lb"
 
 
-def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_its_first_order_columns(tmp_path, cluster):
+def test_a_sweep_with_sensitivities_stores_them_per_parameter_and_table4_gains_its_first_order_columns(tmp_path,
+                                                                                                     cluster):
     from pipeline.analysis.perturbation import perturbation_table
     from pipeline.sweep.run import run_sweep
     from pipeline.verify import verify

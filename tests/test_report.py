@@ -128,7 +128,8 @@ def test_report_from_a_small_real_store(store, tmp_path):
     group = xr.open_zarr(store, group="boundary")
     assert int(group.boundary_status.squeeze()) == 1  # closed
     assert 10.0 < float(group.knee_speed_kn.squeeze()) < 20.0
-    assert float(group.low_hover_ft.squeeze()) < float(group.knee_height_ft.squeeze()) < float(group.high_hover_ft.squeeze())
+    low, knee, high = (float(group[n].squeeze()) for n in ("low_hover_ft", "knee_height_ft", "high_hover_ft"))
+    assert low < knee < high
     # The same store gives the same report; with its boundary group now current the report reads it, and
     # only the line that says so differs.
     again = tmp_path / "again"

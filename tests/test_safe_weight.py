@@ -1,8 +1,8 @@
 """The safe-VTOL weight by bisection on weight (hover checks at 11 nodes), through `hv safe-weight --json`.
 
 Kept fast: two weights either side of the OEI vanishing weight (about 11,950 lb with the nominal set of the
-calibration study) with a 250 lb tolerance, so the search judges exactly those two; AEI with Omega_min 0.6 is unsafe at the lowest weight
-searched (the paper: no VTOL in AEI), which one hover check shows.
+calibration study) with a 250 lb tolerance, so the search judges exactly those two; AEI with Omega_min 0.6 is
+unsafe at the lowest weight searched (the paper: no VTOL in AEI), which one hover check shows.
 """
 
 import json

@@ -132,7 +132,8 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
             out.to_zarr(p, group=GROUP, mode="w", zarr_format=3, consolidated=True, encoding=enc)
             zarr.consolidate_metadata(p)
     except OSError as exc:
-        raise AnalysisError(f"{path}: cannot write its '{GROUP}' group ({exc.strerror or exc}); use --no-write") from None
+        raise AnalysisError(f"{path}: cannot write its '{GROUP}' group ({exc.strerror or exc});"
+                            " use --no-write") from None
     return p / GROUP
 
 

@@ -137,8 +137,8 @@ def _coordinates(grid: Grid, n_node: int) -> dict:
     """The point dimensions' coordinates (and a perturbation's parameter and value), nodes, trim speeds."""
     coords = _point_coords(grid)
     if grid.variant_dim == "perturbation":
-        coords["perturbation_parameter"] = ("perturbation", np.array([v.parameter or "none" for v in grid.variants],
-                                                                      dtype=object), {"long_name": "perturbed parameter"})
+        names = np.array([v.parameter or "none" for v in grid.variants], dtype=object)
+        coords["perturbation_parameter"] = ("perturbation", names, {"long_name": "perturbed parameter"})
         coords["perturbation_value"] = ("perturbation", np.array([v.value for v in grid.variants]),
                                         {"long_name": "value of the perturbed parameter"})
     coords["node"] = ("node", np.arange(n_node), {"long_name": LONG["node"]})

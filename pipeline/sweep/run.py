@@ -2,9 +2,10 @@
 on a client, the results written as they complete, and the run's summary.
 
 Each chain (every coordinate but kappa) starts at the kappa nearest `continuation.start_kappa_deg` and runs
-outward both ways, each point warm-started from its neighbour (a task solves a few consecutive points); a chain of a perturbed or sampled parameter
-set starts from the nominal chain's first point. Points already in the store with the same content hash
-and a verified status are reused (and still seed their neighbours); everything else is solved.
+outward both ways, each point warm-started from its neighbour (a task solves a few consecutive points); a chain
+of a perturbed or sampled parameter set starts from the nominal chain's first point. Points already in the store
+with the same content hash and a verified status are reused (and still seed their neighbours); everything else is
+solved.
 """
 
 from __future__ import annotations
