@@ -35,13 +35,14 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize_scalar
 
 from pipeline.errors import AnalysisError
+from pipeline.store.schema import BOUNDARY
 from pipeline.values import flag_codes, json_value
 
 RAY = "kappa_deg"
 BOUNDARY_STATUSES = ("not_run", "closed", "open", "too_few_rays", "no_region", "reference_failed")
 HOVER_SOURCES = ("none", "hover_check", "ray", "extrapolated")
 LEFT_OUT_FLAGS = ("backward", "ground_contact", "spike", "reference_safe")
-KEPT_STATUSES = ("verified", "ground")
+KEPT_STATUSES = BOUNDARY  # the statuses whose h0/V0 are a boundary point (pipeline/store/schema.py)
 # What the analysis reads from a store: never the trajectories or warm starts.
 POINT_VARS = ("h0_ft", "V0_kn", "status", "quality")
 DIAGRAM_VARS = ("h_c_ft", "V_c_kn", "h_low_ft", "h_high_ft", "h_high_open", "reference_status")

@@ -12,7 +12,7 @@ import itertools
 import numpy as np
 import xarray as xr
 
-from pipeline.store.schema import QUALITY_FLAGS, QUALITY_MASKS  # the vocabulary, with each flag's meaning
+from pipeline.store.schema import ANSWERED, QUALITY_FLAGS, QUALITY_MASKS  # the vocabulary, with each flag's meaning
 from pipeline.values import flag_codes
 
 BIT = dict(zip(QUALITY_FLAGS, (int(m) for m in QUALITY_MASKS)))
@@ -40,7 +40,7 @@ def quality_flags(ds: xr.Dataset) -> np.ndarray:
         set_("mesh_dependent", verified & (ds["fine_mesh_change"].values > MESH_TOLERANCE))
     set_("on_ground", status == codes.get("ground", -1))
     set_("no_region", status == codes.get("no_region", -1))
-    set_("not_verified", ~np.isin(status, [codes["verified"], codes.get("ground", -1), codes.get("no_region", -1)]))
+    set_("not_verified", ~np.isin(status, [codes.get(s, -1) for s in ANSWERED]))
 
     # Along kappa (the last point dimension), between verified neighbours.
     v = np.where(verified, V0, np.nan)
