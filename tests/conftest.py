@@ -61,8 +61,8 @@ def shared_cluster():
     changes the cluster's configuration or counts its memory starts its own.
 
     The client is the current one only inside `with shared_cluster.as_current():` (what the `cluster` fixture
-    does for a test): run_sweep needs its client to be the current one (it calls as_completed, which takes
-    the default client), as connect's is while a command runs; outside, dask and xarray stay local."""
+    does for a test); outside, dask and xarray stay local. run_sweep runs on the client it is given either way
+    (tests/test_client_not_default.py)."""
     import logging
 
     import dask

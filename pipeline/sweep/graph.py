@@ -280,7 +280,9 @@ class ChainGraph:
 
     # Collection ---------------------------------------------------------------------------------------------
     def collect(self) -> None:
-        self.queue = as_completed(list(self.ref_futures) + list(self.segments) + list(self.trims) + list(self.backs))
+        # The client's own loop: as_completed would otherwise look for a default client (there may be none).
+        self.queue = as_completed(list(self.ref_futures) + list(self.segments) + list(self.trims) + list(self.backs),
+                                  loop=self.client.loop)
         for fut in self.queue:
             if fut in self.trims:
                 if fut.status == "finished":
@@ -366,7 +368,7 @@ class ChainGraph:
                                          key=f"hv-rescue-{self.run_id}-{'-'.join(map(str, idx))}-{len(futures)}")
                 futures[fut] = idx
             rescued_chains = {}
-            for fut in as_completed(list(futures)):
+            for fut in as_completed(list(futures), loop=self.client.loop):
                 if fut.status != "finished":
                     continue
                 out = fut.result()
@@ -380,7 +382,7 @@ class ChainGraph:
             for chain in rescued_chains.values():
                 self.maybe_sweep_back(chain)
             backs = list(self.backs)
-            self.queue = as_completed(backs)
+            self.queue = as_completed(backs, loop=self.client.loop)
             for fut in self.queue:
                 chain = self.backs.pop(fut)
                 if fut.status == "finished":
