@@ -8,6 +8,7 @@ covers, each as one named part:
                and inflow check of the verification, the trim equations, and the NLP with its exact
                derivatives built for representative structures); inputs renamed, so only the graph counts
 - fits         the aerodynamic fits (configs/aero_fits.json, parsed: layout does not count)
+- margin       the landing margin's scales (configs/margin.yaml, parsed)
 - solver       IPOPT's options, cold and warm, and SolverOptions' defaults
 - constants    the plain-data module constants of the modules a solve runs (tolerances, bounds, options)
 - probe        the numeric bounds and parameter vectors on a fixed probe vehicle (made-up numbers, never the
@@ -24,6 +25,7 @@ a function of those), so a process usually reads it in milliseconds. `python -m 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib
 import json
@@ -37,7 +39,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from model.paths import AERO_FITS_JSON, ROOT
+from model.paths import AERO_FITS_JSON, CONFIG_DIR, ROOT
+
+MARGIN_CONFIG = CONFIG_DIR / "margin.yaml"  # the landing margin's scales (model/ocp/margin.py)
 
 SCHEME = 1  # bump when what the fingerprint covers changes (the parts or how each is hashed)
 
@@ -45,7 +49,8 @@ SCHEME = 1  # bump when what the fingerprint covers changes (the parts or how ea
 SOLVE_MODULES = ("model.aero", "model.dynamics", "model.forces", "model.normalization", "model.params",
                  "model.rotor", "model.smooth", "model.trim", "model.units", "model.ocp.problem",
                  "model.ocp.transcription", "model.ocp.derivatives", "model.ocp.driver", "model.ocp.guess",
-                 "model.ocp.verify", "model.ocp.solve", "model.ocp.reference", "model.ocp.result")
+                 "model.ocp.verify", "model.ocp.solve", "model.ocp.reference", "model.ocp.result",
+                 "model.ocp.margin")
 _CONSTANT = re.compile(r"^_?[A-Z][A-Z0-9_]*$")
 
 
@@ -77,11 +82,13 @@ def combine(parts: dict[str, str]) -> str:
 def fingerprint_parts() -> dict[str, str]:
     """Every part's sha256 (hex) by name, computed afresh (no cache): which part moved, when one did."""
     from model.dynamics import model_functions
+    from model.ocp.margin import margin_scales
     from model.ocp.solve import STRATEGY_VERSION
 
     fns = model_functions()
     parts = {f"graph:{name}": _sha(_serialized(f)) for name, f in _graphs(fns).items()}
     parts["fits"] = _sha(json.dumps(json.loads(AERO_FITS_JSON.read_text()), sort_keys=True))
+    parts["margin"] = _sha(json.dumps(dataclasses.asdict(margin_scales()), sort_keys=True))
     parts["solver"] = _sha(_solver_options())
     parts["constants"] = _sha(json.dumps(_constants(), sort_keys=True))
     parts["probe"] = _sha(json.dumps(_probe(fns), sort_keys=True))
@@ -115,6 +122,8 @@ def _graphs(fns) -> dict[str, ca.Function]:
         lbg, ubg = ca.DM(tr.lbg), ca.DM(tr.ubg)
         out[f"nlp_{label}"] = ca.Function("nlp", [tr.w, tr.nlp["p"]], [tr.nlp["f"], tr.nlp["g"], lbg, ubg])
         out[f"times_{label}"] = tr.times_s
+        margin = HermiteSimpson(structure, fns, margin=True)
+        out[f"margin_nlp_{label}"] = ca.Function("nlp", [margin.w, margin.nlp["p"]], [margin.nlp["f"], margin.nlp["g"]])
         if label == "plain":  # the assembly is the same for every structure (derivatives.py)
             derivatives = nlp_derivatives(tr, fns, compiled=False)
             out["jac_g"], out["hess_lag"] = derivatives["jac_g"], derivatives["hess_lag"]
@@ -194,7 +203,7 @@ def _sha(text: str) -> str:
 def _source_key() -> str:
     """What the fingerprint is a function of: the model's source text, the fits and the libraries' versions."""
     digest = hashlib.sha256(f"{SCHEME} {ca.__version__} {np.__version__} {sys.version}".encode())
-    for path in sorted((ROOT / "model").rglob("*.py")) + [AERO_FITS_JSON]:
+    for path in sorted((ROOT / "model").rglob("*.py")) + [AERO_FITS_JSON, MARGIN_CONFIG]:
         digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 

@@ -114,7 +114,8 @@ def test_the_aei_high_hover_is_continued_in_kappa_where_no_high_check_verifies(v
 
     v = vehicle.with_overrides({"weight_lb": 13000, "Omega_bar_min": 0.6})
     ray = PointOptions(branch_search=True, tf_guesses_s=(2.0, 4.0, 8.0, 16.0))
-    assert start_is_safe(v, "aei", 256.0, 0.0, N11).status == "infeasible"  # the base is unsafe, proven
+    base = start_is_safe(v, "aei", 256.0, 0.0, N11)
+    assert base.status == "verified" and base.safe is False and base.margin > 0  # the base is unsafe, verified
     h_high, exact = _continued_end(v, "aei", N11, ray, ReferenceSearch(), 256.0, 0.0, 0.0, {})
     assert exact
     assert 500.0 < h_high < 900.0  # 663.6 ft when written

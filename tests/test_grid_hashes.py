@@ -14,15 +14,15 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "16e89696849d"
+FINGERPRINT = "efa46c6c9164"
 RECORDED = {
-    "certification_aei.yaml": "0ccc266093fb4e80", "certification_oei.yaml": "004616ee3696b43a",
-    "fig4_oei.yaml": "f9378737f84fec6d", "fig7_aei.yaml": "f875e324b10fb701", "monte_carlo.yaml": "6e40ed46c071118b",
-    "monte_carlo_1000.yaml": "21482170333d82e0", "quick.yaml": "4fa551af009c6568",
-    "sec8_constant_nacelle.yaml": "fc57763602767d4a", "sec8_delay.yaml": "595866e3ca875f9c",
-    "sec8_omega_min.yaml": "ab7edcfc6a6e7c71", "sec8_rate_limits.yaml": "fac623a41ec78414",
-    "table2_nodes.yaml": "7a86754d89cc10e5", "table3_delay.yaml": "106d5f2e19c4e646",
-    "table4_parameters.yaml": "03da7fe9dd581564",
+    "certification_aei.yaml": "6b1971609657b1f2", "certification_oei.yaml": "49b0723f63ab39f9",
+    "fig4_oei.yaml": "e440417f134efda9", "fig7_aei.yaml": "e92aef4d933f3917", "monte_carlo.yaml": "8138a06e14fd3340",
+    "monte_carlo_1000.yaml": "fc918bd1a5506aee", "quick.yaml": "4dfde3a8d4e1fced",
+    "sec8_constant_nacelle.yaml": "73cd9fcbe7c98650", "sec8_delay.yaml": "6bde7925820a3cd3",
+    "sec8_omega_min.yaml": "1f9061cc3c6a05ae", "sec8_rate_limits.yaml": "999eff935235d112",
+    "table2_nodes.yaml": "3ea04cd956cb51cb", "table3_delay.yaml": "1facf96198d99b48",
+    "table4_parameters.yaml": "e11497f72830790f",
 }
 
 

@@ -86,9 +86,10 @@ def test_the_vehicle_file_is_not_read():
 
 # The modules whose Python logic (not their graphs) decides what a solve returns; see STRATEGY_VERSION.
 STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/verify.py", "model/ocp/guess.py",
-                    "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py")
+                    "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
+                    "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (2, "5d0737efd1b176ea53c2ee1b32444d2c22f637600abaf406608f2aa4b275bd03")
+RECORDED = (3, "71c9b19f4862d3ce7e479972d7e129b07bfc648a4c679bff5aa34adc72373fc0")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

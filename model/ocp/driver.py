@@ -88,8 +88,8 @@ class SolverOutcome:
 class Driver:
     """The transcription of one Structure and its IPOPT solvers (a cold one, and a warm one on demand)."""
 
-    def __init__(self, structure: Structure, fns: ModelFunctions, options: SolverOptions):
-        self.transcription = HermiteSimpson(structure, fns)
+    def __init__(self, structure: Structure, fns: ModelFunctions, options: SolverOptions, margin: bool = False):
+        self.transcription = HermiteSimpson(structure, fns, margin)
         self.options = options
         self._solvers: dict[bool, ca.Function] = {}
         self._fns = fns
@@ -103,7 +103,8 @@ class Driver:
             self._derivatives = ({} if opt == "casadi" else
                                  nlp_derivatives(self.transcription, self._fns, opt == "compiled"))
         if warm not in self._solvers:
-            self._solvers[warm] = ca.nlpsol(f"hv_{'warm' if warm else 'cold'}", "ipopt", self.transcription.nlp,
+            kind = ("margin_" if self.transcription.margin else "") + ("warm" if warm else "cold")
+            self._solvers[warm] = ca.nlpsol(f"hv_{kind}", "ipopt", self.transcription.nlp,
                                             self.options.ipopt(warm) | self._derivatives)
         return self._solvers[warm]
 
@@ -137,6 +138,7 @@ class Driver:
 
 
 @lru_cache(maxsize=32)
-def driver_for(structure: Structure, options: SolverOptions = SolverOptions()) -> Driver:
-    """The process-wide Driver of a structure: the NLP and its solvers are built once, then reused."""
-    return Driver(structure, model_functions(), options)
+def driver_for(structure: Structure, options: SolverOptions = SolverOptions(), margin: bool = False) -> Driver:
+    """The process-wide Driver of a structure (of the ray problem, or of the margin problem): the NLP and its
+    solvers are built once, then reused."""
+    return Driver(structure, model_functions(), options, margin)

@@ -51,7 +51,7 @@ def interpolate(src: HermiteSimpson, w_src: np.ndarray, dst: HermiteSimpson) -> 
 
     X, C, V = resample(a.X), resample(a.C), resample(a.V)[0]
     Vm = 0.5 * (V[:-1] + V[1:])
-    return dst.pack(Unpacked(X, C, V, Vm, midpoints(X), a.tau_f, a.rho))
+    return dst.pack(Unpacked(X, C, V, Vm, midpoints(X), a.tau_f, a.rho, a.e))
 
 
 def midpoints(X: np.ndarray) -> np.ndarray:

@@ -215,3 +215,44 @@ def start_on_ray(vehicle: Vehicle, cond: Conditions, rho: float) -> tuple[float,
     kappa = cond.kappa_deg * DEG
     V0_ft_s = cond.V_c_kn * KN_TO_FT_S + rho * math.cos(kappa) / v_scale
     return V0_ft_s / KN_TO_FT_S, cond.h_c_ft + rho * math.sin(kappa) * P.R_ft
+
+
+# The landing margin (margin.py): for a fixed start, the limits that can make the landing infeasible, each
+# relaxed by the one scalar e in units of its own scale (configs/margin.yaml), and e minimized. The NLP's
+# parameter vector carries the limits and the scales after POINT_PARAMS, so one solver serves every vehicle.
+MARGIN_LIMITS = ("w_f_max_ft_s", "u_f_max_ft_s", "u_f_min_ft_s", "theta_f_max_deg", "theta_f_min_deg",
+                 "i_n_f_min_deg", "Omega_bar_min")
+MARGIN_SCALES = ("sink_ft_s", "speed_ft_s", "pitch_deg", "nacelle_deg", "rotor_speed")
+MARGIN_PARAMS = MARGIN_LIMITS + tuple(f"scale_{name}" for name in MARGIN_SCALES)
+# e's range: below -1 every limit is tightened by a whole scale (the start is plainly safe; the exact spare
+# margin beyond that says nothing more), and no upper limit: every start has an answer.
+MARGIN_BOUNDS = (-1.0, np.inf)
+
+
+def margin_constraints(X, C, e, m, P: SymParams) -> list[tuple[str, object]]:
+    """Eqs. 43-47's touchdown limits and the rotor-speed limit of eq. 36, each as (limit side) / scale + e >= 0.
+
+    Dimensionless rows: e = 1 is one scale past a limit whichever limit it is (a sink rate 10 ft/s over the gear
+    limit, the rotor 5 % under its minimum, ...). The touchdown height h_f = 0 stays exact, and so do the
+    controls' limits and rates, which no start can violate: the pilot can always hold or lower a control.
+    """
+    lim = dict(zip(MARGIN_LIMITS, (m[k] for k in range(len(MARGIN_LIMITS))), strict=True))
+    s_w, s_u, s_theta, s_i, s_omega = (m[len(MARGIN_LIMITS) + k] for k in range(len(MARGIN_SCALES)))
+    sx = state_scale(P)
+    w_f, u_f, theta_f = X[0, -1] / sx[0], X[1, -1] / sx[1], X[2, -1]
+    i_n_f = C[2, -1]
+    touchdown = ca.vertcat((lim["w_f_max_ft_s"] - w_f) / s_w, (lim["u_f_max_ft_s"] - u_f) / s_u,
+                           (u_f - lim["u_f_min_ft_s"]) / s_u,
+                           (lim["theta_f_max_deg"] * DEG - theta_f) / (s_theta * DEG),
+                           (theta_f - lim["theta_f_min_deg"] * DEG) / (s_theta * DEG),
+                           (i_n_f - lim["i_n_f_min_deg"] * DEG) / (s_i * DEG)) + e
+    rotor = ((X[4, 1:] - lim["Omega_bar_min"]) / s_omega).T + e  # X[4] is Omega / Omega_0 (eq. 33)
+    return [("margin_touchdown", touchdown), ("margin_rotor_speed", rotor)]
+
+
+def relaxed_values(v, rotor_speed_floor: float) -> dict:
+    """The vehicle's limits as variable bounds of the margin problem: the relaxed ones opened up (the margin's
+    constraints take their place), the rotor speed kept above a floor where the model still holds."""
+    return dict(v) | {"theta_f_min_deg": v["theta_min_deg"], "theta_f_max_deg": v["theta_max_deg"],
+                      "u_f_min_ft_s": -np.inf, "u_f_max_ft_s": np.inf, "w_f_max_ft_s": np.inf,
+                      "i_n_f_min_deg": v["i_n_min_deg"], "Omega_bar_min": rotor_speed_floor}

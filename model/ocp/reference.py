@@ -1,5 +1,6 @@
-"""The reference point (V_c, h_c) of eq. 41, found as the paper places it: in the middle of the unsafe hover
-interval [low hover, high hover], by hover checks (is a start in hover at height h safe?) and bracketing."""
+"""The reference point (V_c, h_c) of eq. 41 and the safe-VTOL weight, both found on the landing margin m(V, h)
+(margin.py): the unsafe hover interval is where m(0, h) > 0, its ends are the roots of m(0, h), and the safe-VTOL
+weight is the root in W of max_h m(0, h; W). Every verdict rests on a verified margin, never on a solver failing."""
 
 from __future__ import annotations
 
@@ -7,26 +8,33 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+from scipy.optimize import brentq
+
+from model.ocp.margin import MARGIN_BOUNDS, MarginOptions, MarginResult, margin_structure, solve_margin
 from model.ocp.problem import Conditions, Structure
 from model.ocp.result import WarmStart
-from model.ocp.solve import PointOptions, Start, solve_fixed_start, solve_point
+from model.ocp.solve import PointOptions, Start, solve_point
 from model.params import Vehicle
 
 # Statuses of a reference search. hover: an unsafe hover interval exists; off_hover: hover is safe at every
-# height tried, but a start at a small speed is not (h_c, V_c there); no_region: no unsafe start was found.
-REFERENCE_STATUSES = ("hover", "off_hover", "no_region")
+# height tried, but a start at a small speed is not (h_c, V_c there); no_region: every start tried has a
+# verified safe landing; unresolved: no verified unsafe start, and some start's margin did not verify.
+REFERENCE_STATUSES = ("hover", "off_hover", "no_region", "unresolved")
 
 
 @dataclass(frozen=True)
 class ReferenceSearch:
-    """Where to look: a scan of heights (ft, ascending), refined by bisection to `tolerance_ft`; the speeds (kn)
-    of the small-speed lines tried when hover is safe everywhere."""
+    """Where to look: margins at a scan of heights (ft, ascending), the ends of the unsafe interval found as
+    roots of the margin to `tolerance_ft`; the speeds (kn) of the small-speed lines tried when hover is safe at
+    every height."""
 
     heights_ft: tuple[float, ...] = (4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0, 512.0, 1024.0)
     tolerance_ft: float = 1.0
     speeds_kn: tuple[float, ...] = (5.0, 10.0, 20.0)
-    check_max_iter: int = 150  # IPOPT iterations per attempt of a fixed-start check
-    # Where no scanned height proves safe above the unsafe ones: the rays of the continuation to the high end.
+    check_max_iter: int = 300  # IPOPT iterations per margin attempt (an iteration cap, never a clock)
+    # Where no scanned height has a verified safe margin above the unsafe ones: the rays of the continuation to
+    # the high end.
     continuation_kappas_deg: tuple[float, ...] = (45.0, 65.0, 80.0, 85.0, 89.0)
     family_tf_ratio: float = 1.5
 
@@ -43,14 +51,23 @@ class Branch:
 
 @dataclass
 class Check:
-    """One fixed start: level flight at (V_kn, h_ft) at the failure; safe if a verified safe landing exists."""
+    """One fixed start: level flight at (V_kn, h_ft) at the failure, judged by its landing margin. safe: m <= 0
+    (a verified safe landing exists), False: m > 0 (verified), None: the margin did not verify (no verdict)."""
 
     h_ft: float
     V_kn: float
-    safe: bool
+    safe: bool | None
     status: str
     tf_s: float
-    warm: WarmStart | None = field(default=None, repr=False)  # the landing's solution, if one converged
+    margin: float = float("nan")
+    warm: WarmStart | None = field(default=None, repr=False)  # the margin problem's solution, where verified
+    iterations: int = 0
+
+    def landing(self) -> WarmStart | None:
+        """The margin's landing as a start of the ray problem (primal only)."""
+        if self.warm is None:
+            return None
+        return WarmStart(self.warm.structure, self.warm.w[:-1], None, None)
 
 
 @dataclass
@@ -64,18 +81,92 @@ class ReferencePoint:
     checks: list[Check] = field(default_factory=list)
 
 
+def _as_check(r: MarginResult, h_ft: float, V_kn: float) -> Check:
+    return Check(h_ft, V_kn, r.safe, r.status, r.tf_s, r.margin, r.warm, r.iterations)
+
+
+def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
+                 delay_s: float = 0.0, near: tuple[Check, ...] = (), max_iter: int = 300, cold: bool = True,
+                 **conditions) -> Check:
+    """m(V, h), warm from the nearby checks given. An unsafe answer from a warm start may sit on a worse local
+    minimum than a fresh one: then (with `cold`) the cold starts run too and the lowest verified margin wins."""
+    structure = margin_structure(structure)
+    starts = tuple((f"near{k}", c.warm) for k, c in enumerate(near) if c.warm is not None)
+    options = MarginOptions(max_iter=max_iter, multistart=not starts)
+    r = solve_margin(vehicle, case, V_kn, h_ft, structure, options, starts, delay_s, **conditions)
+    if starts and cold and not (r.status == "verified" and r.safe):
+        cold = solve_margin(vehicle, case, V_kn, h_ft, structure, dataclasses.replace(options, multistart=True),
+                            (), delay_s, **conditions)
+        if cold.status == "verified" and not (r.status == "verified" and r.margin <= cold.margin):
+            cold.iterations += r.iterations
+            r = cold
+        else:
+            r.iterations += cold.iterations
+    return _as_check(r, h_ft, V_kn)
+
+
 def start_is_safe(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
                   options: PointOptions | None = None, delay_s: float = 0.0, **conditions) -> Check:
-    """The hover check (V_kn = 0) or its small-speed twin: the ray problem with rho fixed at 0 from (V, h)."""
-    cond = Conditions(case=case, kappa_deg=90.0, h_c_ft=h_ft, V_c_kn=V_kn, delay_s=delay_s, **conditions)
-    options = options or PointOptions()
-    # A high start descends for long (autorotation sinks at 25-50 ft/s): a flight-time guess of that order.
-    long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)
-    if options.tf_guesses_s and long_tf > max(options.tf_guesses_s):
-        options = dataclasses.replace(options, tf_guesses_s=(*options.tf_guesses_s, long_tf))
-    r = solve_fixed_start(vehicle, cond, structure, 0.0, options)
-    safe = r.status == "verified"
-    return Check(h_ft, V_kn, safe, r.status, r.tf_s, r.warm)
+    """The hover check (V_kn = 0) or its small-speed twin: the margin from every cold start."""
+    return margin_check(vehicle, case, h_ft, V_kn, structure, delay_s, **conditions)
+
+
+class _Scan:
+    """The margins of one line of starts (speed V, one branch), each warm from the nearest evaluated height."""
+
+    def __init__(self, vehicle: Vehicle, case: str, V: float, branch: Branch, conditions: dict,
+                 checks: list[Check], max_iter: int):
+        self.vehicle, self.case, self.V, self.branch = vehicle, case, V, branch
+        self.conditions, self.checks, self.max_iter = conditions, checks, max_iter
+        self.verdicts: dict[float, Check] = {}
+
+    def __call__(self, h: float, cold: bool = True) -> Check:
+        if h not in self.verdicts:
+            # The nearest verified margin on each side: near an end of the interval, one is safe and one unsafe,
+            # and the lower of the two answers wins (a warm start may follow a worse local minimum).
+            known = [c for c in self.verdicts.values() if c.warm is not None]
+            near = [min((c for c in known if side * (c.h_ft - h) > 0), key=lambda c: abs(c.h_ft - h), default=None)
+                    for side in (-1, 1)]
+            c = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s,
+                             tuple(n for n in near if n is not None), self.max_iter, cold, **self.conditions)
+            self.verdicts[h] = c
+            self.checks.append(c)
+        return self.verdicts[h]
+
+    def ascend(self, heights: list[float]) -> None:
+        """The margins up the scan, stopping at the first verified safe height above an unsafe one: the unsafe
+        hover interval is one interval (no start above a safe high hover is unsafe again)."""
+        seen_unsafe = False
+        for h in heights:
+            c = self(h)
+            seen_unsafe = seen_unsafe or c.safe is False
+            if seen_unsafe and c.safe:
+                return
+
+    def scanned(self, heights: list[float]) -> list[float]:
+        """The heights of the scan this line has a margin at."""
+        return [h for h in heights if h in self.verdicts]
+
+    def root(self, h_safe: float, h_unsafe: float, tolerance_ft: float) -> float | None:
+        """The height between a verified safe and a verified unsafe start where m = 0 (Brent on margin solves
+        warm from the nearest: the bracket's ends were checked from every start); None where a margin inside the
+        bracket does not verify."""
+
+        def m(h: float) -> float:
+            c = self(float(h), cold=False)
+            if c.safe is None:
+                raise _Unresolved(h)
+            return c.margin
+
+        lo, hi = sorted((h_safe, h_unsafe))
+        try:
+            return float(brentq(m, lo, hi, xtol=0.25 * tolerance_ft, rtol=1e-6, maxiter=40))
+        except _Unresolved:
+            return None
+
+
+class _Unresolved(Exception):
+    pass
 
 
 def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
@@ -84,107 +175,81 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     """h_c in the middle of the unsafe hover interval; where hover is safe at every height, the same along the
     first small-speed line that has an unsafe interval (V_c there); else no region.
 
-    A scan finds one unsafe height h_u (from the middle of the scan outward); each end is bracketed by the
-    scan (the nearest safe height above and below h_u: unsafe at h_u, safe there), then found exactly by the
-    boundary-point problem on the vertical ray from h_u (kappa = +-90 deg) started from the safe end's landing,
-    which lies on that ray. Unsafe down to the lowest height scanned, a start 1 ft up decides: safe, it brackets
-    the low end; unsafe, the interval reaches the ground (h_low = 0). With no safe height above h_u (AEI: long
-    descents from high up do not verify on a coarse mesh) the high end is found by continuation in kappa up to
-    89 deg; where that chain breaks, its last verified point is a lower bound of h_high (open_top).
+    The margins along the scan (ascending, each warm from the one below) give the unsafe heights (m > 0,
+    verified); the most unsafe is h_u. Each end is bracketed by the nearest verified safe height and the nearest
+    unsafe height on that side, then found as the root of m (Brent, warm solves). Unsafe down to the lowest
+    height scanned, a start 1 ft up decides: safe, it brackets the low end; unsafe, the interval reaches the
+    ground (h_low = 0). With no verified safe height above (a long descent whose margin does not verify on this
+    mesh), the high end is found by the ray problem in continuation in kappa up to 89 deg from the highest
+    unsafe height; where that chain breaks, its last verified point is a lower bound of h_high (open_top).
+    Where a root cannot be found (a margin inside the bracket does not verify) the ray from the unsafe end,
+    warm from the safe end's landing, finds the end as before.
 
     `upper`, where given (a delay rule), moves the high end to the upper branch's delay: the unsafe hover
-    interval is then [low end at `delay_s`, high end at the upper delay], the ends the rays of each branch meet
-    at kappa = -+90 deg. h_c stays in the middle of the interval at `delay_s`, unsafe at both delays (a delay
-    only takes landings away), so that the rays of both branches start from an unsafe point. The upper walk
-    starts above the high end at `delay_s` (unsafe below it at the longer delay too).
+    interval is then [low end at `delay_s`, high end at the upper delay]. h_c stays in the middle of the interval
+    at `delay_s`, unsafe at both delays (a delay only takes landings away).
     """
     checks: list[Check] = []
     options, search = options or PointOptions(), search or ReferenceSearch()
-    # A fixed start near the boundary is nearly feasible, and proving it infeasible can take IPOPT thousands of
-    # iterations; capped, an unproven check counts as unsafe (the interval errs on the large side).
-    fixed = dataclasses.replace(options, branch_search=False, exhaustive=False,
-                                solver=dataclasses.replace(options.solver, max_iter=search.check_max_iter))
-    ray = dataclasses.replace(options, branch_search=True, exhaustive=True)  # an end is worth every start
+    ray = dataclasses.replace(options, branch_search=True, exhaustive=True)  # a fallback end is worth every start
     heights = sorted(search.heights_ft)
+    unresolved = False
     for V in (0.0, *search.speeds_kn):
         here = Branch(structure, delay_s)
-        check, verdicts = _checker(vehicle, case, V, here, fixed, conditions, checks)
-        h_u = next((h for h in _middle_out(search.heights_ft) if not check(h).safe), None)
-        if h_u is None:
+        scan = _Scan(vehicle, case, V, here, conditions, checks, search.check_max_iter)
+        scan.ascend(heights)
+        unsafe = [h for h in scan.scanned(heights) if scan(h).safe is False]
+        if not unsafe:
+            unresolved = unresolved or any(scan(h).safe is None for h in heights)
             continue
-        # Walk out from h_u to the nearest safe height each way (a landing that converged but failed its check at
-        # this mesh also ends the walk: it starts the ray); the last unsafe height is where the ray starts.
-        base_hi, safe_above = _walk_up(heights, h_u, check)
-        base_lo, safe_below = h_u, None
-        for h in [h for h in heights if h < h_u][::-1] + [1.0]:
-            c = check(h)
-            if c.safe:
-                safe_below = c
-                break
-            base_lo = h
+        h_u = max(unsafe, key=lambda h: scan(h).margin)
+        below = [h for h in scan.scanned(heights) if h < h_u and scan(h).safe]
+        if not below and scan(1.0).safe:
+            below = [1.0]
 
-        def end(bracket: Check, kappa: float, h_u: float = h_u, V: float = V, branch: Branch = here) -> float:
-            """The end bracketed by a verified safe start: the ray from the last unsafe height, warm from it."""
-            w = bracket.warm.w.copy()
-            w[-1] = abs(bracket.h_ft - h_u) / vehicle["R_ft"]  # the same landing, as a start on this ray
-            start = Start("bracket", dataclasses.replace(bracket.warm, w=w))
-            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_u, V_c_kn=V, delay_s=branch.delay_s,
+        def end(scan: _Scan, h_safe: float, h_unsafe: float, kappa: float, branch: Branch, V: float = V) -> float:
+            root = scan.root(h_safe, h_unsafe, search.tolerance_ft)
+            if root is not None:
+                return root
+            # The ray from the unsafe end, warm from the safe end's landing (which lies on that ray).
+            safe = scan(h_safe)
+            w = safe.landing().w.copy()
+            w[-1] = abs(h_safe - h_unsafe) / vehicle["R_ft"]
+            cond = Conditions(case=case, kappa_deg=kappa, h_c_ft=h_unsafe, V_c_kn=V, delay_s=branch.delay_s,
                               **conditions)
+            start = Start("bracket", dataclasses.replace(safe.landing(), w=w))
             r = solve_point(vehicle, cond, branch.structure, ray, starts=(start,))
-            return r.h0_ft if r.status == "verified" else bracket.h_ft
+            return r.h0_ft if r.status == "verified" else h_safe
 
-        def high_end(base_hi: float, safe_above: Check | None, verdicts: dict, branch: Branch = here,
-                     h_u: float = h_u, V: float = V) -> tuple[float, bool]:
-            if safe_above is not None and safe_above.safe:
-                return end(safe_above, 89.0, base_hi, branch=branch), True
-            # No height of the scan proved safe above h_u: a long descent from high up fails its check on this
-            # mesh (a check capped unproven only counts as unsafe). The ray problem itself then, by continuation
-            # in kappa from the highest height proven unsafe.
-            base = max((h for h, c in verdicts.items() if h <= base_hi and c.status == "infeasible"), default=h_u)
-            return _continued_end(vehicle, case, branch.structure, ray, search, base, V, branch.delay_s,
-                                  conditions)
+        def high_end(scan: _Scan, base: float, branch: Branch, V: float = V) -> tuple[float, bool]:
+            seen = [base, *scan.scanned(heights)]
+            above = next((h for h in seen if h > base and scan(h).safe), None)
+            if above is not None:
+                h_unsafe = max(h for h in seen if h < above and scan(h).safe is False)
+                return end(scan, above, h_unsafe, 89.0, branch), True
+            top = max(h for h in seen if scan(h).safe is False)
+            return _continued_end(vehicle, case, branch.structure, ray, search, top, V, branch.delay_s, conditions)
 
-        h_high, exact = high_end(base_hi, safe_above, verdicts)
-        h_low = end(safe_below, -89.0, base_lo) if safe_below is not None else 0.0
+        if below:
+            h_unsafe = min(h for h in scan.scanned(heights) if h > below[-1] and scan(h).safe is False)
+            h_low = end(scan, below[-1], h_unsafe, -89.0, here)
+        else:
+            h_low = 0.0
+        h_high, exact = high_end(scan, h_u, here)
         h_c = 0.5 * (h_low + _within_scan(h_high, heights))
         if upper is not None and upper != here:
-            check_up, up_verdicts = _checker(vehicle, case, V, upper, fixed, conditions, checks)
-            base_up, safe_up = _walk_up(heights, max([h for h in heights if h <= h_high] + [h_u]), check_up)
-            h_high, exact = high_end(base_up, safe_up, verdicts | up_verdicts, upper)
+            up = _Scan(vehicle, case, V, upper, conditions, checks, search.check_max_iter)
+            up.ascend([h for h in heights if h >= h_u])
+            h_high, exact = high_end(up, h_u, upper)
         open_top = not (exact and h_high <= heights[-1])  # also NaN: no safe start found above
         h_high = _within_scan(h_high, heights)
         return ReferencePoint("hover" if V == 0.0 else "off_hover", h_c, V, h_low, h_high, open_top, checks)
-    return ReferencePoint("no_region", checks=checks)
+    return ReferencePoint("unresolved" if unresolved else "no_region", checks=checks)
 
 
 def _within_scan(h_ft: float, heights: list[float]) -> float:
     """A high end at most the top of the scan (also for NaN: no safe start found above)."""
     return heights[-1] if math.isnan(h_ft) or h_ft > heights[-1] else h_ft
-
-
-def _walk_up(heights: list[float], h_u: float, check) -> tuple[float, Check | None]:
-    """Up the scan from the unsafe h_u: (the last unsafe height, the first start above it that is safe or at
-    least converged)."""
-    base = h_u
-    for h in (h for h in heights if h > h_u):
-        c = check(h)
-        if c.safe or c.warm is not None:
-            return base, c
-        base = h
-    return base, None
-
-
-def _checker(vehicle: Vehicle, case: str, V: float, branch: Branch, fixed: PointOptions, conditions: dict,
-             checks: list[Check]):
-    """Cached hover (or small-speed) checks on one branch (each joins `checks`), and their verdicts."""
-    verdicts: dict[float, Check] = {}
-
-    def check(h: float) -> Check:
-        if h not in verdicts:
-            verdicts[h] = start_is_safe(vehicle, case, h, V, branch.structure, fixed, branch.delay_s, **conditions)
-            checks.append(verdicts[h])
-        return verdicts[h]
-    return check, verdicts
 
 
 def _continued_end(vehicle: Vehicle, case: str, structure: Structure, ray: PointOptions, search: ReferenceSearch,
@@ -208,22 +273,15 @@ def _continued_end(vehicle: Vehicle, case: str, structure: Structure, ray: Point
     return (prev.h0_ft, False) if prev is not None else (float("nan"), False)
 
 
-def _middle_out(heights: tuple[float, ...]) -> list[float]:
-    """The scan in the order most likely to meet an unsafe height first: from the middle outward."""
-    hs = sorted(heights)
-    mid = len(hs) // 2 - 1
-    order = sorted(range(len(hs)), key=lambda i: (abs(i - mid), -i))
-    return [hs[i] for i in order]
-
-
 DENSE_HEIGHTS_FT = tuple(float(round(4.0 * 2 ** (k / 2), 1)) for k in range(17))  # 4 ... 1024 ft, ratio sqrt 2
 
 
 @dataclass
 class SafeWeight:
     """The weight at which the unsafe hover interval closes (the H-V diagram shrinks to a point): below it a
-    vertical operation survives the failure at every hover height. bracket_lb: [every hover height safe,
-    some hover height unsafe]; evidence: the hover checks at each end (and every weight tried)."""
+    vertical operation survives the failure at every hover height. It is the root in W of the peak hover
+    margin max_h m(0, h; W). bracket_lb: [peak margin <= 0, peak margin > 0] among the weights tried;
+    evidence: the hover checks at each weight tried (the last of each list is its peak)."""
 
     weight_lb: float
     bracket_lb: tuple[float, float]
@@ -231,45 +289,98 @@ class SafeWeight:
     evidence: dict[float, list[Check]] = field(default_factory=dict)
 
 
+def hover_peak(vehicle: Vehicle, case: str, structure: Structure, search: ReferenceSearch | None = None,
+               delay_s: float = 0.0, near: dict[float, Check] | None = None, around_ft: float | None = None,
+               **conditions) -> list[Check]:
+    """The hover margins on the scan, then the peak refined by golden-section search in log h between the
+    neighbours of the largest; the last check returned is the peak (its margin is max_h m(0, h)).
+
+    `near`: checks at the same heights to warm from (another weight's); `around_ft`: the peak's height there,
+    when the scan may stay within a factor 4 of it (the peak moves smoothly with weight). Up the scan, two
+    heights in a row on e's floor (a whole scale of spare margin) above the largest end it: the unsafe hover
+    interval is one interval.
+    """
+    search = search or ReferenceSearch(heights_ft=DENSE_HEIGHTS_FT)
+    near = near or {}
+    checks: list[Check] = []
+    scan = _Scan(vehicle, case, 0.0, Branch(structure, delay_s), conditions, checks, search.check_max_iter)
+    heights = sorted(h for h in search.heights_ft if around_ft is None or around_ft / 4 <= h <= 4 * around_ft)
+    floor_run, best = 0, None
+    for h in heights:
+        if h in near and near[h].warm is not None:
+            c = margin_check(vehicle, case, h, 0.0, structure, delay_s, (near[h],), search.check_max_iter,
+                             **conditions)
+            scan.verdicts[h] = c
+            checks.append(c)
+        c = scan(h)
+        if c.safe is None:
+            continue
+        best = c if best is None or c.margin > best.margin else best
+        floor_run = floor_run + 1 if c.margin <= MARGIN_BOUNDS[0] + 1e-6 and c is not best else 0
+        if floor_run >= 2:
+            break
+    if best is None:
+        return checks
+    seen = scan.scanned(heights)
+    k = seen.index(best.h_ft)
+    a, b = math.log(seen[max(k - 1, 0)]), math.log(seen[min(k + 1, len(seen) - 1)])
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+
+    def value(h: float) -> float:
+        m = scan(math.exp(h), cold=False)
+        return m.margin if m.safe is not None else -np.inf
+
+    for _ in range(8):  # the bracket shrinks to 0.62**8 of two scan steps: about 2 % in h
+        if value(c) >= value(d):
+            b, d = d, c
+            c = b - ratio * (b - a)
+        else:
+            a, c = c, d
+            d = a + ratio * (b - a)
+    best = max((x for x in checks if x.safe is not None), key=lambda x: x.margin)
+    checks.remove(best)
+    checks.append(best)
+    return checks
+
+
 def has_unsafe_hover(vehicle: Vehicle, case: str, structure: Structure, options: PointOptions | None = None,
                      search: ReferenceSearch | None = None, delay_s: float = 0.0, **conditions) -> list[Check]:
-    """The hover checks of a middle-out scan up to the first unsafe height (all safe: the list's last is
-    safe)."""
-    options, search = options or PointOptions(), search or ReferenceSearch()
-    fixed = dataclasses.replace(options, branch_search=False, exhaustive=False,
-                                solver=dataclasses.replace(options.solver, max_iter=search.check_max_iter))
-    checks = []
-    for h in _middle_out(search.heights_ft):
-        checks.append(start_is_safe(vehicle, case, h, 0.0, structure, fixed, delay_s, **conditions))
-        if not checks[-1].safe:
-            break
-    return checks
+    """The hover checks of `hover_peak`: the last is the peak, unsafe when some hover height is."""
+    return hover_peak(vehicle, case, structure, search, delay_s, **conditions)
 
 
 def safe_weight(vehicle: Vehicle, case: str, structure: Structure, low_lb: float, high_lb: float,
                 tolerance_lb: float = 25.0, options: PointOptions | None = None,
                 search: ReferenceSearch | None = None, delay_s: float = 0.0, **conditions) -> SafeWeight:
-    """Bisection on weight for the safe-VTOL weight: at `low_lb` every hover height should be safe, at
-    `high_lb` some should not; each weight is judged by hover checks (has_unsafe_hover). Near that weight the
-    unsafe interval is a few feet wide, so the default scan is twice as dense as the reference search's."""
+    """The root in W of the peak hover margin between `low_lb` (every hover height should be safe) and
+    `high_lb` (some should not), by Brent's method on warm solves (each weight's margins warm from the last's),
+    to `tolerance_lb`. Near that weight the unsafe interval is a few feet wide, so the scan is twice as dense as
+    the reference search's, and the peak is refined between scan heights."""
     search = search or ReferenceSearch(heights_ft=DENSE_HEIGHTS_FT)
     evidence: dict[float, list[Check]] = {}
+    last: dict[float, Check] = {}
+    around: list[float] = []
 
-    def unsafe(weight: float) -> bool:
-        checks = has_unsafe_hover(vehicle.with_weight(weight), case, structure, options, search, delay_s,
-                                  **conditions)
+    def peak(weight: float) -> float:
+        checks = hover_peak(vehicle.with_weight(weight), case, structure, search, delay_s, last,
+                            around[-1] if around else None, **conditions)
         evidence[weight] = checks
-        return not checks[-1].safe
+        if not checks or checks[-1].safe is None:
+            raise _Unresolved(weight)
+        last.clear()
+        last.update({c.h_ft: c for c in checks if c.warm is not None})
+        around.append(checks[-1].h_ft)
+        return checks[-1].margin
 
-    if unsafe(low_lb):
-        return SafeWeight(low_lb, (float("nan"), low_lb), "unsafe_throughout", evidence)
-    if not unsafe(high_lb):
-        return SafeWeight(high_lb, (high_lb, float("nan")), "safe_throughout", evidence)
-    lo, hi = low_lb, high_lb
-    while hi - lo > tolerance_lb:
-        mid = 0.5 * (lo + hi)
-        if unsafe(mid):
-            hi = mid
-        else:
-            lo = mid
-    return SafeWeight(0.5 * (lo + hi), (lo, hi), "bracketed", evidence)
+    try:
+        if peak(high_lb) <= 0:
+            return SafeWeight(high_lb, (high_lb, float("nan")), "safe_throughout", evidence)
+        if peak(low_lb) > 0:
+            return SafeWeight(low_lb, (float("nan"), low_lb), "unsafe_throughout", evidence)
+        root = float(brentq(peak, low_lb, high_lb, xtol=0.5 * tolerance_lb, rtol=1e-9, maxiter=40))
+    except _Unresolved as exc:
+        return SafeWeight(float("nan"), (float("nan"), float("nan")), f"unresolved at {exc.args[0]:g} lb", evidence)
+    safe_w = [w for w, c in evidence.items() if c[-1].margin <= 0]
+    unsafe_w = [w for w, c in evidence.items() if c[-1].margin > 0]
+    return SafeWeight(root, (max(safe_w), min(unsafe_w)), "bracketed", evidence)

@@ -25,7 +25,7 @@ from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 # solve (trim.py), the numeric bounds (problem.py), the outcome's reading (driver.py, result.py). Symbolic
 # functions, the fits, solver options and module-level constants are hashed as they are and need no bump.
 # tests/test_version.py fails when those modules' code (not comments) changes until the change is recorded.
-STRATEGY_VERSION = 2
+STRATEGY_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,8 @@ class Start:
 class _Deadline:
     """A point's wall-time budget over all its attempts: SolverOptions.max_wall_time_s, which IPOPT also
     applies to each call (the solver is built with it), so a point ends at most one call past its budget.
-    Solver builds (once per structure and process) do not count against it."""
+    Solver builds (once per structure and process) do not count against it. A spent budget ends the point as
+    time_limit, never with another answer: results depend on iteration caps only, not on the clock."""
 
     budget_s: float
     start: float = field(default_factory=time.perf_counter)
@@ -128,6 +129,8 @@ class _Search:
         if rho_fixed is not None:
             lbx[-1] = ubx[-1] = rho_fixed
         out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
+        if out.status == "time_limit":  # IPOPT's clock cut this attempt: what follows would depend on the load
+            self.out_of_time = True
         cand = _Candidate(struct, out, label)
         record = {"strategy": label, "nodes": struct.nodes, "status": out.status, "ipopt_status": out.ipopt_status,
                   "iterations": out.iterations, "solve_s": round(out.solve_s, 4), "max_violation": out.max_violation}
@@ -280,7 +283,9 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     chosen = search.chosen()
     result = _result(search.fns, vehicle, cond, structure, chosen, search.attempts, search.q, search.b, elapsed,
                      search.build_s)
-    if search.out_of_time and search.best is None:  # the ladder was cut short: its outcome says nothing
+    # The ladder was cut short by the clock: the answer would depend on the machine's load (a later rung might
+    # have won), so the point ends as time_limit even where something verified. Iteration caps decide results.
+    if search.out_of_time:
         out = PointResult(status="time_limit", ipopt_status=result.ipopt_status, iterations=result.iterations,
                           solve_s=result.solve_s, build_s=result.build_s, attempts=result.attempts,
                           nodes_requested=result.nodes_requested, conditions=result.conditions,

@@ -1,11 +1,11 @@
 """Hermite-Simpson collocation of the boundary-point problem (eqs. 48-59) into one sparse SX NLP.
 
-Decision vector w = [X (7 x M), C (3 x M), vbar at nodes (M), vbar at midpoints (M-1), X at midpoints
-(7 x M-1), tau_f, rho], normalized (eqs. 32-34), node-major. Separated form: the midpoint states are variables
-and the Hermite interpolation (eq. 58) a constraint, so every dynamics evaluation depends on its own variables
-only and the exact Hessian stays block-sparse (about a third of the compressed form's cost). M nodes = optional
-pilot-delay phase (controls held at trim) + free phase, sharing the node between them. The inflow is an
-algebraic variable with eq. 21 as its residual at nodes and midpoints.
+Decision vector w = [X (7 x M), C (3 x M), vbar at nodes (M), vbar at midpoints (M-1), X at midpoints (7 x M-1),
+tau_f, rho] (then e, in the margin problem: margin.py), normalized (eqs. 32-34), node-major. Separated form: the
+midpoint states are variables and the Hermite interpolation (eq. 58) a constraint, so every dynamics evaluation
+depends on its own variables only and the exact Hessian stays block-sparse (about a third of the compressed form's
+cost). M nodes = optional pilot-delay phase (controls held at trim) + free phase, sharing the node between them.
+The inflow is an algebraic variable with eq. 21 as its residual at nodes and midpoints.
 """
 
 from __future__ import annotations
@@ -19,11 +19,14 @@ import numpy as np
 from model.dynamics import ModelFunctions, model_functions
 from model.normalization import NU, NX, seconds_per_tau
 from model.ocp.problem import (
+    MARGIN_BOUNDS,
+    MARGIN_PARAMS,
     POINT_PARAMS,
     Bounds,
     Structure,
     ground_clearance,
     initial_trim,
+    margin_constraints,
     objective,
     power_available,
     rate_limits,
@@ -45,13 +48,15 @@ class Unpacked:
     Xm: np.ndarray  # (7, M-1)
     tau_f: float
     rho: float
+    e: float = float("nan")  # the margin problem's relaxation (margin.py); NaN in the ray problem
 
 
 class HermiteSimpson:
     """The NLP for one Structure: symbolic expressions plus the bookkeeping to bound and unpack it."""
 
-    def __init__(self, structure: Structure, fns: ModelFunctions):
+    def __init__(self, structure: Structure, fns: ModelFunctions, margin: bool = False):
         self.structure = structure
+        self.margin = margin
         na, nb = structure.delay_nodes, structure.nodes
         self.n_delay_intervals = max(na - 1, 0)
         M = self.M = na + nb - (1 if na else 0)
@@ -63,7 +68,8 @@ class HermiteSimpson:
         Xm = ca.SX.sym("Xm", NX, M - 1)
         tau_f, rho = ca.SX.sym("tau_f"), ca.SX.sym("rho")
         n_p = fns.n_p
-        q = ca.SX.sym("q", n_p + len(POINT_PARAMS))
+        n_margin = len(MARGIN_PARAMS) if margin else 0
+        q = ca.SX.sym("q", n_p + len(POINT_PARAMS) + n_margin)
         p = q[:n_p]
         P = SymParams(p)
         kappa, V_c, h_c, P_case, delay_s, rate_scale = (q[n_p + i] for i in range(len(POINT_PARAMS)))
@@ -121,6 +127,10 @@ class HermiteSimpson:
         r = ca.repmat(rate_limits(P, rate_scale), 1, nb - 1) * ca.repmat(dtau_b, NU, 1)
         groups.append(("rate_low", ca.vec(dC + r), 0.0, np.inf))
         groups.append(("rate_high", ca.vec(dC - r), -np.inf, 0.0))
+        e = ca.SX.sym("e")
+        if margin:  # the landing margin: the limits that can make a fixed start infeasible, relaxed by e
+            relaxed = margin_constraints(X, C, e, q[n_p + len(POINT_PARAMS):], P)
+            groups += [(name, expr, 0.0, np.inf) for name, expr in relaxed]
 
         self.group_slices: dict[str, slice] = {}
         lbg, ubg, start = [], [], 0
@@ -131,14 +141,15 @@ class HermiteSimpson:
             ubg.append(np.full(n, hi))
             start += n
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self.w = ca.vertcat(ca.vec(X), ca.vec(C), ca.vec(V), ca.vec(Vm), ca.vec(Xm), tau_f, rho)
+        self.w = ca.vertcat(ca.vec(X), ca.vec(C), ca.vec(V), ca.vec(Vm), ca.vec(Xm), tau_f, rho,
+                            *([e] if margin else []))
         g_split = ca.vertcat(*[g[1] for g in groups])
         # Per evaluation: (x_bar, c_bar, vbar, P_a) in the rows of U, the outputs (xdot_bar, res) in Fp.
         self.node_inputs = ca.Function("node_inputs", [self.w, q], [U])
         self.g_split = ca.Function("g_split", [self.w, q, Fp], [g_split])
         xdot_bar, res = fns.f_bar.map(2 * M - 1)(U[:NX, :], U[NX:NX + NU, :], U[NX + NU, :], U[-1, :], p)
         self.n_p = n_p
-        self.nlp = {"x": self.w, "p": q, "f": objective(rho),
+        self.nlp = {"x": self.w, "p": q, "f": e if margin else objective(rho),
                     "g": self.g_split(self.w, q, ca.vertcat(xdot_bar, res))}
         self.n_w = self.w.numel()
         self.times_s = ca.Function("times", [self.w, q], [t.T])
@@ -155,10 +166,12 @@ class HermiteSimpson:
         Vm = w[i + M:i + 2 * M - 1]
         i += 2 * M - 1
         Xm = w[i:i + NX * (M - 1)].reshape(M - 1, NX).T
-        return Unpacked(X, C, V, Vm, Xm, float(w[-2]), float(w[-1]))
+        k = len(w) - (3 if self.margin else 2)
+        return Unpacked(X, C, V, Vm, Xm, float(w[k]), float(w[k + 1]), float(w[-1]) if self.margin else np.nan)
 
     def pack(self, u: Unpacked) -> np.ndarray:
-        return np.concatenate([u.X.T.ravel(), u.C.T.ravel(), u.V, u.Vm, u.Xm.T.ravel(), [u.tau_f, u.rho]])
+        tail = [u.tau_f, u.rho] + ([0.0 if np.isnan(u.e) else u.e] if self.margin else [])
+        return np.concatenate([u.X.T.ravel(), u.C.T.ravel(), u.V, u.Vm, u.Xm.T.ravel(), tail])
 
     def variable_bounds(self, b: Bounds) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx: path bounds everywhere, initial bounds at node 0, terminal bounds at the last node."""
@@ -183,7 +196,8 @@ class HermiteSimpson:
             out.append(ca.vertcat(
                 nodes(b.x_path[k], b.x_initial[k], b.x_final[k], pick),
                 nodes(b.c_path[k], b.c_initial[k], b.c_final[k], pick),
-                ca.DM.ones(2 * M - 1, 1) * VBAR_BOUNDS[k], sign * free_mid, b.tf_tau[k], 0.0 if k == 0 else inf))
+                ca.DM.ones(2 * M - 1, 1) * VBAR_BOUNDS[k], sign * free_mid, b.tf_tau[k], 0.0 if k == 0 else inf,
+                *([MARGIN_BOUNDS[k]] if self.margin else [])))
         return out[0], out[1]
 
     def node_times(self, w: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -192,8 +206,8 @@ class HermiteSimpson:
 
 
 @lru_cache(maxsize=64)
-def nlp_dimensions(structure: Structure) -> tuple[int, int, int]:
+def nlp_dimensions(structure: Structure, margin: bool = False) -> tuple[int, int, int]:
     """(nodes in all phases, NLP variables, NLP constraints) of a structure, for sizing stored solutions."""
-    tr = HermiteSimpson(structure, model_functions())
+    tr = HermiteSimpson(structure, model_functions(), margin)
     return tr.M, tr.n_w, len(tr.lbg)
 

@@ -125,6 +125,20 @@ def _vehicle_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
                         "from the solution's multipliers (JSON: dh0_dp, dV0_dp, elasticities)")
     p.set_defaults(func=vehicle_jobs.cmd_point)
 
+    p = sub.add_parser("margin", parents=[vehicle, ambient],
+                       help="the landing margin of one start: m <= 0 safe, m > 0 unsafe (how far from a safe landing)")
+    _case(p)
+    p.add_argument("--weight", type=float, help="gross weight, lb (default: the config's weight_lb)")
+    p.add_argument("--speed", type=float, required=True, help="flight speed at the failure, kn (level flight)")
+    p.add_argument("--height", type=float, required=True, help="height at the failure, ft")
+    p.add_argument("--omega-min", type=float,
+                   help="minimum rotor speed Omega_bar_min (default: the config's Omega_bar_min)")
+    p.add_argument("--nodes", type=int, default=11, help="collocation nodes of the free phase (3 to 161)")
+    p.add_argument("--delay", type=float, default=0.0, help="pilot delay, s (controls held at trim)")
+    p.add_argument("--delay-nodes", type=int, default=4, help="nodes of the delay phase")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=vehicle_jobs.cmd_margin)
+
     p = sub.add_parser("tables", parents=[vehicle],
                        help="the paper's Tables 2 and 3 recomputed beside the published values")
     p.add_argument("--which", default="all", choices=["2", "3", "all"], help="which table")

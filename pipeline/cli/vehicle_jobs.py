@@ -127,6 +127,40 @@ def cmd_fits_figure(args) -> int:
     return 0
 
 
+def cmd_margin(args) -> int:
+    """The landing margin of one start (model/ocp/margin.py), from every cold start."""
+    from model.ocp.problem import Structure
+    from model.ocp.reference import margin_check
+
+    vehicle = vehicle_from(args)
+    if args.omega_min is not None:
+        vehicle = vehicle.with_overrides({"Omega_bar_min": args.omega_min}, origin="--omega-min")
+    if not 0.0 <= args.speed <= 200.0:
+        raise UsageError(f"--speed: between 0 and 200 kn (got {args.speed:g})")
+    if not 0.0 < args.height <= 5000.0:
+        raise UsageError(f"--height: above 0 and at most 5000 ft (got {args.height:g})")
+    try:
+        structure = Structure(nodes=args.nodes, delay_nodes=args.delay_nodes if args.delay > 0 else 0)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.delay < 0:
+        raise UsageError(f"--delay: at least 0 s (got {args.delay:g})")
+    c = margin_check(vehicle, args.case, args.height, args.speed, structure, args.delay)
+    out = {"case": args.case, "weight_lb": vehicle["weight_lb"], "omega_min": vehicle["Omega_bar_min"],
+           "speed_kn": args.speed, "height_ft": args.height, "delay_s": args.delay, "nodes": args.nodes,
+           "margin": c.margin if c.safe is not None else None, "status": c.status, "safe": c.safe,
+           "tf_s": c.tf_s if c.safe is not None else None, "iterations": c.iterations}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    elif c.safe is None:
+        print(f"no verified margin at {args.speed:g} kn, {args.height:g} ft ({c.status}): no verdict")
+    else:
+        verdict = "safe" if c.safe else "unsafe"
+        print(f"{args.case.upper()} {vehicle['weight_lb']:,.0f} lb at {args.speed:g} kn, {args.height:g} ft: "
+              f"margin {c.margin:+.3f} ({verdict}; landing t_f {c.tf_s:.2f} s, {c.status})")
+    return 0
+
+
 def cmd_safe_weight(args) -> int:
     """The safe-VTOL weight: bisection on weight with hover checks (the weight where the diagram is a point)."""
     from pipeline.studies.safe_weight import search

@@ -39,8 +39,9 @@ HOLDS_BOUNDARY = ("verified", "unverified", "ground")
 TRIM_FLAGS = ("not_run", "trimmed", "out_of_limits", "not_converged", "crashed")
 TRIM_CODE = {name: i for i, name in enumerate(TRIM_FLAGS)}
 # Per diagram: how its reference point was set. fixed: from the spec; hover / off_hover / no_region: the search's
-# outcome (model.ocp.reference); crashed: the search task died.
-REFERENCE_FLAGS = ("not_run", "fixed", "hover", "off_hover", "no_region", "crashed")
+# outcome (model.ocp.reference); crashed: the search task died; unresolved: no verified unsafe start and some
+# start's margin did not verify (no verdict: the diagram's points are not solved, and count as failed).
+REFERENCE_FLAGS = ("not_run", "fixed", "hover", "off_hover", "no_region", "crashed", "unresolved")
 REFERENCE_CODE = {name: i for i, name in enumerate(REFERENCE_FLAGS)}
 # Which start won a point (the part of the attempt's label that names it: pipeline/store/labels.py).
 START_KINDS = ("none", "prev", "next", "nominal", "weight", "warm", "seed", "cold", "rescue", "coarse_to_fine",

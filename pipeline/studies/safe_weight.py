@@ -1,4 +1,5 @@
-"""The safe-VTOL weight (where the H-V diagram shrinks to a point) by bisection on weight, as a JSON-ready record."""
+"""The safe-VTOL weight (where the H-V diagram shrinks to a point), the root in weight of the peak hover margin,
+as a JSON-ready record."""
 
 from __future__ import annotations
 
@@ -13,14 +14,14 @@ from model.params import Vehicle
 
 @dataclass
 class SafeWeightRecord:
-    """The search's answer: weight_lb in the middle of bracket_lb = [low, high] (every hover height safe at low,
-    some unsafe at high); evidence: the hover checks at each end."""
+    """The search's answer: weight_lb, the root of the peak hover margin, inside bracket_lb = [low, high] (every
+    hover height safe at low, some unsafe at high); evidence: the hover checks at each end."""
 
     case: str
     omega_min: float
     nodes: int
     delay_s: float
-    status: str  # bracketed | safe_throughout | unsafe_throughout (see model.ocp.reference.SafeWeight)
+    status: str  # bracketed | safe_throughout | unsafe_throughout | unresolved at W lb (model.ocp.reference)
     weight_lb: float | None
     bracket_lb: list[float | None]
     tolerance_lb: float
@@ -41,9 +42,11 @@ class SafeWeightRecord:
             lines = [(f"{head}: {self.weight_lb:,.0f} lb, bracket [{low:,.0f}, {high:,.0f}]"
                      f" lb (tolerance {self.tolerance_lb:g} lb)")]
         elif self.status == "safe_throughout":
-            lines = [f"{head}: none up to {hi:,.0f} lb: every hover height is safe at every weight searched"]
+            lines = [f"{head}: none up to {hi:,.0f} lb: every hover height is safe at {hi:,.0f} lb"]
+        elif self.status == "unsafe_throughout":
+            lines = [f"{head}: none down to {lo:,.0f} lb: some hover height is unsafe at {lo:,.0f} lb"]
         else:
-            lines = [f"{head}: none down to {lo:,.0f} lb: some hover height is unsafe at every weight searched"]
+            lines = [f"{head}: no answer: {self.status} (a hover margin there did not verify)"]
         for end in ("low", "high"):
             if end in self.evidence:
                 e = self.evidence[end]
@@ -54,17 +57,22 @@ class SafeWeightRecord:
 
 
 def _verdict(checks) -> str:
-    if checks and not checks[-1].safe:
-        c = checks[-1]
-        return (f"unsafe: a failure in hover at {c.h_ft:g} ft finds no verified safe landing ({c.status});"
-                f" {len(checks) - 1} other height(s) checked first were safe")
+    if not checks:
+        return "no hover check"
+    peak = checks[-1]
+    if peak.safe is None:
+        return f"no verdict: the peak hover margin at {peak.h_ft:.1f} ft did not verify ({peak.status})"
+    if not peak.safe:
+        return (f"unsafe: a failure in hover at {peak.h_ft:.1f} ft has margin {peak.margin:+.3f} (verified; the"
+                f" peak of {len(checks)} hover margins)")
     heights = sorted(c.h_ft for c in checks)
-    return f"safe: all {len(checks)} hover heights {heights[0]:g}-{heights[-1]:g} ft land safely (verified)"
+    return (f"safe: every hover margin is <= 0 ({len(checks)} heights {heights[0]:g}-{heights[-1]:g} ft, peak"
+            f" {peak.margin:+.3f} at {peak.h_ft:.1f} ft, verified)")
 
 
 def _checks(checks) -> list[dict]:
-    return [{"h_ft": c.h_ft, "safe": bool(c.safe), "status": c.status,
-             "tf_s": None if not math.isfinite(c.tf_s) else c.tf_s} for c in checks]
+    return [{"h_ft": c.h_ft, "safe": c.safe, "status": c.status, "margin": c.margin if math.isfinite(c.margin)
+             else None, "tf_s": None if not math.isfinite(c.tf_s) else c.tf_s} for c in checks]
 
 
 def record(result: SafeWeight, case: str, omega_min: float, nodes: int, delay_s: float, low_lb: float,
@@ -84,7 +92,8 @@ def record(result: SafeWeight, case: str, omega_min: float, nodes: int, delay_s:
 
 def search(vehicle: Vehicle, case: str, omega_min: float | None = None, nodes: int = 11, low_lb: float = 11000.0,
            high_lb: float = 15000.0, tolerance_lb: float = 25.0, delay_s: float = 0.0) -> SafeWeightRecord:
-    """Bisection on weight between low_lb and high_lb (model.ocp.reference.safe_weight) for one case."""
+    """The root in weight of the peak hover margin between low_lb and high_lb (model.ocp.reference.safe_weight)
+    for one case."""
     if omega_min is not None:
         vehicle = vehicle.with_overrides({"Omega_bar_min": omega_min}, origin="--omega-min")
     omega = float(vehicle["Omega_bar_min"])

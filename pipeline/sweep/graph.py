@@ -128,7 +128,8 @@ class ChainGraph:
             return self.references[job.index]
         st = self.state
         if (not self.force and st is not None and st.reference_hash[job.index] == np.uint64(job.reference_hash)
-                and st.reference_status[job.index] not in (REFERENCE_CODE["not_run"], REFERENCE_CODE["crashed"])):
+                and st.reference_status[job.index] not in (REFERENCE_CODE["not_run"], REFERENCE_CODE["crashed"],
+                                                       REFERENCE_CODE["unresolved"])):
             ref = ReferencePoint(REFERENCE_FLAGS[st.reference_status[job.index]], float(st.h_c_ft[job.index]),
                                  float(st.V_c_kn[job.index]), float(st.h_low_ft[job.index]),
                                  float(st.h_high_ft[job.index]), bool(st.h_high_open[job.index]))

@@ -103,6 +103,11 @@ def _no_region(reference) -> bool:
     return ref is not None and ref.status in ("no_region", "crashed")
 
 
+def _unresolved(reference) -> bool:
+    ref = reference.reference if isinstance(reference, ReferenceOutput) else reference
+    return ref is not None and ref.status == "unresolved"
+
+
 def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None,
                extra_starts: tuple[Start, ...] = ()) -> PointOutput:
     """Solve one point, starting from the neighbour's solution (and any other offered start)."""
@@ -111,6 +116,10 @@ def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None
     if _no_region(reference):
         return PointOutput(job.index, job.point_hash, PointResult(status="no_region"), warm, _worker(),
                            "no unsafe start found by the reference search: no region to bound")
+    if _unresolved(reference):  # no verdict on the diagram: a failure, never an answer
+        return PointOutput(job.index, job.point_hash, PointResult(status="solver_error"), warm, _worker(),
+                           "the reference search is unresolved: no verified unsafe start, and some start's margin"
+                           " did not verify")
     try:
         job = with_reference(job, reference)
         starts = _starts_of(upstream, label) + tuple(extra_starts)
@@ -155,7 +164,7 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
     holds the chain's current answers (segment outputs and stored points, in any order). Returns the improved
     points and, with `mesh_check`, every point solved in this run with its fine_mesh_change filled in; all of
     them marked swept back."""
-    if _no_region(reference):
+    if _no_region(reference) or _unresolved(reference):
         return []
     state: dict[tuple, PointOutput | StoredPoint] = {}
     for part in parts:

@@ -1,0 +1,12 @@
+# The landing margin's scales (model/ocp/margin.py, docs/margin.md): for a fixed start, every limit that can
+# make a safe landing impossible is relaxed by the one number e, in units of its own scale, and e minimized.
+# m = e* <= 0: a safe landing exists (-m is the spare margin); m > 0: the best landing exceeds some limit by m
+# of its scale. Each scale is the exceedance a designer would call "as bad again": the sign of m, so the H-V
+# boundary m = 0, does not depend on the scales (they only weigh one limit's exceedance against another's).
+scales:
+  sink_ft_s: {value: 10.0, unit: ft/s, source: "the gear's sink-rate limit itself (w_f_max, paper Appendix): e = 1 is twice the limit"}
+  speed_ft_s: {value: 20.0, unit: ft/s, source: "estimate: 12 kn, about the touchdown-speed spread of a run-on landing; u_f_max (100 ft/s) is rarely the limit that binds"}
+  pitch_deg: {value: 5.0, unit: deg, source: "estimate: a third of the touchdown pitch window (-5 to +10 deg, paper Appendix)"}
+  nacelle_deg: {value: 10.0, unit: deg, source: "estimate: 1.3 s of nacelle travel at 7.5 deg/s (paper Appendix)"}
+  rotor_speed: {value: 0.05, unit: "-", source: "estimate: 5 % of rotor speed, a quarter of the droop from 100 % to the OEI minimum of 78 %"}
+rotor_speed_floor: {value: 0.5, unit: "-", source: "estimate: the rotor speed the relaxed problem may not go below (the model's aerodynamics are fitted for Omega_bar >= 0.6); a start that needs it is at least (0.78 - 0.5)/0.05 = 5.6 scales unsafe"}

@@ -1,0 +1,306 @@
+"""The landing margin m(V, h): for a fixed start, how far the best landing is from a safe one (always an answer).
+
+The ray problem asks IPOPT to prove a fixed start infeasible when it is unsafe, which is slow and says nothing
+about how unsafe it is. The margin problem is the same problem (same model, transcription and verification)
+from the fixed start (V, h) in level flight, with every limit that can make it infeasible relaxed by one scalar
+e in units of its own scale (problem.margin_constraints, configs/margin.yaml) and e minimized:
+
+    m(V, h) = min e   subject to the dynamics, the start, h_f = 0, and  (limit side) / scale + e >= 0.
+
+The problem is feasible for every start (any landing that reaches the ground satisfies the rows for e large
+enough), m <= 0 exactly when a safe landing exists (-m is the spare margin, measured up to one scale), and m is
+continuous in (V, h) where the minimizer is (the optimal value of a parametric NLP whose constraints are
+regular): the boundary of the H-V diagram is the level set m = 0. A verified margin is a verified landing with
+the relaxed limits; one that does not verify says so in its status, never counting as safe or unsafe.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from model.dynamics import model_functions
+from model.ocp.driver import driver_for
+from model.ocp.guess import constant_guess, interpolate
+from model.ocp.problem import (
+    MARGIN_BOUNDS,
+    MARGIN_LIMITS,
+    MARGIN_SCALES,
+    Conditions,
+    Structure,
+    bound_expressions,
+    point_parameters,
+)
+from model.ocp.result import WarmStart
+from model.ocp.transcription import HermiteSimpson
+from model.params import SymParams, Vehicle
+from model.paths import CONFIG_DIR
+from model.yamlfile import read_yaml
+
+MARGIN_CONFIG = CONFIG_DIR / "margin.yaml"
+# Node clustering of the margin's checks (tau_k = (k/(n-1))**1.6): the power decays with t_p = 0.2 s right after
+# the failure, far faster than a uniform 11-node mesh resolves; clustered there, a hover landing verifies on
+# 11 nodes where a uniform mesh needs a refinement (and its root moves by less than the tolerance, 1 ft).
+MARGIN_GRADING = 1.6
+# A margin's outcome: verified (m is the verified landing's e), unverified (converged, failed the interval
+# check on every mesh tried), or the IPOPT outcome of its last attempt (no margin).
+MARGIN_STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error")
+
+
+@dataclass(frozen=True)
+class MarginScales:
+    """Each relaxed limit's scale (physical units) and the rotor-speed floor; configs/margin.yaml says why."""
+
+    sink_ft_s: float = 10.0
+    speed_ft_s: float = 20.0
+    pitch_deg: float = 5.0
+    nacelle_deg: float = 10.0
+    rotor_speed: float = 0.05
+    rotor_speed_floor: float = 0.5
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise ValueError(f"margin scale {f.name}: a positive number expected (got {value!r})")
+
+    def vector(self) -> list[float]:
+        return [float(getattr(self, name)) for name in MARGIN_SCALES]
+
+
+@lru_cache(maxsize=1)
+def margin_scales() -> MarginScales:
+    """The scales of configs/margin.yaml."""
+    data = read_yaml(MARGIN_CONFIG, "margin scales file")
+    try:
+        values = {k: float(v["value"]) for k, v in data["scales"].items()}
+        values["rotor_speed_floor"] = float(data["rotor_speed_floor"]["value"])
+        return MarginScales(**values)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{MARGIN_CONFIG}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class MarginOptions:
+    """How hard to try: the flight times of the cold starts, and whether they run even after a warm start
+    verified (multistart: the lowest verified margin wins; a warm chain may follow a worse local minimum)."""
+
+    max_iter: int = 300
+    tf_guesses_s: tuple[float, ...] = (2.0, 6.0, 16.0)
+    multistart: bool = False
+    refine: bool = True
+    cluster_grading: float = 1.6
+    max_nodes: int = 41
+    e_guess: float = 1.0
+
+
+@dataclass
+class MarginResult:
+    """One margin solve: m and what it rests on. safe is None when there is no verified margin."""
+
+    status: str
+    margin: float = float("nan")
+    safe: bool | None = None
+    V_kn: float = float("nan")
+    h_ft: float = float("nan")
+    tf_s: float = float("nan")
+    binding: str = ""  # the limit whose row is tightest at the answer (which limit decides the margin)
+    iterations: int = 0
+    solve_s: float = 0.0
+    max_interval_error: float = float("nan")
+    start: str = ""
+    nodes: int = 0
+    attempts: list = field(default_factory=list)
+    warm: WarmStart | None = field(default=None, repr=False)  # the margin problem's solution (primal, dual)
+
+    def landing(self) -> WarmStart | None:
+        """The answer's landing as a start of the ray problem (primal only: the dual belongs to this problem)."""
+        if self.warm is None:
+            return None
+        return WarmStart(self.warm.structure, self.warm.w[:-1], None, None)
+
+    def summary(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "warm"}
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
+
+
+def margin_structure(structure: Structure) -> Structure:
+    """The mesh a margin check runs on: the structure's nodes, clustered toward the failure (MARGIN_GRADING)."""
+    return dataclasses.replace(structure, grading=max(structure.grading, MARGIN_GRADING))
+
+
+def margin_conditions(case: str, V_kn: float, h_ft: float, delay_s: float = 0.0, **conditions) -> Conditions:
+    """The start as a ray of length 0: (V_c, h_c) = (V, h), rho fixed at 0."""
+    return Conditions(case=case, kappa_deg=90.0, h_c_ft=h_ft, V_c_kn=V_kn, delay_s=delay_s, **conditions)
+
+
+def margin_parameters(fns, vehicle: Vehicle, cond: Conditions, scales: MarginScales) -> np.ndarray:
+    """The margin NLP's parameter input: the ray problem's, then the limits and the scales (MARGIN_PARAMS)."""
+    limits = [float(vehicle[name]) for name in MARGIN_LIMITS]
+    return np.concatenate([point_parameters(fns, vehicle, cond), limits, scales.vector()])
+
+
+def margin_bounds(tr: HermiteSimpson, vehicle: Vehicle, cond: Conditions, scales: MarginScales):
+    """lbx, ubx: the ray problem's bounds with the relaxed limits opened up and rho fixed at 0."""
+    from model.ocp.problem import relaxed_values
+
+    b = bound_expressions(relaxed_values(vehicle.values, scales.rotor_speed_floor), SymParams(vehicle.vector()),
+                          cond)
+    lbx, ubx = tr.variable_bound_expressions(b)
+    lbx, ubx = (np.asarray(_dm(x), float).ravel() for x in (lbx, ubx))
+    lbx[-2] = ubx[-2] = 0.0  # rho: the start is fixed
+    return lbx, ubx
+
+
+def _dm(x):
+    import casadi as ca
+
+    return ca.DM(x)
+
+
+def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structure: Structure,
+                 options: MarginOptions = MarginOptions(), starts: tuple[tuple[str, WarmStart], ...] = (),
+                 delay_s: float = 0.0, scales: MarginScales | None = None, **conditions) -> MarginResult:
+    """m(V, h): the offered starts first (a neighbouring margin's solution, or a ray landing), then cold
+    starts when none verified (or always, with multistart); the lowest verified e wins. A converged answer that
+    fails the interval check is solved again on a finer mesh, up to max_nodes."""
+    t0 = time.perf_counter()
+    scales = scales or margin_scales()
+    fns = model_functions()
+    cond = margin_conditions(case, V_kn, h_ft, delay_s, **conditions)
+    q = margin_parameters(fns, vehicle, cond, scales)
+    search = _MarginSearch(fns, vehicle, cond, q, scales, options)
+    for label, warm in starts:
+        search.from_start(label, warm, structure)
+    if search.best is None or options.multistart:
+        long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
+        for tf in sorted({*options.tf_guesses_s, long_tf}):
+            search.cold(structure, tf)
+            if search.best is not None and not options.multistart:
+                break
+    return search.result(time.perf_counter() - t0)
+
+
+class _MarginSearch:
+    def __init__(self, fns, vehicle, cond, q, scales, options: MarginOptions):
+        self.fns, self.vehicle, self.cond, self.q, self.scales, self.options = fns, vehicle, cond, q, scales, options
+        self.attempts: list[dict] = []
+        self.best: tuple | None = None  # (e, structure, outcome, verification, label)
+        self.last: tuple | None = None
+
+    def driver(self, structure: Structure):
+        from model.ocp.solve import PointOptions
+
+        return driver_for(structure, dataclasses.replace(PointOptions().solver, max_iter=self.options.max_iter),
+                          margin=True)
+
+    def from_start(self, label: str, warm: WarmStart, structure: Structure) -> None:
+        dst = self.driver(structure).transcription
+        w = np.asarray(warm.w, float)
+        # A solution on e's lower bound (a plainly safe start) has another active set than a start near the
+        # boundary: its multipliers mislead a warm start there (hundreds of iterations), its states do not.
+        at_floor = len(w) == dst.n_w and w[-1] <= MARGIN_BOUNDS[0] + 1e-6
+        if warm.structure == structure and len(w) == dst.n_w and warm.lam_g is not None and not at_floor:
+            self.attempt(structure, f"warm:{label}", w, warm.lam_x, warm.lam_g)
+            return
+        if at_floor:
+            w = w.copy()
+            w[-1] = 0.0
+        if (warm.structure.delay_nodes > 0) != (structure.delay_nodes > 0):
+            return
+        src = HermiteSimpson(warm.structure, self.fns, margin=len(w) != _ray_size(warm.structure))
+        w0 = interpolate(src, w, dst)
+        if not src.margin:  # a ray landing: the start moves to this one, e starts where the landing is safe
+            w0[-1] = 0.0
+        self.attempt(structure, f"seed:{label}", w0)
+
+    def cold(self, structure: Structure, tf_s: float) -> None:
+        tr = self.driver(structure).transcription
+        w0 = constant_guess(tr, self.fns, self.vehicle, self.cond, 0.0, tf_s)
+        w0[-1] = self.options.e_guess
+        self.attempt(structure, f"cold:tf={tf_s:g}", w0)
+
+    def attempt(self, structure: Structure, label: str, w0, lam_x=None, lam_g=None) -> None:
+        from model.ocp.solve import PointOptions, _verify
+
+        drv = self.driver(structure)
+        tr = drv.transcription
+        lbx, ubx = margin_bounds(tr, self.vehicle, self.cond, self.scales)
+        out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
+        record = {"strategy": label, "nodes": structure.nodes, "status": out.status, "iterations": out.iterations,
+                  "solve_s": round(out.solve_s, 4)}
+        ver = None
+        if out.status == "converged":
+            record["margin"] = float(out.w[-1])
+            if self.best is None or out.w[-1] < self.best[0]:
+                ver = _verify(self.fns, tr, out.w, self.q, self.vehicle, PointOptions())
+                record["max_interval_error"] = ver.max_interval_error
+                if ver.passed:
+                    self.best = (float(out.w[-1]), structure, out, ver, label)
+        self.attempts.append(record)
+        self.last = (float(out.w[-1]), structure, out, ver, label)
+        if ver is not None and not ver.passed and self.options.refine:
+            finer = _finer(structure, self.options)
+            if finer is not None:
+                self.attempt(finer, label.split("+")[0] + "+refine", interpolate(tr, out.w, self.driver(finer)
+                                                                                 .transcription))
+
+    def result(self, elapsed_s: float) -> MarginResult:
+        iterations = sum(a["iterations"] for a in self.attempts)
+        if any(a["status"] == "time_limit" for a in self.attempts):  # the clock decided: no answer
+            return MarginResult("time_limit", iterations=iterations, solve_s=elapsed_s, attempts=self.attempts,
+                                V_kn=self.cond.V_c_kn, h_ft=self.cond.h_c_ft)
+        chosen = self.best or self.last
+        e, structure, out, ver, label = chosen
+        common = {"iterations": iterations, "solve_s": elapsed_s, "attempts": self.attempts, "start": label,
+                  "nodes": structure.nodes, "V_kn": self.cond.V_c_kn, "h_ft": self.cond.h_c_ft}
+        if self.best is None:
+            status = "unverified" if out.status == "converged" else out.status
+            return MarginResult(status, margin=e if out.status == "converged" else float("nan"),
+                                max_interval_error=ver.max_interval_error if ver is not None else float("nan"),
+                                **common)
+        tr = self.driver(structure).transcription
+        t = tr.node_times(out.w, self.q)
+        return MarginResult("verified", margin=e, safe=bool(e <= 0.0), tf_s=float(t[-1]),
+                            binding=_binding(tr, out, self.q), max_interval_error=ver.max_interval_error,
+                            warm=WarmStart(structure, out.w, out.lam_x, out.lam_g), **common)
+
+
+def _finer(structure: Structure, options: MarginOptions) -> Structure | None:
+    if structure.grading < options.cluster_grading:
+        return dataclasses.replace(structure, grading=options.cluster_grading)
+    if 2 * structure.nodes - 1 <= options.max_nodes:
+        return dataclasses.replace(structure, nodes=2 * structure.nodes - 1)
+    return None
+
+
+@lru_cache(maxsize=64)
+def _ray_size(structure: Structure) -> int:
+    from model.ocp.transcription import nlp_dimensions
+
+    return nlp_dimensions(structure)[1]
+
+
+_ROWS = ("sink rate", "touchdown speed (high)", "touchdown speed (low)", "touchdown pitch (high)",
+         "touchdown pitch (low)", "nacelle angle")
+
+
+def _binding(tr: HermiteSimpson, out, q) -> str:
+    """The tightest relaxed limit at the answer: the row of the margin groups with the smallest slack."""
+    g = np.asarray(driver_g(tr)(out.w, q)).ravel()
+    touch = g[tr.group_slices["margin_touchdown"]]
+    rotor = g[tr.group_slices["margin_rotor_speed"]]
+    if rotor.size and rotor.min() < touch.min():
+        return "rotor speed"
+    return _ROWS[int(np.argmin(touch))]
+
+
+@lru_cache(maxsize=64)
+def driver_g(tr: HermiteSimpson):
+    import casadi as ca
+
+    return ca.Function("g", [tr.w, tr.nlp["p"]], [tr.nlp["g"]])

@@ -1,0 +1,99 @@
+"""The landing margin (model/ocp/margin.py): its sign, its continuity through the boundary, the reference search
+and the safe-VTOL weight built on it, and `hv margin`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from model.ocp.margin import MarginScales, margin_structure, solve_margin
+from model.ocp.problem import Structure
+from model.ocp.reference import find_reference, margin_check
+from model.params import load_vehicle
+from tests.helpers import run_main
+
+pytestmark = pytest.mark.solver  # real IPOPT solves
+
+N11 = Structure(nodes=11)
+
+
+@pytest.fixture(scope="module")
+def v14():
+    return load_vehicle().with_weight(14000)
+
+
+def test_a_known_safe_and_a_known_unsafe_start_have_margins_of_the_right_sign(v14):
+    """OEI, 14,000 lb: a hover at 50 ft is inside the unsafe hover interval (9.4-151 ft), 30 kn at 20 ft is a
+    run-on landing well outside the diagram; both answers are verified landings with the relaxed limits."""
+    unsafe = margin_check(v14, "oei", 50.0, 0.0, N11)
+    safe = margin_check(v14, "oei", 20.0, 30.0, N11)
+    assert unsafe.status == "verified" and unsafe.safe is False and unsafe.margin > 0.5
+    assert safe.status == "verified" and safe.safe is True and safe.margin < -0.5
+    # The margin problem answers where the ray problem's fixed start is infeasible: the landing exists.
+    assert unsafe.warm is not None and np.isfinite(unsafe.tf_s)
+
+
+def test_the_margin_is_continuous_through_the_boundary(v14):
+    """A line of hover starts across the low end of the unsafe interval (about 9.4 ft), each warm from the one
+    below: the margin changes sign once, between neighbours it moves by little, and it interpolates to the root."""
+    heights = np.linspace(6.0, 14.0, 17)
+    margins, prev = [], ()
+    for h in heights:
+        c = margin_check(v14, "oei", float(h), 0.0, N11, near=prev, cold=False)
+        assert c.status == "verified"
+        margins.append(c.margin)
+        prev = (c,)
+    m = np.array(margins)
+    assert np.count_nonzero(np.diff(np.sign(m))) == 1
+    assert np.max(np.abs(np.diff(m))) < 0.1  # 0.5 ft steps; m spans about 0.35 over the line
+    k = int(np.argmax(m > 0))
+    root = heights[k - 1] - m[k - 1] * (heights[k] - heights[k - 1]) / (m[k] - m[k - 1])
+    assert root == pytest.approx(9.4, abs=0.5)
+
+
+# The unsafe hover intervals of Fig. 4 (OEI, 11 nodes) found by the fixed-start hover checks before the margin
+# (docs/measurements.md, "Right boundaries"): the margin's roots must find the same within 1 ft.
+FIG4_INTERVALS_FT = {12000: (24.3, 35.7), 13000: (13.3, 97.2), 14000: (9.4, 151.3), 15000: (7.4, 204.5)}
+
+
+@pytest.mark.parametrize("weight", sorted(FIG4_INTERVALS_FT))
+def test_the_reference_search_finds_the_same_hover_interval_as_the_fixed_start_checks(weight):
+    ref = find_reference(load_vehicle().with_weight(weight), "oei", N11)
+    low, high = FIG4_INTERVALS_FT[weight]
+    assert ref.status == "hover" and not ref.open_top
+    assert ref.h_low_ft == pytest.approx(low, abs=1.0)
+    assert ref.h_high_ft == pytest.approx(high, abs=1.0)
+    # Every verdict rests on a verified margin.
+    assert all(c.status == "verified" for c in ref.checks if c.safe is not None)
+    assert sum(c.iterations for c in ref.checks) < 3000
+
+
+def test_the_margin_does_not_depend_on_the_scales_in_sign(v14):
+    """The scales weigh one limit's exceedance against another's; the sign (safe or not) is the problem's."""
+    s = margin_structure(N11)
+    for h, V in ((50.0, 0.0), (20.0, 30.0)):
+        a = solve_margin(v14, "oei", V, h, s)
+        b = solve_margin(v14, "oei", V, h, s, scales=MarginScales(sink_ft_s=5.0, speed_ft_s=40.0, pitch_deg=2.0,
+                                                                  nacelle_deg=20.0, rotor_speed=0.1))
+        assert a.status == b.status == "verified" and a.safe == b.safe
+
+
+def test_bad_scales_are_refused():
+    with pytest.raises(ValueError, match="sink_ft_s"):
+        MarginScales(sink_ft_s=0.0)
+
+
+def test_hv_margin_prints_margin_status_safe_and_tf(capsys):
+    code, out, _ = run_main(["margin", "--case", "oei", "--weight", "14000", "--speed", "0", "--height", "50",
+                             "--json"], capsys)
+    assert code == 0
+    r = json.loads(out)
+    assert r["status"] == "verified" and r["safe"] is False and r["margin"] > 0 and r["tf_s"] > 0
+    assert r["weight_lb"] == 14000.0
+
+
+def test_hv_margin_refuses_a_bad_start(capsys):
+    code, _, err = run_main(["margin", "--speed", "0", "--height", "9000"], capsys)
+    assert code == 2 and "--height" in err
