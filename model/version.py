@@ -50,7 +50,7 @@ SOLVE_MODULES = ("model.aero", "model.dynamics", "model.forces", "model.normaliz
                  "model.rotor", "model.smooth", "model.trim", "model.units", "model.ocp.problem",
                  "model.ocp.transcription", "model.ocp.derivatives", "model.ocp.driver", "model.ocp.guess",
                  "model.ocp.verify", "model.ocp.solve", "model.ocp.reference", "model.ocp.result",
-                 "model.ocp.margin")
+                 "model.ocp.margin", "model.ocp.consistency")
 _CONSTANT = re.compile(r"^_?[A-Z][A-Z0-9_]*$")
 
 

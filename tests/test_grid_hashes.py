@@ -14,15 +14,15 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "efa46c6c9164"
+FINGERPRINT = "a2245aeea4bc"
 RECORDED = {
-    "certification_aei.yaml": "6b1971609657b1f2", "certification_oei.yaml": "49b0723f63ab39f9",
-    "fig4_oei.yaml": "e440417f134efda9", "fig7_aei.yaml": "e92aef4d933f3917", "monte_carlo.yaml": "8138a06e14fd3340",
-    "monte_carlo_1000.yaml": "fc918bd1a5506aee", "quick.yaml": "4dfde3a8d4e1fced",
-    "sec8_constant_nacelle.yaml": "73cd9fcbe7c98650", "sec8_delay.yaml": "6bde7925820a3cd3",
-    "sec8_omega_min.yaml": "1f9061cc3c6a05ae", "sec8_rate_limits.yaml": "999eff935235d112",
-    "table2_nodes.yaml": "3ea04cd956cb51cb", "table3_delay.yaml": "1facf96198d99b48",
-    "table4_parameters.yaml": "e11497f72830790f",
+    "certification_aei.yaml": "d4f7b45090d264a0", "certification_oei.yaml": "830bc7d6142d214a",
+    "fig4_oei.yaml": "fd8501bccfb2b0f3", "fig7_aei.yaml": "9a0fc5b66bf952dd", "monte_carlo.yaml": "cdb8d31ea3ec32c0",
+    "monte_carlo_1000.yaml": "ebc8457b4dbf282d", "quick.yaml": "03904a1e1416c3ed",
+    "sec8_constant_nacelle.yaml": "e7f1d157ef06b7f9", "sec8_delay.yaml": "7ad88858993892b2",
+    "sec8_omega_min.yaml": "980c257d7eaf096c", "sec8_rate_limits.yaml": "480d69d06eca0d49",
+    "table2_nodes.yaml": "512a0c78bb6f1624", "table3_delay.yaml": "87e3f078fdd01462",
+    "table4_parameters.yaml": "ceed7aaa701b3dcb",
 }
 
 

@@ -10,6 +10,7 @@ import pytest
 import zarr
 
 from pipeline.cli.main import main
+from pipeline.store.layout import LAYOUT_VERSION
 from pipeline.store.schema import CODE, WARM_GROUP
 from pipeline.store.writer import StoreWriter
 from pipeline.verify import verify
@@ -149,7 +150,7 @@ def test_a_real_store_is_clean_exit_0_and_json(small_store, capsys):
     assert out.count("\n") == 1 and "clean" in out
     assert main(["verify", str(store), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["clean"] is True and doc["findings"] == [] and doc["layout_version"] == 2
+    assert doc["clean"] is True and doc["findings"] == [] and doc["layout_version"] == LAYOUT_VERSION
 
 
 @pytest.mark.parametrize("fault", FAULTS)

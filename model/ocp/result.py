@@ -79,6 +79,11 @@ class PointResult:
     trajectory: Trajectory | None = None
     warm: WarmStart | None = None
     families: list = field(default_factory=list)  # distinct verified solutions (WarmStart), lowest rho first
+    # The margin either side of the point (model/ocp/consistency.py): just inside > 0, just outside <= 0 expected;
+    # not_boundary: a verified margin contradicts that (NaN, False: not checked).
+    margin_inside: float = float("nan")
+    margin_outside: float = float("nan")
+    not_boundary: bool = False
     message: str = ""  # why there is no verified answer: IPOPT's return status, the check that failed ('' if verified)
 
     @property

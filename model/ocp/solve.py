@@ -56,6 +56,9 @@ class PointOptions:
     ground_check: bool = True
     neighbours_only: bool = False  # solve the offered starts (and refine them) and nothing else
     max_families: int = 3  # distinct verified solutions a branch search hands on to the next point
+    # Check every verified point against the landing margin either side (model/ocp/consistency.py, called by
+    # the sweep's tasks and `hv point`; solve_point itself does not look at it).
+    margin_check: bool = False
 
     def largest_mesh(self, structure: Structure) -> Structure:
         """The finest mesh refinement can reach from `structure` (for sizing stored solutions)."""

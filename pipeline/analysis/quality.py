@@ -41,6 +41,9 @@ def quality_flags(ds: xr.Dataset) -> np.ndarray:
     set_("on_ground", status == codes.get("ground", -1))
     set_("no_region", status == codes.get("no_region", -1))
     set_("not_verified", ~np.isin(status, [codes.get(s, -1) for s in ANSWERED]))
+    if "margin_inside" in ds:  # a verified margin that contradicts the point (NaN: no verdict, no flag)
+        inside, outside = ds["margin_inside"].values, ds["margin_outside"].values
+        set_("not_boundary", verified & ((inside <= 0) | (outside > 0)))
 
     # Along kappa (the last point dimension), between verified neighbours.
     v = np.where(verified, V0, np.nan)

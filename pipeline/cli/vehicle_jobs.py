@@ -50,8 +50,9 @@ def cmd_calibrate(args) -> int:
 
 def cmd_point(args) -> int:
     """One boundary point of the H-V diagram (eqs. 41-47)."""
+    from model.ocp.consistency import checked_point
     from model.ocp.problem import Conditions, Structure
-    from model.ocp.solve import PointOptions, solve_point
+    from model.ocp.solve import PointOptions
 
     vehicle = vehicle_from(args)
     if args.omega_min is not None:
@@ -65,8 +66,8 @@ def cmd_point(args) -> int:
                               constant_nacelle=args.constant_nacelle)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    options = PointOptions(refine=not args.no_refine, exhaustive=args.exhaustive)
-    result = solve_point(vehicle, cond, structure, options)
+    options = PointOptions(refine=not args.no_refine, exhaustive=args.exhaustive, margin_check=True)
+    result = checked_point(vehicle, cond, structure, options)
     sens = None
     if args.sensitivities and result.status == "verified":
         from model.ocp.sensitivity import point_sensitivities

@@ -81,7 +81,7 @@ def check_compatible(path: Path, grid: Grid, chunks: bool = False) -> None:
     layout = layout_of(root_attributes(path))
     if layout != LAYOUT_VERSION:
         raise refusal(f"{path}: a store of layout {layout} (an earlier version of this tool; this one writes layout"
-                      f" {LAYOUT_VERSION}: warm starts in their own group); use another --store")
+                      f" {LAYOUT_VERSION}); use another --store")
     nodes, unreadable = read_nodes(path)
     fresh, _ = skeleton(grid, {})
     warm, _ = warm_skeleton(grid)

@@ -45,7 +45,7 @@ REFERENCE_FLAGS = ("not_run", "fixed", "hover", "off_hover", "no_region", "crash
 REFERENCE_CODE = {name: i for i, name in enumerate(REFERENCE_FLAGS)}
 # Which start won a point (the part of the attempt's label that names it: pipeline/store/labels.py).
 START_KINDS = ("none", "prev", "next", "nominal", "weight", "warm", "seed", "cold", "rescue", "coarse_to_fine",
-               "from_ground_check", "ground_check", "fixed")
+               "from_ground_check", "ground_check", "fixed", "margin")
 START_CODE = {name: i for i, name in enumerate(START_KINDS)}
 # IPOPT's return statuses, stored as codes: string variables would break Dataset.where for users.
 IPOPT_FLAGS = ("none", "Solve_Succeeded", "Solved_To_Acceptable_Level", "Infeasible_Problem_Detected",
@@ -72,6 +72,7 @@ QUALITY_FLAGS = (
     "not_verified",  # no verified answer (a status not in ANSWERED)
     "no_region",  # the reference search found no unsafe start: nothing to bound
     "over_power",  # the start needs more power than both engines give there: not a flight condition
+    "not_boundary",  # the landing margin contradicts the point: safe just inside or unsafe just outside it
 )
 QUALITY_MASKS = np.array([1 << i for i in range(len(QUALITY_FLAGS))], dtype=np.int16)
 
@@ -100,6 +101,10 @@ SCALARS = {
     "fine_mesh_change": ("1", "relative change of h0 or V0 on a mesh of 2N-1 nodes (NaN: not checked)", "f8"),
     "improved": ("1", "1 where a neighbour's solution or another start beat a plain chain's answer", "i1"),
     "swept_back": ("1", "1 once the point's chain was swept back to its fixed point (no point improves)", "i1"),
+    "margin_inside": ("1", ("landing margin just inside the boundary, at rho (1 - 0.02): > 0 expected (NaN: not"
+                            " checked or not verified)"), "f8"),
+    "margin_outside": ("1", ("landing margin just outside the boundary, at rho (1 + 0.02): <= 0 expected (NaN: not"
+                             " checked or not verified)"), "f8"),
 }
 # Per diagram (every point coordinate but kappa): the reference point and the unsafe hover interval.
 REFERENCE_VARS = {

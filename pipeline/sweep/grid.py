@@ -158,7 +158,7 @@ def point_options(spec: SweepSpec) -> PointOptions:
     return PointOptions(solver=SolverOptions(max_iter=s.max_iter, max_wall_time_s=s.max_wall_time_s),
                         refine=s.refine, max_nodes=s.max_nodes, multistart=s.multistart, exhaustive=s.exhaustive,
                         coarse_first=s.coarse_first, tf_guesses_s=tuple(s.tf_guesses_s),
-                        branch_search=s.branch_search)
+                        branch_search=s.branch_search, margin_check=s.margin_check)
 
 
 def reference_search(spec: SweepSpec) -> ReferenceSearch:

@@ -338,6 +338,9 @@ class Solver(Strict):
     branch_search: bool = True
     # After the sweep back, each verified point solved again on 2N-1 nodes: flags answers that move > 2 %.
     mesh_check: bool = False
+    # Each verified point checked against the landing margin just inside (unsafe) and just outside (safe) the
+    # boundary, solved again from the margin's safe landing where it is not on the boundary (not_boundary).
+    margin_check: bool = True
     max_iter: int = Field(default=500, ge=1)
     max_wall_time_s: Finite = Field(default=60.0, gt=0)  # a point's total over its attempts (and each IPOPT call's)
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from model.ocp.consistency import checked_point
 from model.ocp.reference import ReferencePoint, find_reference
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.sensitivity import Sensitivity, point_sensitivities, prepare_sensitivities
@@ -123,7 +124,8 @@ def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None
     try:
         job = with_reference(job, reference)
         starts = _starts_of(upstream, label) + tuple(extra_starts)
-        result = solve_point(job.vehicle, job.conditions, job.structure, job.options, starts=starts)
+        solve = checked_point if job.options.margin_check else solve_point
+        result = solve(job.vehicle, job.conditions, job.structure, job.options, starts=starts)
         carry = result.warm if result.warm is not None else warm
         if result.status != "verified":  # the next point starts from the last good answer and its families
             result.families = [st.warm for st in starts]
