@@ -144,7 +144,10 @@ def test_a_points_wall_time_budget_covers_all_its_attempts(vehicle):
 
 
 @pytest.mark.reliability
-def test_a_verified_answer_stands_when_the_budget_ends_the_ladder(heavy, solved, monkeypatch):
+def test_a_spent_budget_ends_the_point_as_time_limit_even_after_a_verified_answer(heavy, solved, monkeypatch):
+    """The clock never decides which answer wins: a ladder cut short by its wall-time budget (here after the warm
+    start verified, before the cold starts an exhaustive search runs) ends as time_limit, not with the answer it
+    had so far, which a faster machine would have replaced by the best of every start."""
     real = Driver.solve
 
     def slow(self, *args, **kwargs):  # every IPOPT call made 0.6 s slower, outside IPOPT's own clock
@@ -156,8 +159,9 @@ def test_a_verified_answer_stands_when_the_budget_ends_the_ladder(heavy, solved,
     options = dataclasses.replace(FAST, exhaustive=True, solver=SolverOptions(max_wall_time_s=1.0))
     r = solve_point(heavy, COND, N11, options, warm=solved.warm)
     # Exhaustive would go on to three cold starts; the budget lets one more attempt start after the warm one.
-    assert r.status == "verified" and [a["strategy"].split(":")[0] for a in r.attempts] == ["warm", "cold"], r.attempts
-    assert r.h0_ft == pytest.approx(solved.h0_ft, abs=0.05)
+    assert r.status == "time_limit" and [a["strategy"].split(":")[0] for a in r.attempts] == ["warm", "cold"], \
+        r.attempts
+    assert "wall-time budget" in r.message
 
 
 def test_pilot_delay_holds_trim_controls(heavy):

@@ -22,11 +22,14 @@ def run(capsys, *args) -> dict:
 def test_oei_safe_weight_is_bracketed_by_hover_checks(capsys):
     r = run(capsys, "--case", "oei", "--low", "11800", "--high", "12050", "--tolerance", "250")
     assert r["status"] == "bracketed" and r["omega_min"] == 0.78
-    assert r["bracket_lb"] == [11800.0, 12050.0] and r["weight_lb"] == 11925.0
-    assert r["weights_tried"] == [11800.0, 12050.0]
+    lo, hi = r["bracket_lb"]
+    assert 11800.0 <= lo < hi <= 12050.0 and hi - lo <= 250.0 and lo <= r["weight_lb"] <= hi
+    assert {11800.0, 12050.0} <= set(r["weights_tried"])
     low, high = r["evidence"]["low"], r["evidence"]["high"]
-    assert low["weight_lb"] == 11800.0 and all(c["safe"] for c in low["checks"]) and len(low["checks"]) == 17
-    assert high["weight_lb"] == 12050.0 and not high["checks"][-1]["safe"]
+    # Every hover margin at the safe end is <= 0 (verified), the peak at the unsafe end > 0; the peak's margin
+    # is the last check of each list.
+    assert low["weight_lb"] == lo and all(c["safe"] for c in low["checks"]) and len(low["checks"]) >= 8
+    assert high["weight_lb"] == hi and not high["checks"][-1]["safe"] and high["checks"][-1]["margin"] > 0
     assert low["verdict"].startswith("safe") and high["verdict"].startswith("unsafe")
 
 

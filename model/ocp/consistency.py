@@ -65,7 +65,14 @@ def checked_point(vehicle: Vehicle, cond: Conditions, structure: Structure, opti
     """solve_point, then the margin either side; where the start just inside is safe, the ray solved again from
     that start's landing, kept when it verifies at a lower rho (result.start names the 'margin' start). The
     result carries margin_inside, margin_outside and not_boundary (the check contradicted, after any re-solve)."""
-    result = solve_point(vehicle, cond, structure, options, starts=starts)
+    return confirmed(vehicle, cond, structure, options, solve_point(vehicle, cond, structure, options, starts=starts),
+                     epsilon)
+
+
+def confirmed(vehicle: Vehicle, cond: Conditions, structure: Structure, options: PointOptions,
+              result: PointResult, epsilon: float = EPSILON) -> PointResult:
+    """A solved point checked against the margin either side, and solved again where it is not on the boundary
+    (checked_point's second half, for a point solved elsewhere)."""
     check = check_boundary(vehicle, cond, structure, result, epsilon)
     if check.consistent is False and check.inside is not None and check.inside.safe:
         landing = check.inside.landing()

@@ -374,10 +374,10 @@ def safe_weight(vehicle: Vehicle, case: str, structure: Structure, low_lb: float
         return checks[-1].margin
 
     try:
-        if peak(high_lb) <= 0:
-            return SafeWeight(high_lb, (high_lb, float("nan")), "safe_throughout", evidence)
         if peak(low_lb) > 0:
             return SafeWeight(low_lb, (float("nan"), low_lb), "unsafe_throughout", evidence)
+        if peak(high_lb) <= 0:
+            return SafeWeight(high_lb, (high_lb, float("nan")), "safe_throughout", evidence)
         root = float(brentq(peak, low_lb, high_lb, xtol=0.5 * tolerance_lb, rtol=1e-9, maxiter=40))
     except _Unresolved as exc:
         return SafeWeight(float("nan"), (float("nan"), float("nan")), f"unresolved at {exc.args[0]:g} lb", evidence)

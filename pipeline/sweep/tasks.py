@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.ocp.consistency import checked_point
+from model.ocp.consistency import checked_point, confirmed
 from model.ocp.reference import ReferencePoint, find_reference
 from model.ocp.result import PointResult, WarmStart
 from model.ocp.sensitivity import Sensitivity, point_sensitivities, prepare_sensitivities
@@ -179,8 +179,11 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
         k0 = order.index(start)
         tried |= {(order[k], order[k - 1], 0) for k in range(k0 + 1, len(order))}
         tried |= {(order[k], order[k + 1], 0) for k in range(k0)}
-    only = {j.index: dataclasses.replace(j, options=dataclasses.replace(j.options, neighbours_only=True))
+    # A trial from a neighbour is checked against the margin only when it wins (below): most trials do not.
+    only = {j.index: dataclasses.replace(j, options=dataclasses.replace(j.options, neighbours_only=True,
+                                                                        margin_check=False))
             for j in jobs}
+    checked = {j.index: j.options.margin_check for j in jobs}
     improved: dict[tuple, PointOutput] = {}
     for n_pass in range(1, max_passes + 1):
         changed = False
@@ -193,8 +196,12 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
                 tried.add((b, a, version[a]))
                 out = solve_task(only[b], src, label="next" if order.index(a) > order.index(b) else "prev",
                                  reference=reference)
-                if out.result.status == "verified" and (not _verified(dst) or
-                                                        out.result.rho < _rho(dst) * (1 - IMPROVE_TOL) - 1e-9):
+                better = out.result.status == "verified" and (not _verified(dst) or
+                                                              out.result.rho < _rho(dst) * (1 - IMPROVE_TOL) - 1e-9)
+                if better and checked[b]:
+                    j = with_reference(only[b], reference)
+                    out.result = confirmed(j.vehicle, j.conditions, j.structure, j.options, out.result)
+                if better:
                     out.result.improved = True
                     out.result.start = StartLabel.parse(out.result.start).in_pass(n_pass).label
                     state[b] = improved[b] = out
