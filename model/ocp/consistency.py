@@ -39,7 +39,11 @@ def _side(vehicle: Vehicle, cond: Conditions, structure: Structure, result: Poin
         return Check(h_ft, V_kn, None, "not_run", math.nan)
     near = Check(result.h0_ft, result.V0_kn, True, result.status, result.tf_s, warm=result.warm)
     conditions = {k: getattr(cond, k) for k in ("rate_scale", "i_n0_deg", "tf_min_s", "tf_max_s")}
-    return margin_check(vehicle, cond.case, h_ft, max(V_kn, 0.0), structure, cond.delay_s, (near,), **conditions)
+    # Warm from the point's own landing only: the relaxed problem leaves that landing's family freely (from the
+    # 28-40 s flights of issue 18's three cases it finds the 6-8 s landings that the cold starts find), at a
+    # fifth of the cost of every cold start on every point.
+    return margin_check(vehicle, cond.case, h_ft, max(V_kn, 0.0), structure, cond.delay_s, (near,), cold=False,
+                        **conditions)
 
 
 def check_boundary(vehicle: Vehicle, cond: Conditions, structure: Structure, result: PointResult,

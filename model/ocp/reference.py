@@ -227,7 +227,12 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
             if above is not None:
                 h_unsafe = max(h for h in seen if h < above and scan(h).safe is False)
                 return end(scan, above, h_unsafe, 89.0, branch), True
-            top = max(h for h in seen if scan(h).safe is False)
+            # No verified safe height above: the ray problem on the diagram's own mesh decides the top, continued
+            # in kappa from the highest height whose margin is unsafe on that mesh. Higher margins that verify
+            # only on a finer mesh (long descents) are not its evidence: there the rotor speed dips below its
+            # minimum between the coarse mesh's nodes, which the rays cannot see either (docs/margin.md).
+            own = [h for h in seen if scan(h).safe is False and scan(h).warm.structure.nodes == branch.structure.nodes]
+            top = max(own) if own else max(h for h in seen if scan(h).safe is False)
             return _continued_end(vehicle, case, branch.structure, ray, search, top, V, branch.delay_s, conditions)
 
         if below:
