@@ -14,15 +14,15 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "a2245aeea4bc"
+FINGERPRINT = "55cfb8b5756d"
 RECORDED = {
-    "certification_aei.yaml": "d4f7b45090d264a0", "certification_oei.yaml": "830bc7d6142d214a",
-    "fig4_oei.yaml": "fd8501bccfb2b0f3", "fig7_aei.yaml": "9a0fc5b66bf952dd", "monte_carlo.yaml": "cdb8d31ea3ec32c0",
-    "monte_carlo_1000.yaml": "ebc8457b4dbf282d", "quick.yaml": "03904a1e1416c3ed",
-    "sec8_constant_nacelle.yaml": "e7f1d157ef06b7f9", "sec8_delay.yaml": "7ad88858993892b2",
-    "sec8_omega_min.yaml": "980c257d7eaf096c", "sec8_rate_limits.yaml": "480d69d06eca0d49",
-    "table2_nodes.yaml": "512a0c78bb6f1624", "table3_delay.yaml": "87e3f078fdd01462",
-    "table4_parameters.yaml": "ceed7aaa701b3dcb",
+    "certification_aei.yaml": "f47137459797ff9e", "certification_oei.yaml": "487d52a3a9c595d1",
+    "fig4_oei.yaml": "c12a2ff789e48f66", "fig7_aei.yaml": "eff1ff28e55434f5", "monte_carlo.yaml": "e57ef986510cc2b9",
+    "monte_carlo_1000.yaml": "c46a0cce4e0f17ee", "quick.yaml": "c4e73aad78cbcb14",
+    "sec8_constant_nacelle.yaml": "00f2e2eb8e54da20", "sec8_delay.yaml": "09fe8069a341ceac",
+    "sec8_omega_min.yaml": "93dba88eba727fb8", "sec8_rate_limits.yaml": "456e372521aeb5e6",
+    "table2_nodes.yaml": "65cc2712e147a426", "table3_delay.yaml": "2f1d1555d820df5d",
+    "table4_parameters.yaml": "b920d3e309a5e17b",
 }
 
 

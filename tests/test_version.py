@@ -89,7 +89,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (3, "9ac0538ea011426ba1d2629ed3288151cda3e614b247ad7e200f9aac0c4f1c53")
+RECORDED = (3, "6035d386888ce55488bd1e7c90e25d4caf8e6cba08cfac6f7ca2ccedabc0cf17")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -20,6 +20,9 @@ from model.ocp.solve import PointOptions, Start, solve_point
 from model.params import Vehicle
 
 EPSILON = 0.02  # the relative step along the ray either side of a point
+# How far past 0 a margin must be to contradict the point: the NLP's own tolerance, far below what 2 % of rho
+# moves the margin anywhere but in a diagram a few feet wide (12,000 lb OEI: 1e-3 over the whole diagram).
+TOLERANCE = 1e-5
 
 
 @dataclass
@@ -42,8 +45,9 @@ def _side(vehicle: Vehicle, cond: Conditions, structure: Structure, result: Poin
     # Warm from the point's own landing only: the relaxed problem leaves that landing's family freely (from the
     # 28-40 s flights of issue 18's three cases it finds the 6-8 s landings that the cold starts find), at a
     # fifth of the cost of every cold start on every point.
-    return margin_check(vehicle, cond.case, h_ft, max(V_kn, 0.0), structure, cond.delay_s, (near,), cold=False,
-                        **conditions)
+    # On the mesh the point passed on: the margin then discretizes the same problem, and at rho itself it is 0.
+    return margin_check(vehicle, cond.case, h_ft, max(V_kn, 0.0), result.warm.structure, cond.delay_s, (near,),
+                        cold=False, clustered=False, **conditions)
 
 
 def check_boundary(vehicle: Vehicle, cond: Conditions, structure: Structure, result: PointResult,
@@ -58,9 +62,11 @@ def check_boundary(vehicle: Vehicle, cond: Conditions, structure: Structure, res
         return c.margin if c.safe is not None else math.nan
 
     if inside.safe is None or outside.safe is None:
-        verdict = False if (inside.safe is True or outside.safe is False) else None
+        contradicted = (inside.safe is not None and value(inside) <= -TOLERANCE
+                        or outside.safe is not None and value(outside) > TOLERANCE)
+        verdict = False if contradicted else None
     else:
-        verdict = (not inside.safe) and outside.safe
+        verdict = value(inside) > -TOLERANCE and value(outside) <= TOLERANCE
     return BoundaryCheck(value(inside), value(outside), verdict, inside)
 
 

@@ -87,10 +87,12 @@ def _as_check(r: MarginResult, h_ft: float, V_kn: float) -> Check:
 
 def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
                  delay_s: float = 0.0, near: tuple[Check, ...] = (), max_iter: int = 300, cold: bool = True,
-                 **conditions) -> Check:
+                 clustered: bool = True, **conditions) -> Check:
     """m(V, h), warm from the nearby checks given. An unsafe answer from a warm start may sit on a worse local
-    minimum than a fresh one: then (with `cold`) the cold starts run too and the lowest verified margin wins."""
-    structure = margin_structure(structure)
+    minimum than a fresh one: then (with `cold`) the cold starts run too and the lowest verified margin wins.
+    `clustered`: on the structure's nodes clustered toward the failure (margin_structure); else on the structure
+    as given (to compare with a ray solved on it)."""
+    structure = margin_structure(structure) if clustered else structure
     starts = tuple((f"near{k}", c.warm) for k, c in enumerate(near) if c.warm is not None)
     options = MarginOptions(max_iter=max_iter, multistart=not starts)
     r = solve_margin(vehicle, case, V_kn, h_ft, structure, options, starts, delay_s, **conditions)

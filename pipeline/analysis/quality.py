@@ -20,6 +20,7 @@ BIT = dict(zip(QUALITY_FLAGS, (int(m) for m in QUALITY_MASKS)))
 SPIKE_KN = 8.0
 FAMILY_RATIO = 2.0
 MESH_TOLERANCE = 0.02
+MARGIN_TOLERANCE = 1e-5  # how far past 0 a stored margin contradicts its point (model/ocp/consistency.py)
 
 
 def quality_flags(ds: xr.Dataset) -> np.ndarray:
@@ -43,7 +44,7 @@ def quality_flags(ds: xr.Dataset) -> np.ndarray:
     set_("not_verified", ~np.isin(status, [codes.get(s, -1) for s in ANSWERED]))
     if "margin_inside" in ds:  # a verified margin that contradicts the point (NaN: no verdict, no flag)
         inside, outside = ds["margin_inside"].values, ds["margin_outside"].values
-        set_("not_boundary", verified & ((inside <= 0) | (outside > 0)))
+        set_("not_boundary", verified & ((inside <= -MARGIN_TOLERANCE) | (outside > MARGIN_TOLERANCE)))
 
     # Along kappa (the last point dimension), between verified neighbours.
     v = np.where(verified, V0, np.nan)
