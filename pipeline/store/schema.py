@@ -173,3 +173,24 @@ def hash_ints(stored) -> np.ndarray:
         if isinstance(h, str) and _HEX.fullmatch(h):
             out[i] = int(h, 16)
     return out.reshape(np.shape(stored))
+
+
+# The margin field (a grid of fixed starts, speed_kn x height_ft, instead of rays): its own block, appended.
+# A field store's root attribute `store_kind`; a ray store has none.
+FIELD_KIND = "margin_field"
+FIELD_DIMS = ("speed_kn", "height_ft")  # the last two point dimensions of a field store, in this order
+# Per start: name -> (units, long_name, dtype). `status` (FLAGS) and `point_hash` (hex) as for a ray point.
+FIELD_SCALARS = {
+    "margin": ("1", "landing margin (<= 0 safe)", "f8"),
+    "tf_s": ("s", "flight time from failure to touchdown of the margin's landing", "f8"),
+    "iterations": ("1", "IPOPT iterations, all attempts", "i4"),
+    "solve_s": ("s", "wall time of the margin solves and verifications", "f8"),
+    "finished_unix_s": ("seconds since 1970-01-01", "when the point was written (UTC)", "f8"),
+    "warm_nodes": ("1", "free-phase nodes of the verified margin's mesh (0: none stored)", "i4"),
+    "warm_grading": ("1", "node clustering exponent of the verified margin's mesh", "f8"),
+}
+# The verdict of a start: none where its margin did not verify (never counted as safe or unsafe).
+SAFE_FLAGS = ("no_verdict", "safe", "unsafe")
+FIELD_UNITS = {"speed_kn": "kn", "height_ft": "ft"}
+FIELD_LONG = {"speed_kn": "level-flight speed at the failure (a fixed start)",
+              "height_ft": "height at the failure (a fixed start)"}

@@ -226,6 +226,8 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
     over the file and the spec's overrides as they were when it was written."""
     spec_path = Path(spec_path)
     origin = str(spec_path)
+    if spec.axes.is_field:
+        raise SpecError(f"{origin}: a margin field (axes speed_kn x height_ft) has no rays: pipeline/sweep/field.py")
     n = grid_size(spec)
     if n > spec.max_points:
         raise SpecError(f"{origin}: max_points: the grid has {n} points, more than max_points = {spec.max_points}")

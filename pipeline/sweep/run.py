@@ -56,11 +56,16 @@ def sweep_hash(grid: Grid) -> str:
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
-def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[str, float] | None = None) -> Grid:
+def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[str, float] | None = None):
     """Validate the spec and, if the store exists, that it holds the same grid and is undamaged (every chunk
     decoded: a garbled one is refused before any cluster starts); touches nothing."""
     spec_path, store_path = Path(spec_path), Path(store_path)
-    grid = build_grid(load_spec(spec_path), spec_path, overrides)
+    spec = load_spec(spec_path)
+    if spec.axes.is_field:  # a grid of fixed starts: pipeline/sweep/field.py
+        from pipeline.sweep.field_run import plan_field
+
+        return plan_field(spec, spec_path, store_path, overrides)
+    grid = build_grid(spec, spec_path, overrides)
     if store_path.exists():
         check_compatible(store_path, grid, chunks=True)
         grid.chunks_checked = str(store_path)
@@ -92,6 +97,10 @@ def stale_points(grid: Grid, state) -> set:
 def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_failed: bool = False) -> dict:
     """What a run would do, without running: grid shape, points to solve and to reuse. The results a crashed
     run left in the store's journal count as stored: the run replays them before it decides."""
+    if not isinstance(grid, Grid):  # a margin field
+        from pipeline.sweep.field_run import preview_field
+
+        return preview_field(grid, store_path, force, retry_failed)
     store_path = Path(store_path)
     state = read_state(store_path, journal=True) if store_path.exists() else None
     reused = len(reusable_points(grid, state, force, retry_failed))
@@ -107,6 +116,10 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
     start = time.perf_counter()
     store_path = Path(store_path)
     grid = grid or plan_sweep(spec_path, store_path, overrides)  # every spec error surfaces here
+    if not isinstance(grid, Grid):  # a margin field
+        from pipeline.sweep.field_run import run_field
+
+        return run_field(grid, store_path, client, force, progress, stream, retry_failed)
     with StoreLock(store_path):
         return _run(grid, store_path, client, force, retry_failed, progress, stream, start)
 

@@ -54,7 +54,10 @@ class Range(Strict):
 class Axes(Strict):
     case: list[Literal["oei", "aei"]] = Field(min_length=1)
     weight_lb: list[Finite] = Field(min_length=1)
-    kappa_deg: list[Finite] | Range
+    kappa_deg: list[Finite] | Range | None = None
+    # A margin field (a grid of fixed starts) instead of rays: both axes, and no kappa_deg.
+    speed_kn: list[Finite] | Range | None = None
+    height_ft: list[Finite] | Range | None = None
     omega_min: list[Finite] = Field(min_length=1)
     delay_s: list[Finite] = Field(default=[0.0], min_length=1)
     nodes: list[int] = Field(default=[11], min_length=1)
@@ -72,6 +75,22 @@ class Axes(Strict):
         if v is not None and len(set(v)) != len(v):
             raise ValueError("values must be distinct")
         return v
+
+    @model_validator(mode="after")
+    def _kind(self):
+        field = (self.speed_kn is not None, self.height_ft is not None)
+        if self.kappa_deg is not None and any(field):
+            raise ValueError("kappa_deg (rays) and speed_kn/height_ft (a margin field): give one kind of axes")
+        if self.kappa_deg is None and not all(field):
+            raise ValueError("kappa_deg (rays), or speed_kn and height_ft together (a margin field), is needed")
+        if self.is_field and self.ambient_dims():
+            raise ValueError("a margin field: no ambient axes (give a fixed `ambient` instead)")
+        return self
+
+    @property
+    def is_field(self) -> bool:
+        """A margin field: a grid of fixed starts (speed_kn x height_ft) instead of rays."""
+        return self.kappa_deg is None
 
     @model_validator(mode="after")
     def _ambient(self):
@@ -110,6 +129,22 @@ class Axes(Strict):
             raise ValueError("kappa must lie in [-90, 90] deg")
         return v
 
+    @field_validator("speed_kn", "height_ft")
+    @classmethod
+    def _starts(cls, v, info):
+        if v is None:
+            return v
+        values = v.values() if isinstance(v, Range) else v
+        if not values:
+            raise ValueError("empty axis")
+        if sorted(set(values)) != list(values):
+            raise ValueError("values must be distinct and ascending")
+        if info.field_name == "speed_kn" and any(not 0.0 <= x <= 200.0 for x in values):
+            raise ValueError("speeds must lie in [0, 200] kn")
+        if info.field_name == "height_ft" and any(not 0.0 < x <= 5000.0 for x in values):
+            raise ValueError("heights must lie in (0, 5000] ft")
+        return v
+
     @field_validator("weight_lb")
     @classmethod
     def _weights(cls, v):
@@ -139,7 +174,19 @@ class Axes(Strict):
         return v
 
     def kappas(self) -> list[float]:
+        if self.kappa_deg is None:
+            return []
         return self.kappa_deg.values() if isinstance(self.kappa_deg, Range) else list(self.kappa_deg)
+
+    def speeds(self) -> list[float]:
+        """A margin field's speeds (kn), ascending ([] for rays)."""
+        return [] if self.speed_kn is None else self.speed_kn.values() if isinstance(self.speed_kn, Range) \
+            else list(self.speed_kn)
+
+    def heights(self) -> list[float]:
+        """A margin field's heights (ft), ascending ([] for rays)."""
+        return [] if self.height_ft is None else self.height_ft.values() if isinstance(self.height_ft, Range) \
+            else list(self.height_ft)
 
 
 HeightByWeight = dict[Finite, Finite]  # weight (lb, finite) -> h_c (ft)
@@ -430,6 +477,13 @@ class SweepSpec(Strict):
                 raise ValueError(f"perturbations.{name}: empty axis")
         if self.problem.delay_rule is not None and self.axes.delay_s != [0.0]:
             raise ValueError("problem.delay_rule: sets the delay per ray; leave axes.delay_s out (or [0])")
+        if self.axes.is_field:
+            used = [name for name, given in (("perturbations", self.perturbations is not None),
+                                             ("monte_carlo", self.monte_carlo is not None),
+                                             ("problem.delay_rule", self.problem.delay_rule is not None),
+                                             ("sensitivities", self.sensitivities)) if given]
+            if used:
+                raise ValueError(f"{used[0]}: not for a margin field (axes speed_kn x height_ft); sweep rays instead")
         if self.ambient is not None and self.axes.ambient_dims():
             raise ValueError("ambient: not with the ambient axes (axes.pressure_altitude_ft, oat_c, isa_dev_c);"
                              " give the fixed values as one-value axes")
@@ -459,5 +513,6 @@ def grid_size(spec: SweepSpec) -> int:
     ambient = math.prod(len(getattr(a, d)) for d in a.ambient_dims())
     variants = (1 + sum(len(v) for v in spec.perturbations.values()) if spec.perturbations
                 else spec.monte_carlo.samples + 1 if spec.monte_carlo else 1)  # the nominal member first
+    starts = len(a.speeds()) * len(a.heights()) if a.is_field else len(a.kappas())
     return math.prod((len(a.case), len(a.weight_lb), len(a.omega_min), len(a.delay_s), len(a.nodes), ambient,
-                      variants, len(a.kappas())))
+                      variants, starts))

@@ -1,0 +1,185 @@
+"""The margin field: a spec's grid of fixed starts (speed_kn x height_ft per diagram), one chain per speed column
+solved up in height (each start warm from the one below, model.ocp.reference.margin_check), into a field store.
+
+A second, independent H-V method: no rays and no reference search; the boundary is the contour m = 0
+(pipeline/analysis/field.py). Points already stored with the same content hash and an outcome that says
+something about the point are reused, and still seed the start above them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from model.ocp.margin import margin_structure
+from model.ocp.problem import Structure
+from model.ocp.reference import Check, margin_check
+from model.ocp.result import WarmStart
+from model.ocp.transcription import nlp_dimensions
+from model.params import Vehicle
+from model.version import code_fingerprint
+from pipeline.errors import SpecError
+from pipeline.store.field import FieldInputs, FieldPoint
+from pipeline.store.schema import FIELD_DIMS
+from pipeline.sweep.grid import BASE_DIMS, Variant, _base_vehicles, _hash, _point_vehicles
+from pipeline.sweep.spec import SweepSpec
+
+FIELD_HASH_VERSION = 1  # bump when the meaning of a stored margin changes without a code change in model/
+FIELD_MAX_ITER = 300  # IPOPT iterations per margin attempt (an iteration cap, never a clock)
+FIELD_MAX_NODES = 41  # a margin that does not verify is refined up to this many nodes (model/ocp/margin.py)
+# Outcomes that say nothing about the point itself: always solved again.
+FIELD_RETRY = ("not_run", "crashed", "time_limit")
+
+
+@dataclass(frozen=True)
+class FieldJob:
+    """One start: everything a worker needs (small and picklable)."""
+
+    index: tuple[int, ...]
+    vehicle: Vehicle
+    case: str
+    speed_kn: float
+    height_ft: float
+    structure: Structure
+    delay_s: float
+    conditions: dict  # the other Conditions fields (rate_scale, i_n0_deg, tf_max_s)
+    point_hash: int
+
+
+@dataclass
+class FieldGrid:
+    """A field spec expanded: coordinates, one job per start, the columns (jobs ascending in height)."""
+
+    spec: SweepSpec
+    spec_path: Path
+    vehicle: Vehicle
+    coords: dict[str, list]
+    jobs: dict[tuple[int, ...], FieldJob]
+    columns: list[list[tuple[int, ...]]]
+    n_w: int
+
+    dims = BASE_DIMS + FIELD_DIMS
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(self.coords[d]) for d in self.dims)
+
+    def inputs(self, attrs: dict) -> FieldInputs:
+        return FieldInputs(self.dims, self.coords, self.n_w, attrs)
+
+
+def build_field_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str, float] | None = None
+                     ) -> FieldGrid:
+    """Expand and check a field spec before anything runs."""
+    spec_path = Path(spec_path)
+    origin = str(spec_path)
+    a = spec.axes
+    n = len(a.case) * len(a.weight_lb) * len(a.omega_min) * len(a.delay_s) * len(a.nodes) * len(a.speeds()) * len(
+        a.heights())
+    if n > spec.max_points:
+        raise SpecError(f"{origin}: max_points: the grid has {n} points, more than max_points = {spec.max_points}")
+    base, bases, ambient = _base_vehicles(spec, spec_path, extra_overrides, None)
+    ia = next(iter(ambient))
+    vehicles = _point_vehicles(spec, origin, bases, [ia], None, [Variant("nominal", {})])
+    p = spec.problem
+    shared = {"rate_scale": p.rate_scale, "i_n0_deg": None if p.nacelle_at_failure_deg == "free"
+              else float(p.nacelle_at_failure_deg), "tf_max_s": p.tf_max_s}
+    coords = {"case": list(a.case), "weight_lb": list(a.weight_lb), "omega_min": list(a.omega_min),
+              "delay_s": list(a.delay_s), "nodes": list(a.nodes), "speed_kn": a.speeds(), "height_ft": a.heights()}
+    jobs: dict[tuple[int, ...], FieldJob] = {}
+    columns: list[list[tuple[int, ...]]] = []
+    n_w = 0
+    for ic, iw, io, idl, inn in itertools.product(*(range(len(coords[d])) for d in BASE_DIMS)):
+        delay, nodes = a.delay_s[idl], a.nodes[inn]
+        try:
+            structure = Structure(nodes=nodes, delay_nodes=p.delay_nodes if delay > 0 else 0,
+                                  constant_nacelle=p.constant_nacelle)
+        except ValueError as exc:
+            raise SpecError(f"{origin}: axes.nodes: {exc}") from None
+        largest = dataclasses.replace(margin_structure(structure), nodes=max(nodes, _refined(nodes)))
+        n_w = max(n_w, nlp_dimensions(largest)[1] + 1)  # + e, the margin
+        vehicle = vehicles[iw, io, ia, 0]
+        for isp, speed in enumerate(coords["speed_kn"]):
+            column = []
+            for ih, height in enumerate(coords["height_ft"]):
+                idx = (ic, iw, io, idl, inn, isp, ih)
+                content = {"parameters": dict(vehicle.values), "case": a.case[ic], "speed_kn": speed,
+                           "height_ft": height, "delay_s": delay, "structure": dataclasses.asdict(structure),
+                           "conditions": shared, "max_iter": FIELD_MAX_ITER, "field": FIELD_HASH_VERSION}
+                jobs[idx] = FieldJob(idx, vehicle, a.case[ic], float(speed), float(height), structure, float(delay),
+                                     shared, _hash(content))
+                column.append(idx)
+            columns.append(column)
+    return FieldGrid(spec, spec_path, base, coords, jobs, columns, n_w)
+
+
+def _refined(nodes: int) -> int:
+    """The most nodes a margin's refinement reaches from `nodes` (doubling while at most FIELD_MAX_NODES)."""
+    while 2 * nodes - 1 <= FIELD_MAX_NODES:
+        nodes = 2 * nodes - 1
+    return nodes
+
+
+def field_sweep_hash(grid: FieldGrid) -> str:
+    payload = json.dumps({"spec": grid.spec.model_dump(mode="json"), "vehicle": dict(grid.vehicle.values),
+                          "code": code_fingerprint(), "field": FIELD_HASH_VERSION}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def as_check(point: FieldPoint, job: FieldJob) -> Check:
+    """A stored or solved point as the check the start above is warm from (no warm start unless verified)."""
+    warm = None
+    if point.warm_w is not None and point.warm_nodes and point.status == "verified":
+        s = margin_structure(job.structure)
+        warm = WarmStart(dataclasses.replace(s, nodes=point.warm_nodes, grading=point.warm_grading), point.warm_w,
+                         None, None)
+    return Check(job.height_ft, job.speed_kn, point.safe, point.status, point.tf_s, point.margin, warm,
+                 point.iterations)
+
+
+def solve_start(job: FieldJob, below: Check | None) -> tuple[FieldPoint, Check]:
+    """One start's margin, warm from the start below (cold starts only where that does not verify)."""
+    t0 = time.perf_counter()
+    try:
+        near = (below,) if below is not None and below.warm is not None else ()
+        c = margin_check(job.vehicle, job.case, job.height_ft, job.speed_kn, job.structure, job.delay_s, near,
+                         FIELD_MAX_ITER, False, **job.conditions)
+    except Exception:  # noqa: BLE001 - a crash is a recorded status, never a lost column
+        p = FieldPoint(job.index, job.point_hash, "crashed", None, float("nan"), float("nan"), 0,
+                       time.perf_counter() - t0)
+        return p, as_check(p, job)
+    w = c.warm
+    mesh = (0, float("nan")) if w is None else (int(w.structure.nodes), float(w.structure.grading))
+    p = FieldPoint(job.index, job.point_hash, c.status, c.safe, float(c.margin), float(c.tf_s), int(c.iterations),
+                   time.perf_counter() - t0, None if w is None else np.asarray(w.w, float), *mesh)
+    return p, c
+
+
+def solve_column(jobs: list[FieldJob], stored: dict[int, FieldPoint]) -> list[FieldPoint]:
+    """A speed column up in height: stored points (by position) are kept and seed the start above; the rest
+    are solved, each warm from the one below. Returns the points solved."""
+    out: list[FieldPoint] = []
+    below: Check | None = None
+    for k, job in enumerate(jobs):
+        if k in stored:
+            below = as_check(stored[k], job)
+            continue
+        p, below = solve_start(job, below)
+        out.append(p)
+    return out
+
+
+def reusable(grid: FieldGrid, stored: dict[tuple[int, ...], FieldPoint], force: bool = False,
+             retry_failed: bool = False) -> dict[tuple[int, ...], FieldPoint]:
+    """Stored points that are current (same content hash) and need no new solve."""
+    if force:
+        return {}
+    return {idx: p for idx, p in stored.items() if idx in grid.jobs and p.point_hash == grid.jobs[idx].point_hash
+            and p.status not in FIELD_RETRY and not (retry_failed and p.status != "verified")}
