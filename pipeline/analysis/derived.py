@@ -11,6 +11,7 @@ import numpy as np
 import xarray as xr
 
 from pipeline.analysis.boundary import DEFAULT_OPTIONS, RAY, BoundaryOptions, analyze
+from pipeline.analysis.field import analyze_field, is_field
 from pipeline.errors import AnalysisError
 
 GROUP = "boundary"
@@ -56,9 +57,9 @@ def _open(p: Path, group: str | None = None) -> xr.Dataset:
         return xr.open_zarr(p, group=group, chunks=None)
 
 
-def open_store(path: str | Path) -> xr.Dataset:
+def open_store(path: str | Path, field: bool = False) -> xr.Dataset:
     """The sweep store at `path`, lazily (chunks=None: nothing is read until a variable is used, and then only
-    that variable's chunks; no Dask graph)."""
+    that variable's chunks; no Dask graph). With `field`, a margin-field store is accepted too."""
     p = Path(path)
     try:
         ds = _open(p)
@@ -66,6 +67,10 @@ def open_store(path: str | Path) -> xr.Dataset:
         raise
     except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
         raise AnalysisError(f"{path}: not a Zarr sweep store ({type(exc).__name__})") from None
+    if is_field(ds):
+        if field:
+            return ds
+        raise AnalysisError(f"{path}: a margin-field store (no rays): this reads ray stores only")
     if "status" not in ds or RAY not in ds["status"].dims:
         if p.name == GROUP and (p.parent / "zarr.json").exists():
             raise AnalysisError(f"{path}: is the '{GROUP}' group of a store, not a store: give {p.parent}")
@@ -99,14 +104,20 @@ def is_current(bds: xr.Dataset, ds: xr.Dataset) -> bool:
 def boundary_for(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS) -> tuple[xr.Dataset, str]:
     """The store's boundaries: its `boundary` group when current (and computed with these options), else computed
     now; and which ('boundary group' or 'computed')."""
-    ds = open_store(path)
+    ds = open_store(path, field=True)
     try:
         bds = open_boundary(path)
     except AnalysisError:
         bds = None
-    if bds is not None and is_current(bds, ds) and bds.attrs.get("options") == _options_json(options):
+    options_json = "{}" if is_field(ds) else _options_json(options)
+    if bds is not None and is_current(bds, ds) and bds.attrs.get("options") == options_json:
         return bds, "boundary group"
-    return analyze(ds, options), "computed"
+    return _analyze(ds, options), "computed"
+
+
+def _analyze(ds: xr.Dataset, options: BoundaryOptions) -> xr.Dataset:
+    """The boundary group of a ray store (its rays) or of a margin-field store (the contour m = 0)."""
+    return analyze_field(ds) if is_field(ds) else analyze(ds, options)
 
 
 def _options_json(options: BoundaryOptions) -> str:
@@ -123,7 +134,7 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
     from pipeline.store.lock import StoreLock
 
     p = Path(path)
-    open_store(p)
+    open_store(p, field=True)
     out = stamped(bds)
     enc = {name: {"fill_value": None} for name in out.data_vars if out[name].dtype.kind == "f"}
     try:
@@ -139,7 +150,7 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
 
 def analyze_store(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS, write: bool = True) -> xr.Dataset:
     """Analyse a store and (by default) write the result back as its `boundary` group."""
-    bds = analyze(open_store(path), options)
+    bds = _analyze(open_store(path, field=True), options)
     if write:
         write_boundary(path, bds)
     return bds

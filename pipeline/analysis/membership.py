@@ -11,7 +11,8 @@ import shapely
 import xarray as xr
 
 from pipeline.analysis.boundary import DEFAULT_OPTIONS, Boundary, BoundaryOptions, boundary_of
-from pipeline.analysis.derived import boundary_for
+from pipeline.analysis.derived import boundary_for, open_store
+from pipeline.analysis.field import is_field, margin_at
 from pipeline.errors import AnalysisError
 
 # The diagram's coordinates and the command-line option that chooses each.
@@ -36,9 +37,13 @@ class Membership:
     high_hover_ft: float
     low_hover_ft: float
     area_ft_kn: float
+    # A margin-field store's landing margin at the start (bilinear, NaN outside the grid); None: a ray store.
+    margin: float | None = None
 
     def to_dict(self) -> dict:
         out = asdict(self)
+        if self.margin is None:
+            out.pop("margin")
         return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
 
 
@@ -92,8 +97,12 @@ def inside(store: str | Path, weight_lb: float, speed_kn: float, height_ft: floa
     answer = bool(covers(b, speed_kn, height_ft))
     diagram = {k: (v.item() if hasattr(v, "item") else v) for k, v in sel.items()}
     diagram = {k: (str(v) if isinstance(v, np.str_ | str) else v) for k, v in diagram.items()}
+    margin = None
+    ds = open_store(store, field=True)
+    if is_field(ds):
+        margin = margin_at(ds, sel, speed_kn, height_ft)
     return Membership(answer, float(speed_kn), float(height_ft), diagram, b.status, source, str(store),
-                      b.knee_speed_kn, b.knee_height_ft, b.high_hover_ft, b.low_hover_ft, b.area_ft_kn)
+                      b.knee_speed_kn, b.knee_height_ft, b.high_hover_ft, b.low_hover_ft, b.area_ft_kn, margin)
 
 
 def _sample(variant):

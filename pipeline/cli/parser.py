@@ -248,6 +248,9 @@ def _store_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
     p.add_argument("--no-write", action="store_true", help="do not write the store's 'boundary' group")
     p.add_argument("--read", action="store_true", help="print the store's 'boundary' group as written (no analysis)")
     p.add_argument("--json", action="store_true", help="print the characteristic points as JSON")
+    p.add_argument("--compare", metavar="FIELD_STORE",
+                   help="a margin-field store: report each diagram's distance between the two methods (the STORE's"
+                        " rays against the field's contour m = 0)")
     p.set_defaults(func=store_jobs.cmd_boundary)
 
     p = sub.add_parser("inside", help="is a failure at (speed, height) inside a store's H-V diagram?")

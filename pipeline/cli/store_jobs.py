@@ -23,6 +23,8 @@ def cmd_boundary(args) -> int:
     from pipeline.analysis.derived import analyze_store, open_boundary
     from pipeline.report.build import characteristic_markdown
 
+    if args.compare:
+        return _compare(args)
     out = {}
     for path in args.stores:
         bds = open_boundary(path) if args.read else analyze_store(path, write=not args.no_write)
@@ -31,6 +33,29 @@ def cmd_boundary(args) -> int:
         print(json.dumps(out, indent=2))
     else:
         print("\n\n".join(f"{path}\n{characteristic_markdown(rows)}" for path, rows in out.items()))
+    return 0
+
+
+def _compare(args) -> int:
+    """`hv boundary RAY_STORE --compare FIELD_STORE`: the two methods' distance per diagram."""
+    from pipeline.analysis.compare import compare, compare_text
+    from pipeline.analysis.derived import analyze_store, open_boundary, open_store
+    from pipeline.analysis.field import is_field
+
+    if len(args.stores) != 1:
+        raise UsageError("--compare: give one ray store (STORE) and the field store after --compare")
+    ray, field = args.stores[0], args.compare
+    if not is_field(open_store(field, field=True)):
+        raise UsageError(f"--compare {field}: not a margin-field store")
+    open_store(ray)  # a ray store, or a one-line error
+
+    def bds(path: str):
+        return open_boundary(path) if args.read else analyze_store(path, write=not args.no_write)
+
+    rows = compare(bds(ray), bds(field))
+    out = {"rays": ray, "field": field, "gap_units": "ft, a knot counted as gap_scale_ft_per_kn ft", "diagrams": rows}
+    print(json.dumps(out, indent=2) if args.json else f"{ray} (rays) against {field} (margin field)\n\n"
+          + compare_text(rows))
     return 0
 
 
@@ -46,7 +71,8 @@ def cmd_inside(args) -> int:
     else:
         where = ", ".join(f"{k} {v}" for k, v in m.diagram.items())
         print(f"V0 = {m.speed_kn:g} kn, h0 = {m.height_ft:g} ft is {'INSIDE' if m.inside else 'outside'} the unsafe"
-              f" region ({where}; boundary from the {m.source})")
+              f" region ({where}; boundary from the {m.source})"
+              + ("" if m.margin is None else f"; margin {m.margin:.3f}"))
     return 0
 
 

@@ -199,11 +199,11 @@ def table4_section(out: Path, infos: Sequence[StoreInfo]) -> Section:
 
 # Characteristic points and sensitivities.
 
-SOURCE_MARK = {"hover_check": "h", "extrapolated": "e", "ray": "r", "none": ""}
+SOURCE_MARK = {"hover_check": "h", "extrapolated": "e", "ray": "r", "contour": "m", "none": ""}  # m: margin field
 
 
 def _with_source(r: dict, end: str) -> str:
-    mark = SOURCE_MARK[r[f"{end}_hover_source"]]
+    mark = SOURCE_MARK.get(r[f"{end}_hover_source"], "")
     return _fmt(r[f"{end}_hover_ft"]) + (f" ({mark})" if mark else "")
 
 

@@ -215,3 +215,23 @@ def write_store(ds: xr.Dataset, path: Path, chains_per_chunk: int = 64) -> Path:
         warnings.simplefilter("ignore")  # zarr: consolidated metadata is not part of the v3 spec (the sweep's too)
         ds.to_zarr(path, mode="w", zarr_format=3, consolidated=True, encoding=enc)
     return Path(path)
+
+
+def synthetic_field(path: Path, margin: Callable[[np.ndarray, np.ndarray], np.ndarray], speeds_kn: Sequence[float],
+                    heights_ft: Sequence[float], weight_lb: float = 14000.0, name: str = "synthetic_field") -> Path:
+    """A margin-field store (one OEI diagram) whose margin is the known m(V, h): every start verified, no solves."""
+    from pipeline.store.field import FieldInputs, FieldPoint, FieldWriter, create_field_store
+
+    coords = {"case": ["oei"], "weight_lb": [float(weight_lb)], "omega_min": [0.78], "delay_s": [0.0], "nodes": [11],
+              "speed_kn": [float(v) for v in speeds_kn], "height_ft": [float(h) for h in heights_ft]}
+    dims = tuple(coords)
+    attrs = {"title": f"H-V margin field: {name}", "spec": json.dumps({"name": name}), "sweep_hash": "synthetic"}
+    create_field_store(Path(path), FieldInputs(dims, coords, 1, attrs))
+    V, h = np.meshgrid(coords["speed_kn"], coords["height_ft"], indexing="ij")
+    m = np.asarray(margin(V, h), float)
+    points = [FieldPoint((0, 0, 0, 0, 0, i, j), 1, "verified", bool(m[i, j] <= 0), float(m[i, j]), float("nan"), 0,
+                         0.0) for i in range(V.shape[0]) for j in range(V.shape[1])]
+    writer = FieldWriter(Path(path))
+    writer.write(points)
+    writer.finish({"id": "synthetic"}, {})
+    return Path(path)

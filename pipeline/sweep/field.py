@@ -31,7 +31,7 @@ from pipeline.store.schema import FIELD_DIMS
 from pipeline.sweep.grid import BASE_DIMS, Variant, _base_vehicles, _hash, _point_vehicles
 from pipeline.sweep.spec import SweepSpec
 
-FIELD_HASH_VERSION = 1  # bump when the meaning of a stored margin changes without a code change in model/
+FIELD_HASH_VERSION = 2  # bump when the meaning of a stored margin changes without a code change in model/
 FIELD_MAX_ITER = 300  # IPOPT iterations per margin attempt (an iteration cap, never a clock)
 FIELD_MAX_NODES = 41  # a margin that does not verify is refined up to this many nodes (model/ocp/margin.py)
 # Outcomes that say nothing about the point itself: always solved again.
@@ -144,13 +144,22 @@ def as_check(point: FieldPoint, job: FieldJob) -> Check:
                  point.iterations)
 
 
+def column_structure(job: FieldJob, below: Check | None) -> Structure:
+    """The mesh a start is tried on first: the spec's nodes, or the finer mesh the start below verified on (a
+    column stays there: up a column the 11-node margin that failed the interval check below fails it again,
+    and each failure costs a solve on every mesh of the ladder, 11, 21, 41 nodes)."""
+    if below is None or below.warm is None or below.warm.structure.nodes <= job.structure.nodes:
+        return job.structure
+    return dataclasses.replace(job.structure, nodes=int(below.warm.structure.nodes))
+
+
 def solve_start(job: FieldJob, below: Check | None) -> tuple[FieldPoint, Check]:
     """One start's margin, warm from the start below (cold starts only where that does not verify)."""
     t0 = time.perf_counter()
     try:
         near = (below,) if below is not None and below.warm is not None else ()
-        c = margin_check(job.vehicle, job.case, job.height_ft, job.speed_kn, job.structure, job.delay_s, near,
-                         FIELD_MAX_ITER, False, **job.conditions)
+        c = margin_check(job.vehicle, job.case, job.height_ft, job.speed_kn, column_structure(job, below),
+                         job.delay_s, near, FIELD_MAX_ITER, False, **job.conditions)
     except Exception:  # noqa: BLE001 - a crash is a recorded status, never a lost column
         p = FieldPoint(job.index, job.point_hash, "crashed", None, float("nan"), float("nan"), 0,
                        time.perf_counter() - t0)
