@@ -22,13 +22,15 @@ RECORDED = {
     "sec8_constant_nacelle.yaml": "73cd9fcbe7c98650", "sec8_delay.yaml": "6bde7925820a3cd3",
     "sec8_omega_min.yaml": "1f9061cc3c6a05ae", "sec8_rate_limits.yaml": "999eff935235d112",
     "table2_nodes.yaml": "3ea04cd956cb51cb", "table3_delay.yaml": "1facf96198d99b48",
-    "table4_parameters.yaml": "e11497f72830790f",
+    "table4_parameters.yaml": "e11497f72830790f", "margin_field_oei.yaml": "f6b5b3eff75ef08b",
 }
 
 
 def grid_digest(spec: Path) -> str:
     """sha256 (16 hex) over what a grid is: its variants, ambient states, every job's index and hash, its chains
     and reference jobs, its trims, coordinates, h_c and finest meshes."""
+    if load_spec(spec).axes.is_field:
+        return field_digest(spec)
     g = build_grid(load_spec(spec), spec)
     h = hashlib.sha256()
     h.update(repr([(v.label, sorted(v.overrides.items())) for v in g.variants]).encode())
@@ -42,6 +44,18 @@ def grid_digest(spec: Path) -> str:
     for t in g.trims:
         h.update(repr((t.index, t.trim_hash)).encode())
     h.update(repr((g.coords, g.dims, g.shape, g.h_c_ft.tolist(), g.ambient_dims, sorted(g.largest.items()))).encode())
+    return h.hexdigest()[:16]
+
+
+def field_digest(spec: Path) -> str:
+    """The same for a margin field (pipeline/sweep/field.py): every start's index and hash, the columns."""
+    from pipeline.sweep.field import build_field_grid
+
+    g = build_field_grid(load_spec(spec), spec)
+    h = hashlib.sha256()
+    for idx in sorted(g.jobs):
+        h.update(repr((idx, g.jobs[idx].point_hash)).encode())
+    h.update(repr((g.columns, g.coords, g.dims, g.shape, g.n_w)).encode())
     return h.hexdigest()[:16]
 
 
