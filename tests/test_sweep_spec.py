@@ -39,6 +39,12 @@ def with_(path: list, value, base=BASE) -> dict:
 @pytest.mark.parametrize("spec_file", sorted(SWEEPS.glob("*.yaml")), ids=lambda p: p.name)
 def test_shipped_specs_are_valid(spec_file):
     spec = load_spec(spec_file)
+    if spec.axes.is_field:  # a margin field: pipeline/sweep/field.py
+        from pipeline.sweep.field import build_field_grid
+
+        grid = build_field_grid(spec, spec_file)
+        assert len(grid.jobs) == grid_size(spec) == np.prod(grid.shape) > 0
+        return
     grid = build_grid(spec, spec_file)
     assert len(grid.jobs) == grid_size(spec) > 0
     assert np.prod(grid.shape) == len(grid.jobs)

@@ -1,8 +1,8 @@
 # The margin field of the paper's Fig. 4 diagram at 14,000 lb: one engine inoperative, Omega_min 0.78, 11 nodes,
 # a 40 x 30 grid of fixed starts (level flight at the failure), speed 0-40 kn, height 2-260 ft (denser near
 # the ground). Each start's landing margin m (model/ocp/margin.py; m <= 0 safe), each speed column solved up in
-# height, every start warm from the one below. The H-V boundary is the contour m = 0 (`hv boundary STORE`): a second method, independent
-# of the rays and of the reference search (docs/margin.md, "The margin field").
+# height, every start warm from the one below. The H-V boundary is the contour m = 0 (`hv boundary STORE`): a
+# second method, independent of the rays and of the reference search (docs/margin.md, "The margin field").
 name: margin_field_oei
 description: "margin field, OEI 14,000 lb, Omega_min 0.78, 11 nodes, 40 speeds 0-40 kn x 30 heights 2-260 ft"
 axes:
