@@ -33,6 +33,7 @@ from pipeline.store.journal import journal_layout, read_journal
 from pipeline.store.layout import LAYOUT_VERSION, open_arrays, skeleton, warm_skeleton
 from pipeline.store.schema import (
     CODE,
+    FIELD_KIND,
     FLAGS,
     HOLDS_BOUNDARY,
     IPOPT_FLAGS,
@@ -116,6 +117,8 @@ def verify(path: str | Path) -> Report:
             why = str(exc).partition("not a sweep store")[2].partition(";")[0]
             raise SpecError(f"{path}: not a sweep store{why}") from None
         attrs = None  # a root zarr.json that is not JSON: a damaged store, reported below
+    if attrs is not None and attrs.get("store_kind") == FIELD_KIND:
+        raise SpecError(f"{path}: a margin-field store: hv verify checks ray stores only (read it with hv boundary)")
     report = Report(str(path), layout_of(attrs) if attrs is not None else None)
     nodes, unreadable = read_nodes(path)
     report.checks.append("metadata")

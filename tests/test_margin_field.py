@@ -88,6 +88,18 @@ def test_field_sweep_refuses_a_ray_store(tmp_path, capsys):
     assert sorted(p.name for p in copy.iterdir()) == before
 
 
+def test_ray_sweep_and_verify_refuse_a_field_store(field_store, capsys):
+    from model.paths import CONFIG_DIR
+
+    before = sorted(p.name for p in field_store.iterdir())
+    code, _, err = run_main(["sweep", CONFIG_DIR / "sweeps" / "quick.yaml", "--store", field_store, "--dry-run"],
+                            capsys)
+    assert code == 2 and "a margin-field store" in err and len(err.strip().splitlines()) == 1
+    code, _, err = run_main(["verify", field_store], capsys)
+    assert code == 2 and "a margin-field store" in err
+    assert sorted(p.name for p in field_store.iterdir()) == before
+
+
 # The contour of a known margin (no solves) ------------------------------------------------------------------
 def test_synthetic_contour_exact_to_the_grid(field_store, capsys):
     code, out, _ = run_main(["boundary", field_store, "--json"], capsys)

@@ -104,6 +104,16 @@ def create_field_store(path: Path, inputs: FieldInputs) -> None:
         zarr.consolidate_metadata(path)
 
 
+def is_field_store(path: Path) -> bool:
+    """Whether the Zarr store at `path` is a margin-field store (its root attribute `store_kind`)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return zarr.open_group(path, mode="r").attrs.get("store_kind") == FIELD_KIND
+    except Exception:  # noqa: BLE001 - not a readable Zarr group: not a field store
+        return False
+
+
 def check_field_store(path: Path, inputs: FieldInputs) -> None:
     """SpecError (one line) unless the store at `path` is a field store of the same grid."""
     try:

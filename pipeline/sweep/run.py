@@ -67,6 +67,10 @@ def plan_sweep(spec_path: Path | str, store_path: Path | str, overrides: dict[st
         return plan_field(spec, spec_path, store_path, overrides)
     grid = build_grid(spec, spec_path, overrides)
     if store_path.exists():
+        from pipeline.store.field import is_field_store
+
+        if is_field_store(store_path):
+            raise SpecError(f"{store_path}: a margin-field store, and {spec_path} sweeps rays; give another --store")
         check_compatible(store_path, grid, chunks=True)
         grid.chunks_checked = str(store_path)
     return grid
