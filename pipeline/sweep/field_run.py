@@ -11,7 +11,7 @@ from pathlib import Path
 from distributed import Client, as_completed
 
 from model.version import code_fingerprint
-from pipeline.store.field import check_field_store, create_field_store, read_field_points
+from pipeline.store.field import FieldPoint, check_field_store, create_field_store, read_field_points
 from pipeline.store.layout import versions
 from pipeline.store.lock import StoreLock
 from pipeline.store.schema import FAILED, FLAGS
@@ -52,6 +52,11 @@ def preview_field(grid: FieldGrid, store_path: Path | str, force: bool = False, 
                                              and p.point_hash != grid.jobs[i].point_hash), "trims": 0}
 
 
+def crashed(job) -> FieldPoint:
+    """A start whose column task died (its worker lost): no answer, solved again by the next run."""
+    return FieldPoint(job.index, job.point_hash, "crashed", None, float("nan"), float("nan"), 0, 0.0)
+
+
 def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bool = False, progress: bool = True,
               stream=None, retry_failed: bool = False) -> SweepSummary:
     """Create or reopen the field store and solve every start it does not hold current."""
@@ -84,7 +89,10 @@ def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bo
         solve_s = 0.0
         try:
             for fut in as_completed(list(futures), loop=client.loop):
-                points = fut.result()
+                try:
+                    points = fut.result()
+                except Exception:  # noqa: BLE001 - a lost worker: its column is recorded crashed (solved again)
+                    points = [crashed(grid.jobs[i]) for i in futures[fut] if i not in keep]
                 writer.write(points)
                 for p in points:
                     computed[p.status] += 1
