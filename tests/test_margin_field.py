@@ -108,6 +108,7 @@ def test_synthetic_contour_exact_to_the_grid(field_store, capsys):
     assert row["boundary_status"] == "closed" and row["high_hover_source"] == row["low_hover_source"] == "contour"
     assert abs(row["high_hover_ft"] - 150.0) <= DH and abs(row["low_hover_ft"] - 10.0) <= DH
     assert abs(row["knee_speed_kn"] - 20.0) <= DV and abs(row["knee_height_ft"] - 80.0) <= DH
+    assert abs(row["knee_height_ft"] - 80.0) <= 0.1 * DH  # between the grid lines: the parabola through the vertices
     assert abs(row["area_ft_kn"] - AREA) <= 0.01 * AREA
     assert row["rays_used"] == SPEEDS.size * HEIGHTS.size
     # the same names as a ray store's

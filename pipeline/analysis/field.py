@@ -72,14 +72,27 @@ def field_boundary(V_kn: np.ndarray, h_ft: np.ndarray, m: np.ndarray) -> Boundar
         seg = max(lines, key=lambda s: float(np.sum(np.hypot(*np.diff(s, axis=0).T))))
         status = "open"
     V, h = seg[:, 0].copy(), seg[:, 1].copy()
-    k = int(np.argmax(V))
-    out = Boundary(status, V, h, float(V[k]), float(h[k]), rays_used=used)
+    out = Boundary(status, V, h, *knee(V, h), rays_used=used)
     if status == "closed":
         out.high_hover_ft, out.low_hover_ft = float(h[0]), float(h[-1])
         out.high_hover_source = out.low_hover_source = "contour"
         poly = out.polygon()
         out.area_ft_kn = float(poly.area) if poly is not None else float("nan")
     return out
+
+
+def knee(V: np.ndarray, h: np.ndarray) -> tuple[float, float]:
+    """The largest speed of the contour and its height: the parabola V(h) through the largest vertex and its two
+    neighbours, where it bends back between them (the vertices lie on grid lines; the knee between them)."""
+    k = int(np.argmax(V))
+    if 0 < k < V.size - 1:
+        hs, Vs = h[k - 1:k + 2], V[k - 1:k + 2]
+        if np.all(np.diff(hs) < 0) or np.all(np.diff(hs) > 0):
+            a, b, c = np.polyfit(hs, Vs, 2)
+            top = -b / (2 * a) if a < 0 else np.nan
+            if np.isfinite(top) and hs.min() <= top <= hs.max():
+                return float(max(np.polyval([a, b, c], top), V[k])), float(top)
+    return float(V[k]), float(h[k])
 
 
 def analyze_field(ds: xr.Dataset) -> xr.Dataset:
