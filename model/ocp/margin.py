@@ -90,6 +90,7 @@ class MarginOptions:
     verified (multistart: the lowest verified margin wins; a warm chain may follow a worse local minimum)."""
 
     max_iter: int = 300
+    warm_max_iter: int = 60  # a primal-dual warm start that needs more is on another active set (from_start)
     tf_guesses_s: tuple[float, ...] = (2.0, 6.0, 16.0)
     multistart: bool = False
     refine: bool = True
@@ -192,21 +193,23 @@ class _MarginSearch:
         self.best: tuple | None = None  # (e, structure, outcome, verification, label)
         self.last: tuple | None = None
 
-    def driver(self, structure: Structure):
+    def driver(self, structure: Structure, max_iter: int | None = None):
         from model.ocp.solve import PointOptions
 
-        return driver_for(structure, dataclasses.replace(PointOptions().solver, max_iter=self.options.max_iter),
-                          margin=True)
+        cap = self.options.max_iter if max_iter is None else max_iter
+        return driver_for(structure, dataclasses.replace(PointOptions().solver, max_iter=cap), margin=True)
 
     def from_start(self, label: str, warm: WarmStart, structure: Structure) -> None:
         dst = self.driver(structure).transcription
         w = np.asarray(warm.w, float)
-        # A solution on e's lower bound (a plainly safe start) has another active set than a start near the
-        # boundary: its multipliers mislead a warm start there (hundreds of iterations), its states do not.
-        at_floor = len(w) == dst.n_w and w[-1] <= MARGIN_BOUNDS[0] + 1e-6
-        if warm.structure == structure and len(w) == dst.n_w and warm.lam_g is not None and not at_floor:
-            self.attempt(structure, f"warm:{label}", w, warm.lam_x, warm.lam_g)
+        # A primal-dual warm start converges in a few iterations or not at all (a solution on e's floor, a plainly
+        # safe start, has another active set than a start near the boundary): it gets a cap of its own, and where
+        # it stops there the cold starts take over (the same states without their multipliers, started afresh,
+        # take IPOPT hundreds of iterations: measured, not understood).
+        if warm.structure == structure and len(w) == dst.n_w and warm.lam_g is not None:
+            self.attempt(structure, f"warm:{label}", w, warm.lam_x, warm.lam_g, max_iter=self.options.warm_max_iter)
             return
+        at_floor = len(w) == dst.n_w and w[-1] <= MARGIN_BOUNDS[0] + 1e-6
         if at_floor:
             w = w.copy()
             w[-1] = 0.0
@@ -224,10 +227,12 @@ class _MarginSearch:
         w0[-1] = self.options.e_guess
         self.attempt(structure, f"cold:tf={tf_s:g}", w0)
 
-    def attempt(self, structure: Structure, label: str, w0, lam_x=None, lam_g=None) -> None:
+    def attempt(self, structure: Structure, label: str, w0, lam_x=None, lam_g=None,
+                max_iter: int | None = None) -> bool:
+        """One solve (verified, and refined where it fails the check, when it could win); True if it converged."""
         from model.ocp.solve import PointOptions, _verify
 
-        drv = self.driver(structure)
+        drv = self.driver(structure, max_iter)
         tr = drv.transcription
         lbx, ubx = margin_bounds(tr, self.vehicle, self.cond, self.scales)
         out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
@@ -248,6 +253,7 @@ class _MarginSearch:
             if finer is not None:
                 self.attempt(finer, label.split("+")[0] + "+refine", interpolate(tr, out.w, self.driver(finer)
                                                                                  .transcription))
+        return out.status == "converged"
 
     def result(self, elapsed_s: float) -> MarginResult:
         iterations = sum(a["iterations"] for a in self.attempts)

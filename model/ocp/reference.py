@@ -316,7 +316,7 @@ def hover_peak(vehicle: Vehicle, case: str, structure: Structure, search: Refere
     for h in heights:
         if h in near and near[h].warm is not None:
             c = margin_check(vehicle, case, h, 0.0, structure, delay_s, (near[h],), search.check_max_iter,
-                             **conditions)
+                             cold=False, **conditions)
             scan.verdicts[h] = c
             checks.append(c)
         c = scan(h)
@@ -366,17 +366,19 @@ def safe_weight(vehicle: Vehicle, case: str, structure: Structure, low_lb: float
     the reference search's, and the peak is refined between scan heights."""
     search = search or ReferenceSearch(heights_ft=DENSE_HEIGHTS_FT)
     evidence: dict[float, list[Check]] = {}
-    last: dict[float, Check] = {}
     around: list[float] = []
 
     def peak(weight: float) -> float:
-        checks = hover_peak(vehicle.with_weight(weight), case, structure, search, delay_s, last,
+        if weight in evidence:  # Brent's method evaluates the ends again
+            return evidence[weight][-1].margin
+        # Each weight's scan starts afresh (cold at the lowest height, then up the chain): a start warm from
+        # another weight's solution can settle on another local minimum, and the peak's noise would then move
+        # the root by more than the tolerance. `around`: the last peak's height bounds the scan.
+        checks = hover_peak(vehicle.with_weight(weight), case, structure, search, delay_s, None,
                             around[-1] if around else None, **conditions)
         evidence[weight] = checks
         if not checks or checks[-1].safe is None:
             raise _Unresolved(weight)
-        last.clear()
-        last.update({c.h_ft: c for c in checks if c.warm is not None})
         around.append(checks[-1].h_ft)
         return checks[-1].margin
 
