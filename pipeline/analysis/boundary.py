@@ -362,8 +362,9 @@ VALUES = {  # name: (units, long_name)
 }
 
 
-def _to_dataset(sub: xr.Dataset, heads, results, reasons_code, reasons, options, attrs) -> xr.Dataset:
-    shape = tuple(sub.sizes[d] for d in heads)
+def boundary_arrays(heads: tuple, shape: tuple, results: dict, hover_sources: tuple) -> tuple:
+    """The per-diagram arrays of Boundary results (the ray analysis's and the margin field's alike): the VALUES
+    as data variables, and the status, hover-source, rays-used and curve arrays to be documented by the caller."""
     n_curve = max((b.V_kn.size for b in results.values()), default=0)
     data: dict = {}
     for name, (units, long_name) in VALUES.items():
@@ -377,11 +378,17 @@ def _to_dataset(sub: xr.Dataset, heads, results, reasons_code, reasons, options,
     curve_V, curve_h = np.full(shape + (n_curve,), np.nan), np.full(shape + (n_curve,), np.nan)
     for idx, b in results.items():
         status[idx] = BOUNDARY_STATUSES.index(b.status)
-        hs["high"][idx] = HOVER_SOURCES.index(b.high_hover_source)
-        hs["low"][idx] = HOVER_SOURCES.index(b.low_hover_source)
+        hs["high"][idx] = hover_sources.index(b.high_hover_source)
+        hs["low"][idx] = hover_sources.index(b.low_hover_source)
         used[idx] = b.rays_used
         curve_V[idx + (slice(0, b.V_kn.size),)] = b.V_kn
         curve_h[idx + (slice(0, b.h_ft.size),)] = b.h_ft
+    return data, status, hs, used, curve_V, curve_h
+
+
+def _to_dataset(sub: xr.Dataset, heads, results, reasons_code, reasons, options, attrs) -> xr.Dataset:
+    shape = tuple(sub.sizes[d] for d in heads)
+    data, status, hs, used, curve_V, curve_h = boundary_arrays(heads, shape, results, HOVER_SOURCES)
     data["boundary_status"] = (heads, status, _flags("outcome of the boundary extraction", BOUNDARY_STATUSES,
         "closed: both ends on the V = 0 axis; open: an end too far from the axis (no hover height, no area)"))
     for e in ("high", "low"):

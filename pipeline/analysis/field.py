@@ -18,7 +18,7 @@ import shapely
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 
-from pipeline.analysis.boundary import BOUNDARY_STATUSES, VALUES, Boundary, _flags
+from pipeline.analysis.boundary import BOUNDARY_STATUSES, Boundary, _flags, boundary_arrays
 from pipeline.errors import AnalysisError
 from pipeline.store.schema import FIELD_DIMS, FIELD_KIND
 from pipeline.values import flag_codes
@@ -106,24 +106,7 @@ def analyze_field(ds: xr.Dataset) -> xr.Dataset:
     shape = tuple(m.sizes[d] for d in heads)
     V, h = ds[SPEED].values.astype(float), ds[HEIGHT].values.astype(float)
     results = {idx: field_boundary(V, h, m.values[idx]) for idx in np.ndindex(shape)}
-    n_curve = max((b.V_kn.size for b in results.values()), default=0)
-    data: dict = {}
-    for name, (units, long_name) in VALUES.items():
-        arr = np.full(shape, np.nan)
-        for idx, b in results.items():
-            arr[idx] = getattr(b, name)
-        data[name] = (heads, arr, {"units": units, "long_name": long_name})
-    status = np.zeros(shape, np.int8)
-    hs = {e: np.zeros(shape, np.int8) for e in ("high", "low")}
-    used = np.zeros(shape, np.int32)
-    curve_V, curve_h = np.full(shape + (n_curve,), np.nan), np.full(shape + (n_curve,), np.nan)
-    for idx, b in results.items():
-        status[idx] = BOUNDARY_STATUSES.index(b.status)
-        hs["high"][idx] = FIELD_HOVER_SOURCES.index(b.high_hover_source)
-        hs["low"][idx] = FIELD_HOVER_SOURCES.index(b.low_hover_source)
-        used[idx] = b.rays_used
-        curve_V[idx + (slice(0, b.V_kn.size),)] = b.V_kn
-        curve_h[idx + (slice(0, b.h_ft.size),)] = b.h_ft
+    data, status, hs, used, curve_V, curve_h = boundary_arrays(heads, shape, results, FIELD_HOVER_SOURCES)
     data["boundary_status"] = (heads, status, _flags("outcome of the boundary extraction", BOUNDARY_STATUSES,
         "closed: the contour m = 0 meets the V = 0 axis at both ends; open: it leaves the grid elsewhere"))
     for e in ("high", "low"):
