@@ -76,17 +76,21 @@ def journal_has_a_record(store: Path) -> bool:
     return journal.exists() and journal.stat().st_size > 0
 
 
-def assert_store_valid_and_resumable(spec: Path, store: Path) -> None:
+def assert_store_valid_and_resumable(spec: Path, store: Path, points: int = 4) -> None:
     ds = xr.open_zarr(store)
     status = ds.status.values
-    assert status.shape[-1] == 4 and np.isin(status, np.arange(16)).all()
+    assert status.shape[-1] == points and np.isin(status, np.arange(16)).all()
     plan = subprocess.run([str(HV), "sweep", str(spec), "--store", str(store), "--dry-run", "--json"],
                           capture_output=True, text=True, timeout=120, check=False)
     assert plan.returncode == 0, plan.stderr
-    assert json.loads(plan.stdout)["points"] == 4
+    assert json.loads(plan.stdout)["points"] == points
 
 
-def test_ctrl_c_is_one_line_exit_130_without_worker_tracebacks_and_the_store_resumes(spec, tmp_path):
+def test_ctrl_c_is_one_line_exit_130_without_worker_tracebacks_and_the_store_resumes(tmp_path):
+    # Twelve rays: the interrupt must land while the sweep runs, and four fast points could all be done between
+    # the store's creation and the signal (seen once on an idle machine).
+    spec = tmp_path / "faults12.yaml"
+    spec.write_text(yaml.safe_dump(SPEC | {"axes": SPEC["axes"] | {"kappa_deg": list(range(25, 85, 5))}}))
     store = tmp_path / "s.zarr"
     sweep = Sweep(spec, store)
     sweep.wait_for(lambda: any(ln.startswith("dashboard: ") for ln in sweep.stderr), "cluster")
@@ -95,13 +99,13 @@ def test_ctrl_c_is_one_line_exit_130_without_worker_tracebacks_and_the_store_res
     rc, lines = sweep.finish()
     assert rc == EXIT_INTERRUPTED == 130, lines
     assert lines == [f"hv: interrupted; the points already written stay in {store}: run again to resume"]
-    assert_store_valid_and_resumable(spec, store)
+    assert_store_valid_and_resumable(spec, store, points=12)
     # The run again finishes the sweep from where it stopped.
     again = subprocess.run([str(HV), "sweep", str(spec), "--store", str(store), "--workers", "2", "--no-progress",
                             "--dashboard-address", "127.0.0.1:0", "--json"],
                            capture_output=True, text=True, timeout=600, check=False)
     assert again.returncode == 0, again.stderr[-3000:]
-    assert json.loads(again.stdout)["counts"]["verified"] == 4
+    assert json.loads(again.stdout)["counts"]["verified"] == 12
 
 
 def test_a_write_that_fails_is_one_line_exit_4_and_the_store_stays_valid(spec, tmp_path):
