@@ -87,14 +87,15 @@ def assert_store_valid_and_resumable(spec: Path, store: Path, points: int = 4) -
 
 
 def test_ctrl_c_is_one_line_exit_130_without_worker_tracebacks_and_the_store_resumes(tmp_path):
-    # Twelve rays: the interrupt must land while the sweep runs, and four fast points could all be done between
-    # the store's creation and the signal (seen once on an idle machine).
+    # Twelve rays, and the interrupt sent once the first result is in the journal: the driver ignores SIGINT
+    # while its cluster starts (pipeline/sweep/cluster.py), and the store can exist before that start ends (an
+    # interrupt sent then was ignored and the sweep finished: seen in CI's end-to-end stage).
     spec = tmp_path / "faults12.yaml"
     spec.write_text(yaml.safe_dump(SPEC | {"axes": SPEC["axes"] | {"kappa_deg": list(range(25, 85, 5))}}))
     store = tmp_path / "s.zarr"
     sweep = Sweep(spec, store)
     sweep.wait_for(lambda: any(ln.startswith("dashboard: ") for ln in sweep.stderr), "cluster")
-    sweep.wait_for(lambda: (store / "zarr.json").exists(), "store")
+    sweep.wait_for(lambda: journal_has_a_record(store), "first result in the journal")
     os.killpg(sweep.proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: driver and workers alike
     rc, lines = sweep.finish()
     assert rc == EXIT_INTERRUPTED == 130, lines
