@@ -33,6 +33,13 @@ SPEC = {
 }
 
 
+def _default_sigint() -> None:
+    """SIGINT at its default in the child, as a terminal's shell starts a command: a process started with it
+    ignored keeps it ignored (POSIX, and Python), and the test run's own process may have it ignored by then
+    (seen in CI's end-to-end stage: the interrupt was lost and the sweep finished)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class Sweep:
     """`hv sweep` in a session of its own (its process group is what a terminal's Ctrl-C reaches)."""
 
@@ -40,7 +47,8 @@ class Sweep:
         self.proc = subprocess.Popen(
             [str(HV), "sweep", str(spec), "--store", str(store), "--workers", "2", "--no-progress",
              "--dashboard-address", "127.0.0.1:0"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=_default_sigint)
         self.stderr: list[str] = []
         self._reader = threading.Thread(target=lambda: self.stderr.extend(self.proc.stderr), daemon=True)
         self._reader.start()
