@@ -33,25 +33,28 @@ SPEC = {
 }
 
 
-def _default_sigint() -> None:
-    """SIGINT at its default in the child, as a terminal's shell starts a command: a process started with it
-    ignored keeps it ignored (POSIX, and Python), and the test run's own process may have it ignored by then
-    (seen in CI's end-to-end stage: the interrupt was lost and the sweep finished)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 class Sweep:
     """`hv sweep` in a session of its own (its process group is what a terminal's Ctrl-C reaches)."""
 
     def __init__(self, spec: Path, store: Path):
-        self.proc = subprocess.Popen(
-            [str(HV), "sweep", str(spec), "--store", str(store), "--workers", "2", "--no-progress",
-             "--dashboard-address", "127.0.0.1:0"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-            preexec_fn=_default_sigint)
+        # SIGINT handled while the child starts, so that it starts with SIGINT at its default as a terminal's
+        # shell starts a command (a handler resets to the default across exec, an ignore is inherited): the test
+        # run's own process may have it ignored by then (seen in CI's end-to-end stage: the interrupt was lost).
+        previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+        try:
+            self.proc = self._start(spec, store)
+        finally:
+            signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)
         self.stderr: list[str] = []
         self._reader = threading.Thread(target=lambda: self.stderr.extend(self.proc.stderr), daemon=True)
         self._reader.start()
+
+    @staticmethod
+    def _start(spec: Path, store: Path) -> subprocess.Popen:
+        return subprocess.Popen(
+            [str(HV), "sweep", str(spec), "--store", str(store), "--workers", "2", "--no-progress",
+             "--dashboard-address", "127.0.0.1:0"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 
     def wait_for(self, condition, what: str, timeout: float = 300.0) -> None:
         t0 = time.monotonic()
