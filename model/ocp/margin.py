@@ -34,6 +34,7 @@ from model.ocp.problem import (
     Structure,
     bound_expressions,
     point_parameters,
+    relaxed_values,
 )
 from model.ocp.result import WarmStart
 from model.ocp.transcription import HermiteSimpson
@@ -118,12 +119,6 @@ class MarginResult:
     attempts: list = field(default_factory=list)
     warm: WarmStart | None = field(default=None, repr=False)  # the margin problem's solution (primal, dual)
 
-    def landing(self) -> WarmStart | None:
-        """The answer's landing as a start of the ray problem (primal only: the dual belongs to this problem)."""
-        if self.warm is None:
-            return None
-        return WarmStart(self.warm.structure, self.warm.w[:-1], None, None)
-
     def summary(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "warm"}
         return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
@@ -147,20 +142,11 @@ def margin_parameters(fns, vehicle: Vehicle, cond: Conditions, scales: MarginSca
 
 def margin_bounds(tr: HermiteSimpson, vehicle: Vehicle, cond: Conditions, scales: MarginScales):
     """lbx, ubx: the ray problem's bounds with the relaxed limits opened up and rho fixed at 0."""
-    from model.ocp.problem import relaxed_values
-
     b = bound_expressions(relaxed_values(vehicle.values, scales.rotor_speed_floor), SymParams(vehicle.vector()),
                           cond)
-    lbx, ubx = tr.variable_bound_expressions(b)
-    lbx, ubx = (np.asarray(_dm(x), float).ravel() for x in (lbx, ubx))
+    lbx, ubx = tr.variable_bounds(b)
     lbx[-2] = ubx[-2] = 0.0  # rho: the start is fixed
     return lbx, ubx
-
-
-def _dm(x):
-    import casadi as ca
-
-    return ca.DM(x)
 
 
 def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structure: Structure,
