@@ -46,8 +46,7 @@ from pipeline.store.schema import (
     hash_ints,
 )
 from pipeline.store.writer import StoreWriter
-from pipeline.sweep.grid import Grid, build_grid
-from pipeline.sweep.spec import SweepSpec
+from pipeline.sweep.grid import Grid, recorded_grid
 from pipeline.values import plain
 
 KINDS = ("fault", "stale", "missing", "pending")  # fault: damage or a contradiction; the rest: work for a sweep
@@ -166,14 +165,7 @@ def _grid(path: Path, attrs: dict, report: Report) -> Grid | None:
     attribute cannot be expanded: reported)."""
     report.checks.append("spec")
     try:
-        spec = SweepSpec.model_validate(json.loads(attrs["spec"]))
-        vehicle = json.loads(attrs["vehicle"])
-        if not isinstance(vehicle, dict):
-            raise TypeError("the vehicle attribute is not a mapping")
-        # The stored vehicle holds every parameter value the sweep used (file, spec overrides, --set): given as
-        # overrides of the default file they are exactly those values, whatever the files say today.
-        return build_grid(spec.model_copy(update={"vehicle": None}), Path(attrs.get("spec_file", "spec")),
-                          recorded_vehicle=vehicle)
+        return recorded_grid(attrs)
     except Exception as exc:  # noqa: BLE001 - a spec that does not expand is one fault, whatever the reason
         report.findings.append(Finding("spec", "fault", "zarr.json: spec", "does not expand to a sweep grid"
                                        f" ({' '.join(str(exc).split())[:160]})"))

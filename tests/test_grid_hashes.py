@@ -14,15 +14,15 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "55cfb8b5756d"
+FINGERPRINT = "4b6569bcc12c"
 RECORDED = {
-    "certification_aei.yaml": "f47137459797ff9e", "certification_oei.yaml": "487d52a3a9c595d1",
-    "fig4_oei.yaml": "c12a2ff789e48f66", "fig7_aei.yaml": "eff1ff28e55434f5", "monte_carlo.yaml": "e57ef986510cc2b9",
-    "monte_carlo_1000.yaml": "c46a0cce4e0f17ee", "quick.yaml": "c4e73aad78cbcb14",
-    "sec8_constant_nacelle.yaml": "00f2e2eb8e54da20", "sec8_delay.yaml": "09fe8069a341ceac",
-    "sec8_omega_min.yaml": "93dba88eba727fb8", "sec8_rate_limits.yaml": "456e372521aeb5e6",
-    "table2_nodes.yaml": "65cc2712e147a426", "table3_delay.yaml": "2f1d1555d820df5d",
-    "table4_parameters.yaml": "b920d3e309a5e17b", "margin_field_oei.yaml": "30e26fffa2d2504c",
+    "certification_aei.yaml": "7342b96b42195434", "certification_oei.yaml": "0740036eef60fec9",
+    "fig4_oei.yaml": "face350680d1e267", "fig7_aei.yaml": "48b14511835b94b7", "monte_carlo.yaml": "faef426f4ec67689",
+    "monte_carlo_1000.yaml": "1019977d0424e5cb", "quick.yaml": "4776464309f422d9",
+    "sec8_constant_nacelle.yaml": "cb7a3f263a760d40", "sec8_delay.yaml": "793907ac48d5300d",
+    "sec8_omega_min.yaml": "4d6bc97f6e060c90", "sec8_rate_limits.yaml": "3b823271479c25f7",
+    "table2_nodes.yaml": "85f24b7f9412d3d7", "table3_delay.yaml": "472c0d49cf780418",
+    "table4_parameters.yaml": "cf1b0ef9cbb4728d", "margin_field_oei.yaml": "82afff3ee502559e",
 }
 
 

@@ -89,7 +89,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (3, "64efcc17562d60e68537c9560d1404bef702c55049e37dd42e5cb53d5dd58ed7")
+RECORDED = (4, "a6ddbb5aa3c8fe7b4c9114e102fb137f8f218b82dc1b6d513e540ba2371a72d7")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

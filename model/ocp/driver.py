@@ -89,19 +89,16 @@ class Driver:
     """The transcription of one Structure and its IPOPT solvers (a cold one, and a warm one on demand)."""
 
     def __init__(self, structure: Structure, fns: ModelFunctions, options: SolverOptions, margin: bool = False):
-        self.transcription = HermiteSimpson(structure, fns, margin)
+        # Drivers of one structure that differ only in their IPOPT options (an iteration cap) share the NLP and
+        # its derivative functions, the expensive part of a build.
+        self._nlp = _nlp(structure, fns, margin)
+        self.transcription = self._nlp.transcription
         self.options = options
         self._solvers: dict[bool, ca.Function] = {}
-        self._fns = fns
-        self._derivatives: dict | None = None  # built with the first solver: a Driver may only be asked for layout
-        self._g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]],
-                              [self.transcription.nlp["g"]])
+        self._g = self._nlp.g
 
     def solver(self, warm: bool) -> ca.Function:
-        if self._derivatives is None:
-            opt = self.options.derivatives
-            self._derivatives = ({} if opt == "casadi" else
-                                 nlp_derivatives(self.transcription, self._fns, opt == "compiled"))
+        self._derivatives = self._nlp.derivatives(self.options.derivatives)
         if warm not in self._solvers:
             kind = ("margin_" if self.transcription.margin else "") + ("warm" if warm else "cold")
             self._solvers[warm] = ca.nlpsol(f"hv_{kind}", "ipopt", self.transcription.nlp,
@@ -135,6 +132,27 @@ class Driver:
             status = "solver_error"
         return SolverOutcome(status, ipopt_status, w, np.asarray(sol["lam_x"]).ravel(),
                              np.asarray(sol["lam_g"]).ravel(), int(stats.get("iter_count", 0)), elapsed, violation)
+
+
+class _NLP:
+    """One structure's transcription, its constraint function and its derivative functions (built on demand)."""
+
+    def __init__(self, structure: Structure, fns: ModelFunctions, margin: bool):
+        self.transcription = HermiteSimpson(structure, fns, margin)
+        self.fns = fns
+        self.g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]], [self.transcription.nlp["g"]])
+        self._derivatives: dict[str, dict] = {}
+
+    def derivatives(self, kind: str) -> dict:
+        if kind not in self._derivatives:
+            self._derivatives[kind] = ({} if kind == "casadi" else
+                                       nlp_derivatives(self.transcription, self.fns, kind == "compiled"))
+        return self._derivatives[kind]
+
+
+@lru_cache(maxsize=32)
+def _nlp(structure: Structure, fns: ModelFunctions, margin: bool) -> _NLP:
+    return _NLP(structure, fns, margin)
 
 
 @lru_cache(maxsize=32)

@@ -195,13 +195,24 @@ class _MarginSearch:
         if warm.structure == structure and len(w) == dst.n_w and warm.lam_g is not None:
             self.attempt(structure, f"warm:{label}", w, warm.lam_x, warm.lam_g, max_iter=self.options.warm_max_iter)
             return
+        if warm.structure == structure and len(w) == _ray_size(structure) and warm.lam_g is not None:
+            # A ray landing on this mesh: at its own start it is the margin's solution (e = 0), and its
+            # multipliers, rescaled, are the margin's (ray_duals). Warm from both, a few iterations; where that
+            # stops short, the states alone below.
+            duals = ray_duals(dst, w, warm.lam_x, warm.lam_g, self.q)
+            if duals is not None:
+                w0 = np.append(w, 0.0)
+                w0[-2] = 0.0  # rho: the start is fixed
+                if self.attempt(structure, f"warm:{label}", w0, *duals, max_iter=self.options.warm_max_iter,
+                                refine=False) and self.best is not None:
+                    return
         at_floor = len(w) == dst.n_w and w[-1] <= MARGIN_BOUNDS[0] + 1e-6
         if at_floor:
             w = w.copy()
             w[-1] = 0.0
         if (warm.structure.delay_nodes > 0) != (structure.delay_nodes > 0):
             return
-        src = HermiteSimpson(warm.structure, self.fns, margin=len(w) != _ray_size(warm.structure))
+        src = _transcription(warm.structure, len(w) != _ray_size(warm.structure))
         w0 = interpolate(src, w, dst)
         if not src.margin:  # a ray landing: the start moves to this one, e starts where the landing is safe
             w0[-1] = 0.0
@@ -214,7 +225,7 @@ class _MarginSearch:
         self.attempt(structure, f"cold:tf={tf_s:g}", w0)
 
     def attempt(self, structure: Structure, label: str, w0, lam_x=None, lam_g=None,
-                max_iter: int | None = None) -> bool:
+                max_iter: int | None = None, refine: bool = True) -> bool:
         """One solve (verified, and refined where it fails the check, when it could win); True if it converged."""
         from model.ocp.solve import PointOptions, _verify
 
@@ -234,7 +245,7 @@ class _MarginSearch:
                     self.best = (float(out.w[-1]), structure, out, ver, label)
         self.attempts.append(record)
         self.last = (float(out.w[-1]), structure, out, ver, label)
-        if ver is not None and not ver.passed and self.options.refine:
+        if ver is not None and not ver.passed and self.options.refine and refine:
             finer = _finer(structure, self.options)
             if finer is not None:
                 self.attempt(finer, label.split("+")[0] + "+refine", interpolate(tr, out.w, self.driver(finer)
@@ -268,6 +279,52 @@ def _finer(structure: Structure, options: MarginOptions) -> Structure | None:
     if 2 * structure.nodes - 1 <= options.max_nodes:
         return dataclasses.replace(structure, nodes=2 * structure.nodes - 1)
     return None
+
+
+def ray_duals(tr: HermiteSimpson, w_ray, lam_x_ray, lam_g_ray, q) -> tuple[np.ndarray, np.ndarray] | None:
+    """The margin problem's multipliers at a ray solution, from the ray's (None where they give none).
+
+    At the ray solution's own start the landing is the margin's solution with e = 0: the ray's rows come first
+    in the margin problem, unchanged, and each relaxed limit that was a variable bound there is a margin row
+    here, r_i = (limit side of x_j) / scale + e. The bound's multiplier moves to its row (lam_r dr/dx_j =
+    lam_x_j) and every multiplier is scaled by c so that the margin's stationarity in e, 1 + sum(lam_r) = 0,
+    holds; the ray's objective (rho) is fixed in the margin problem, so nothing else changes."""
+    n_ray = len(lam_g_ray)
+    if len(lam_x_ray) != tr.n_w - 1 or n_ray > len(tr.lbg):
+        return None
+    if tr.group_slices["margin_touchdown"].start != n_ray:
+        return None
+    J = _margin_rows_jacobian(tr)(np.append(w_ray, 0.0), q).sparse().tocsr()
+    lam_x = np.append(np.asarray(lam_x_ray, float), 0.0)
+    lam_r = np.zeros(len(tr.lbg) - n_ray)
+    for i in range(J.shape[0]):
+        cols = [j for j in J.getrow(i).indices if j < tr.n_w - 1]  # the one state or control the row limits
+        if len(cols) != 1:
+            return None
+        j = cols[0]
+        lam_r[i] = lam_x[j] / J[i, j]
+        lam_x[j] = 0.0  # that bound is open in the margin problem
+    total = lam_r.sum()
+    if not total < -1e-12:  # no relaxed limit active at the ray's answer: nothing to scale by
+        return None
+    c = -1.0 / total
+    lam_x *= c
+    lam_x[-2] = 0.0  # rho, fixed
+    return lam_x, np.concatenate([c * np.asarray(lam_g_ray, float), c * lam_r])
+
+
+@lru_cache(maxsize=16)
+def _margin_rows_jacobian(tr: HermiteSimpson):
+    import casadi as ca
+
+    rows = slice(tr.group_slices["margin_touchdown"].start, len(tr.lbg))
+    g = tr.nlp["g"][rows]
+    return ca.Function("margin_rows_jac", [tr.w, tr.nlp["p"]], [ca.jacobian(g, tr.w)])
+
+
+@lru_cache(maxsize=32)
+def _transcription(structure: Structure, margin: bool) -> HermiteSimpson:
+    return HermiteSimpson(structure, model_functions(), margin)
 
 
 @lru_cache(maxsize=64)

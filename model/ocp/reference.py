@@ -121,29 +121,61 @@ class _Scan:
         self.vehicle, self.case, self.V, self.branch = vehicle, case, V, branch
         self.conditions, self.checks, self.max_iter = conditions, checks, max_iter
         self.verdicts: dict[float, Check] = {}
+        self.confirmed: set[float] = set()  # heights whose verdict has seen every cold start
 
     def __call__(self, h: float, cold: bool = True) -> Check:
         if h not in self.verdicts:
             # The nearest verified margin on each side: near an end of the interval, one is safe and one unsafe,
             # and the lower of the two answers wins (a warm start may follow a worse local minimum).
             known = [c for c in self.verdicts.values() if c.warm is not None]
-            near = [min((c for c in known if side * (c.h_ft - h) > 0), key=lambda c: abs(c.h_ft - h), default=None)
-                    for side in (-1, 1)]
+            near = tuple(n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
+                                         key=lambda c: abs(c.h_ft - h), default=None) for side in (-1, 1))
+                         if n is not None)
             c = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s,
-                             tuple(n for n in near if n is not None), self.max_iter, cold, **self.conditions)
+                             near, self.max_iter, cold, **self.conditions)
             self.verdicts[h] = c
             self.checks.append(c)
+            if cold or not near:  # margin_check ran the cold starts (or started from them alone)
+                self.confirmed.add(h)
+        return self.verdicts[h]
+
+    def confirm(self, h: float) -> Check:
+        """The verdict at h after every cold start too: an unsafe (or unverified) margin from a warm start may
+        sit on a worse local minimum than a fresh start's; the lower verified margin wins (as margin_check)."""
+        c = self.verdicts[h]
+        if h in self.confirmed or c.safe:
+            return c
+        self.confirmed.add(h)
+        fresh = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s, (),
+                             self.max_iter, **self.conditions)
+        if fresh.safe is not None and not (c.safe is not None and c.margin <= fresh.margin):
+            fresh.iterations += c.iterations
+            self.checks[self.checks.index(c)] = self.verdicts[h] = fresh
+        else:
+            c.iterations += fresh.iterations
         return self.verdicts[h]
 
     def ascend(self, heights: list[float]) -> None:
         """The margins up the scan, stopping at the first verified safe height above an unsafe one: the unsafe
-        hover interval is one interval (no start above a safe high hover is unsafe again)."""
-        seen_unsafe = False
-        for h in heights:
-            c = self(h)
-            seen_unsafe = seen_unsafe or c.safe is False
-            if seen_unsafe and c.safe:
+        hover interval is one interval (no start above a safe high hover is unsafe again). Each height starts warm
+        from the one below; only the unsafe heights that bound the interval (its lowest and its highest, which
+        bracket its ends) are confirmed from every cold start. Where one turns out safe the interval is smaller
+        and its new bounding heights are confirmed in turn, or the scan goes on up."""
+        while True:
+            seen_unsafe = False
+            for h in heights:
+                c = self(h, cold=False)
+                seen_unsafe = seen_unsafe or c.safe is False
+                if seen_unsafe and c.safe:
+                    break
+            unsafe = [h for h in self.scanned(heights) if self.verdicts[h].safe is not True]
+            if not unsafe:
                 return
+            bounding = [h for h in dict.fromkeys((min(unsafe), max(unsafe))) if h not in self.confirmed]
+            if not bounding:
+                return
+            for h in bounding:
+                self.confirm(h)
 
     def scanned(self, heights: list[float]) -> list[float]:
         """The heights of the scan this line has a margin at."""

@@ -266,6 +266,9 @@ def _store_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
     p.add_argument("--pressure-altitude-ft", type=float, help="pressure altitude, ft (a store with several)")
     p.add_argument("--oat-c", type=float, help="outside air temperature, deg C (a store with an oat_c axis)")
     p.add_argument("--isa-dev-c", type=float, help="deviation from ISA, deg C (a store with an isa_dev_c axis)")
+    p.add_argument("--solve", action="store_true",
+                   help="also solve the landing margin at the start (a ray store: its recorded vehicle, case and"
+                        " mesh; a margin field interpolates its own) and say whether it agrees with the boundary")
     p.add_argument("--json", action="store_true", help="print a JSON object (its 'inside' is the answer)")
     p.set_defaults(func=store_jobs.cmd_inside)
 

@@ -66,13 +66,34 @@ def cmd_inside(args) -> int:
     ambient = {"pressure_altitude_ft": args.pressure_altitude_ft, "oat_c": args.oat_c, "isa_dev_c": args.isa_dev_c}
     m = inside(args.store, args.weight, args.speed, args.height, args.case, args.omega_min, args.delay, args.nodes,
                args.variant, ambient=ambient)
+    out = m.to_dict()
+    solved = None
+    if args.solve:
+        from pipeline.analysis.derived import open_store
+        from pipeline.studies.solved_margin import solved_margin
+
+        if m.margin is not None:
+            raise UsageError(f"--solve: {args.store} is a margin field: its margin is interpolated from solved"
+                             f" starts (drop --solve)")
+        solved = solved_margin(open_store(args.store).attrs, m.diagram, args.speed, args.height)
+        # The boundary and the margin answer the same question two ways: say so where they disagree.
+        agrees = None if solved.safe is None else (solved.safe is False) == m.inside
+        out |= {"margin": solved.margin, "margin_source": "solved", "margin_status": solved.status,
+                "margin_safe": solved.safe, "margin_tf_s": solved.tf_s, "margin_agrees": agrees}
+    elif m.margin is not None:
+        out["margin_source"] = "field (interpolated)"
     if args.json:
-        print(json.dumps(m.to_dict(), indent=2))
+        print(json.dumps(out, indent=2))
     else:
         where = ", ".join(f"{k} {v}" for k, v in m.diagram.items())
+        if solved is not None:
+            tail = (f"; solved margin: no verdict ({solved.status})" if solved.safe is None else
+                    f"; solved margin {solved.margin:+.3f} ({'unsafe' if solved.margin > 0 else 'safe'}"
+                    f"{'' if out['margin_agrees'] else ', DISAGREES with the boundary'})")
+        else:
+            tail = "" if m.margin is None else f"; margin {m.margin:.3f}"
         print(f"V0 = {m.speed_kn:g} kn, h0 = {m.height_ft:g} ft is {'INSIDE' if m.inside else 'outside'} the unsafe"
-              f" region ({where}; boundary from the {m.source})"
-              + ("" if m.margin is None else f"; margin {m.margin:.3f}"))
+              f" region ({where}; boundary from the {m.source})" + tail)
     return 0
 
 

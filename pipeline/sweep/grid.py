@@ -273,6 +273,20 @@ def build_grid(spec: SweepSpec, spec_path: Path | str, extra_overrides: dict[str
                 ambient_dims, ambient)
 
 
+def recorded_grid(attrs) -> Grid:
+    """The grid a sweep with a store's recorded spec and vehicle runs under the current code. The spec is read as
+    JSON and validated, never evaluated; any attribute that does not expand raises (ValueError, KeyError,
+    TypeError or a SpecError)."""
+    spec = SweepSpec.model_validate(json.loads(attrs["spec"]))
+    vehicle = json.loads(attrs["vehicle"])
+    if not isinstance(vehicle, dict):
+        raise TypeError("the vehicle attribute is not a mapping")
+    # The stored vehicle holds every parameter value the sweep used (file, spec overrides, --set): given as
+    # overrides of the default file they are exactly those values, whatever the files say today.
+    return build_grid(spec.model_copy(update={"vehicle": None}), Path(attrs.get("spec_file", "spec")),
+                      recorded_vehicle=vehicle)
+
+
 def _base_vehicles(spec: SweepSpec, spec_path: Path, extra_overrides: dict[str, float] | None,
                    recorded_vehicle: dict[str, float] | None):
     """The sweep's vehicle (file, spec overrides, --set), the same at each ambient state, and those states."""

@@ -381,8 +381,11 @@ class Solver(Strict):
     exhaustive: bool = False
     coarse_first: bool = True
     tf_guesses_s: list[Finite] = Field(default=[2.0, 4.0, 8.0, 16.0], min_length=1)
-    # Every point: warm starts from each solved neighbour and every cold start, the lowest verified kept.
-    branch_search: bool = True
+    # Every point: warm starts from each solved neighbour and every cold start, the lowest verified kept. Off by
+    # default: the margin check (below) catches a point on a worse branch (a safe start just inside it) and solves
+    # it again from that landing; on Figs. 4 and 7 the branch search changed no answer by 0.1 ft and cost 2-3x
+    # (docs/measurements.md, issue 18).
+    branch_search: bool = False
     # After the sweep back, each verified point solved again on 2N-1 nodes: flags answers that move > 2 %.
     mesh_check: bool = False
     # Each verified point checked against the landing margin just inside (unsafe) and just outside (safe) the
