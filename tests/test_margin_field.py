@@ -225,3 +225,17 @@ def test_tiny_field_stored_and_resumed(shared_cluster, tmp_path):
     assert third.reused == 10 and third.computed == 2 and third.counts["verified"] == 12
     assert np.allclose(xr.open_zarr(store)["margin"].squeeze().values, m, atol=1e-4)
     assert len(json.loads(xr.open_zarr(store).attrs["runs"])) == 3
+
+
+def test_the_report_overlays_the_field_on_the_rays(field_store, tmp_path, capsys):
+    ray = write_store(synthetic_store(lambda at: ellipse(20.0, 80.0, 70.0), {}, np.linspace(-85, 85, 18), 80.0),
+                      tmp_path / "ray.zarr")
+    out = tmp_path / "report"
+    code, _, err = run_main(["report", ray, "--out", out, "--field", field_store], capsys)
+    assert code == 0, err
+    text = (out / "report.md").read_text()
+    assert "## Two methods: the rays against the margin field" in text and "largest gap between the curves" in text
+    (png,) = out.glob("methods_*.png")
+    assert png.name in text and png.stat().st_size > 10_000
+    code, _, err = run_main(["report", ray, "--out", tmp_path / "r2", "--field", ray], capsys)
+    assert code == 2 and "--field" in err and "not a margin-field store" in err

@@ -286,4 +286,7 @@ def _store_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
                    help="the default (the stores are only read); accepted for one release, then removed")
     p.add_argument("--wat", action="append", metavar="WAT_STORE",
                    help="a WAT store of hv wat (repeatable): its table, and its chart beside the flight-manual charts")
+    p.add_argument("--field", action="append", metavar="FIELD_STORE",
+                   help="a margin-field store (repeatable): its contour m = 0 drawn over the rays' boundary of the"
+                        " same diagram, with the two methods' distances")
     p.set_defaults(func=store_jobs.cmd_report)

@@ -110,8 +110,17 @@ def cmd_report(args) -> int:
             raise UsageError(f"--wat {exc}") from None
     if args.write_back and args.no_write:
         raise UsageError("--write-back and --no-write: give one (--no-write is the default)")
+    for path in args.field or []:
+        from pipeline.errors import AnalysisError
+        from pipeline.report.methods import open_field
+
+        try:
+            open_field(path)
+        except AnalysisError as exc:
+            raise UsageError(f"--field {exc}") from None
     options = ReportOptions(solve_tables=args.solve_tables, safe_weight=args.safe_weight,
-                            write_back=args.write_back, wat_paths=tuple(args.wat or ()))
+                            write_back=args.write_back, wat_paths=tuple(args.wat or ()),
+                            field_paths=tuple(args.field or ()))
     report = build_report(args.stores, args.out, vehicle_from(args), options)
     print(f"wrote {report} and its figures and tables in {report.parent}")
     return 0

@@ -31,6 +31,7 @@ from pipeline.report.inputs import (
     open_inputs,
     store_derived_groups,
 )
+from pipeline.report.methods import methods_section
 from pipeline.report.sections import (
     BASE,
     characteristic_markdown,
@@ -89,6 +90,7 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     wats = sections.load_wats(options.wat_paths)
     table4 = sections.table4_section(out, infos)
     shown = sections.store_figures(out, infos, wats)
+    methods_md, methods_figures = methods_section(out, infos, options.field_paths)
     solver = vehicles.main if options.solve_tables else None
     stores = [(i.name, i.ds) for i in infos]
     md = [*sections.header(infos, options, vehicles), *sections.stores_section(infos, vehicles),
@@ -98,8 +100,8 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
           *sections.point_table_section(out, "table3", stores, solver), *table4.md,
           *sections.characteristic_section(out, infos), *sections.sensitivity_section(out, infos),
           *sections.wat_section(out, wats), *sections.safe_weight_section(out, infos, vehicles, options),
-          *sections.studies_section(options.studies, infos, out), *sections.left_out_section(infos),
-          *sections.figures_section(table4.figures + shown.figures)]
+          *sections.studies_section(options.studies, infos, out), *methods_md, *sections.left_out_section(infos),
+          *sections.figures_section(table4.figures + shown.figures + methods_figures)]
     report = out / "report.md"
     report.write_text("\n".join(md).rstrip() + "\n")
     return report

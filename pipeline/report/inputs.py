@@ -62,6 +62,7 @@ class ReportOptions:
     safe_weight_records: Sequence[Mapping] | None = None
     studies: Mapping[str, StudySpec] = field(default_factory=dict)
     wat_paths: Sequence[str | Path] = ()  # WAT stores (hv wat): a table, and the chart beside each manual chart
+    field_paths: Sequence[str | Path] = ()  # margin-field stores: each drawn over the rays' boundary (methods.py)
 
 
 @dataclass
