@@ -118,6 +118,7 @@ class MarginResult:
     nodes: int = 0
     attempts: list = field(default_factory=list)
     warm: WarmStart | None = field(default=None, repr=False)  # the margin problem's solution (primal, dual)
+    every_cold: bool = False  # every cold start was solved (multistart, or the offered starts gave nothing)
 
     def summary(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "warm"}
@@ -163,13 +164,18 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     search = _MarginSearch(fns, vehicle, cond, q, scales, options)
     for label, warm in starts:
         search.from_start(label, warm, structure)
+    # Where the offered starts gave nothing verified, every cold start runs (the lowest verified wins), as with
+    # multistart: the answer is then the cold starts' own, and a caller need not run them again (reference.py).
+    every_cold = options.multistart or (bool(starts) and search.best is None)
     if search.best is None or options.multistart:
         long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
         for tf in sorted({*options.tf_guesses_s, long_tf}):
             search.cold(structure, tf)
-            if search.best is not None and not options.multistart:
+            if search.best is not None and not every_cold:
                 break
-    return search.result(time.perf_counter() - t0)
+    result = search.result(time.perf_counter() - t0)
+    result.every_cold = every_cold
+    return result
 
 
 class _MarginSearch:

@@ -62,6 +62,7 @@ class Check:
     margin: float = float("nan")
     warm: WarmStart | None = field(default=None, repr=False)  # the margin problem's solution, where verified
     iterations: int = 0
+    every_cold: bool = False  # the verdict has seen every cold start (no warm start can have misled it)
 
     def landing(self) -> WarmStart | None:
         """The margin's landing as a start of the ray problem (primal only)."""
@@ -82,7 +83,7 @@ class ReferencePoint:
 
 
 def _as_check(r: MarginResult, h_ft: float, V_kn: float) -> Check:
-    return Check(h_ft, V_kn, r.safe, r.status, r.tf_s, r.margin, r.warm, r.iterations)
+    return Check(h_ft, V_kn, r.safe, r.status, r.tf_s, r.margin, r.warm, r.iterations, r.every_cold)
 
 
 def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
@@ -96,7 +97,7 @@ def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structur
     starts = tuple((f"near{k}", c.warm) for k, c in enumerate(near) if c.warm is not None)
     options = MarginOptions(max_iter=max_iter, multistart=not starts)
     r = solve_margin(vehicle, case, V_kn, h_ft, structure, options, starts, delay_s, **conditions)
-    if starts and cold and not (r.status == "verified" and r.safe):
+    if starts and cold and not (r.status == "verified" and r.safe) and not r.every_cold:
         cold = solve_margin(vehicle, case, V_kn, h_ft, structure, dataclasses.replace(options, multistart=True),
                             (), delay_s, **conditions)
         if cold.status == "verified" and not (r.status == "verified" and r.margin <= cold.margin):
@@ -104,6 +105,7 @@ def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structur
             r = cold
         else:
             r.iterations += cold.iterations
+        r.every_cold = True
     return _as_check(r, h_ft, V_kn)
 
 
@@ -135,7 +137,7 @@ class _Scan:
                              near, self.max_iter, cold, **self.conditions)
             self.verdicts[h] = c
             self.checks.append(c)
-            if cold or not near:  # margin_check ran the cold starts (or started from them alone)
+            if cold or not near or c.every_cold:  # margin_check ran every cold start
                 self.confirmed.add(h)
         return self.verdicts[h]
 
