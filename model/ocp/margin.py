@@ -164,14 +164,16 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     search = _MarginSearch(fns, vehicle, cond, q, scales, options)
     for label, warm in starts:
         search.from_start(label, warm, structure)
-    # Where the offered starts gave nothing verified, every cold start runs (the lowest verified wins), as with
-    # multistart: the answer is then the cold starts' own, and a caller need not run them again (reference.py).
-    every_cold = options.multistart or (bool(starts) and search.best is None)
+    # Where the offered starts gave nothing verified, the cold starts run until one verifies safe, else all of
+    # them (the lowest verified wins): an unsafe answer is then the cold starts' own, and a caller need not run
+    # them again (reference.py); a verified safe landing needs no second opinion.
+    fallback = bool(starts) and search.best is None
+    every_cold = options.multistart or fallback
     if search.best is None or options.multistart:
         long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
         for tf in sorted({*options.tf_guesses_s, long_tf}):
             search.cold(structure, tf)
-            if search.best is not None and not every_cold:
+            if search.best is not None and (not every_cold or (not options.multistart and search.best[0] <= 0)):
                 break
     result = search.result(time.perf_counter() - t0)
     result.every_cold = every_cold
