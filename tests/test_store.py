@@ -413,3 +413,64 @@ def test_a_journal_record_round_trips_exactly(tmp_path):
         if name != "finished_unix_s":
             assert np.array_equal(values[name], np.asarray(value), equal_nan=True), name
     writer.close()
+
+
+@pytest.mark.reliability
+def test_a_full_disk_during_a_flush_loses_no_result_and_the_next_writer_finishes(tmp_path, monkeypatch):
+    """ENOSPC while the pending results move into the arrays: they stay pending and journalled, closing the
+    writer keeps the journal, and the next writer replays every one of them (issue 22, item 5)."""
+    import errno
+
+    import pipeline.store.writer as writer_module
+
+    _, store = fresh_store(tmp_path)
+    writer = StoreWriter(store, flush_interval_s=1e9)
+    points = [(1, 1, 0, 0, 0, 2), (0, 1, 0, 0, 0, 0), (0, 0, 0, 0, 0, 1)]
+    for k, p in enumerate(points):
+        writer.write_point(PointOutput(p, 10 + k, PointResult(status="verified", h0_ft=70.0 + k, rho=1.0 + k),
+                                       None, "w"))
+    real = writer_module._write_block
+    calls = []
+
+    def full(arr, *args):  # a few chunks are written, then the disk is full
+        calls.append(arr)
+        if len(calls) > 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(arr, *args)
+
+    monkeypatch.setattr(writer_module, "_write_block", full)
+    with pytest.raises(OSError):
+        writer.flush()
+    assert len(writer._pending) == 3  # nothing given up
+    with pytest.raises(OSError):
+        writer.close()
+    journal = store / StoreWriter.JOURNAL
+    assert len(read_journal(journal, writer._layout)) == 3  # the journal stays, every result in it
+    monkeypatch.setattr(writer_module, "_write_block", real)  # space again
+    again = StoreWriter(store)
+    assert again.replayed == 3
+    again.close()
+    state, ds = read_state(store), xr.open_zarr(store)
+    for k, p in enumerate(points):
+        assert state.status[p] == CODE["verified"] and state.point_hash[p] == 10 + k
+        assert ds.h0_ft.values[p] == 70.0 + k and ds.rho.values[p] == 1.0 + k
+    assert not journal.exists()
+
+
+@pytest.mark.reliability
+def test_a_corrupted_length_field_before_the_last_record_refuses_the_journal(tmp_path):
+    """Only a crash's last record may end early: a header length in record 3 of 9 that reaches past the records
+    after it is damage, refused whole, not 7 results dropped as 'cut short' (issue 22, item 5)."""
+    _, store = fresh_store(tmp_path)
+    writer = StoreWriter(store, flush_interval_s=1e9)
+    for k in range(9):
+        writer.write_point(PointOutput((k % 2, k % 2, 0, 0, 0, k % 3), k + 1, PointResult(status="infeasible"),
+                                       None, "w"))
+    writer._journal.close()
+    journal = store / StoreWriter.JOURNAL
+    data = bytearray(journal.read_bytes())
+    size = len(data) // 9
+    struct.pack_into("<I", data, 2 * size + 4, struct.unpack_from("<I", data, 2 * size + 4)[0] + 20 * size)
+    journal.write_bytes(bytes(data))
+    with pytest.raises(SpecError, match="record 3 is not a result of this store .its length field reaches past"):
+        read_journal(journal, writer._layout)

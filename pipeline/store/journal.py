@@ -142,7 +142,7 @@ def read_journal(path: Path, layout: JournalLayout) -> list[tuple[tuple[int, ...
     while pos < len(data):
         n = len(out) + 1
         if len(data) - pos < _FRAME.size:
-            log.info("%s: dropped a last record cut short (%d bytes)", path, len(data) - pos)
+            log.warning("%s: dropped a last record cut short (%d bytes)", path, len(data) - pos)
             break
         magic, n_header, n_payload = _FRAME.unpack_from(data, pos)
         if magic != _MAGIC or n_header > _MAX_HEADER or n_payload != expected:
@@ -150,7 +150,10 @@ def read_journal(path: Path, layout: JournalLayout) -> list[tuple[tuple[int, ...
         body = pos + _FRAME.size
         end = body + n_header + n_payload + _CRC.size
         if end > len(data):
-            log.info("%s: dropped a last record cut short (%d of %d bytes)", path, len(data) - pos, end - pos)
+            # A crash cuts only the last record; a length that reaches past records still to come is damage.
+            if _record_after(data, body, expected):
+                _refuse(path, n, "its length field reaches past the records that follow it")
+            log.warning("%s: dropped a last record cut short (%d of %d bytes)", path, len(data) - pos, end - pos)
             break
         if zlib.crc32(data[body:end - _CRC.size]) != _CRC.unpack_from(data, end - _CRC.size)[0]:
             _refuse(path, n, "checksum mismatch")
@@ -160,6 +163,19 @@ def read_journal(path: Path, layout: JournalLayout) -> list[tuple[tuple[int, ...
             _refuse(path, n, " ".join(str(exc).split())[:_MAX_REASON])
         pos = end
     return out
+
+
+def _record_after(data: memoryview, start: int, payload_bytes: int) -> bool:
+    """Whether a record frame of this layout begins anywhere at or after `start` (its magic, a plausible header
+    length and exactly the layout's payload length)."""
+    tail = bytes(data[start:])
+    at = tail.find(_MAGIC)
+    while at >= 0 and at + _FRAME.size <= len(tail):
+        _magic, n_header, n_payload = _FRAME.unpack_from(tail, at)
+        if n_header <= _MAX_HEADER and n_payload == payload_bytes:
+            return True
+        at = tail.find(_MAGIC, at + 1)
+    return False
 
 
 def _refuse(path: Path, record: int, reason: str) -> NoReturn:

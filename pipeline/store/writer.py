@@ -135,8 +135,12 @@ class StoreWriter:
         self._journal.flush()
 
     def close(self) -> None:
-        self.flush()
-        self._journal.close()
+        """Flush, then remove the journal. Where the flush fails (a full disk) the journal stays as it is, every
+        result in it, and the next writer replays it."""
+        try:
+            self.flush()
+        finally:
+            self._journal.close()
         self._journal_path.unlink(missing_ok=True)
 
     def _flush_arrays(self) -> None:
@@ -145,8 +149,7 @@ class StoreWriter:
             return
         latest: dict[tuple[int, ...], dict] = {}
         for idx, values in self._pending:  # a later result for the same point wins
-            latest[idx] = values
-        self._pending = []
+            latest[idx] = dict(values)  # a copy: the pending results stay as journalled until written
         for values in latest.values():  # journalled as integers (raw bytes), stored as hex
             for name in HASHES:
                 if name in values:
@@ -155,6 +158,9 @@ class StoreWriter:
         with ThreadPoolExecutor(max_workers=min(FLUSH_THREADS, len(writes))) as pool:
             for done in [pool.submit(_write_block, *w) for w in writes]:
                 done.result()  # the first error, if any, once every write has ended
+        # Only now: a write that failed (ENOSPC) leaves them pending and in the journal, for the next flush or
+        # the next writer's replay.
+        self._pending = []
 
     def _chunk_writes(self, name: str, latest: dict):
         """The pending points of one variable grouped by the chunk that holds them: (array, region, origin,
