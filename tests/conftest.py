@@ -12,8 +12,9 @@ from model.paths import VEHICLE_CONFIG
 
 # Fixtures whose use puts a test in a marker group (so that `-m "not cluster"` leaves out every test that
 # needs a cluster, however it gets one).
-FIXTURE_MARKERS = {"cluster": ("shared_cluster", "cluster", "scheduler_address", "small_store", "store_copy"),
-                   "solver": ("small_store", "store_copy")}
+FIXTURE_MARKERS = {"cluster": ("shared_cluster", "cluster", "scheduler_address", "small_store", "store_copy",
+                               "main_job_out"),
+                   "solver": ("small_store", "store_copy", "main_job_out")}
 
 
 def pytest_collection_modifyitems(config, items):
@@ -113,3 +114,21 @@ def store_copy(small_store, tmp_path):
     shutil.copytree(store, tmp_path / store.name)
     shutil.copy(spec, tmp_path / spec.name)
     return tmp_path / spec.name, tmp_path / store.name
+
+
+@pytest.fixture(scope="session")
+def main_job_out(tmp_path_factory, shared_cluster) -> Path:
+    """What the main job (`hv run --out out`) leaves in out/, built once per session on the shared cluster: the
+    quick sweep's store out/quick.zarr with its `boundary` group, its H-V figure and characteristic points
+    (about a minute on 2 cores). The README's and docs' examples run against it (tests/test_docs_examples.py);
+    tests read it and never change it."""
+    from model.paths import CONFIG_DIR
+    from pipeline.report.build import run_products
+    from pipeline.sweep.run import run_sweep
+
+    out = tmp_path_factory.mktemp("main_job") / "out"
+    with shared_cluster.as_current():
+        summary = run_sweep(CONFIG_DIR / "sweeps" / "quick.yaml", out / "quick.zarr", shared_cluster, progress=False)
+    assert summary.counts["verified"] == 9, summary.counts
+    run_products(out / "quick.zarr", out)
+    return out

@@ -33,6 +33,7 @@ from pipeline.store.schema import (
     WARM_GROUP,
     hash_hex,
     hash_ints,
+    text_coordinates,
 )
 
 FIELD_LAYOUT_VERSION = 1
@@ -93,7 +94,7 @@ def create_field_store(path: Path, inputs: FieldInputs) -> None:
                           {"long_name": "content hash of everything that determines the point (16 hex digits)"})
     attrs = inputs.attrs | {"store_kind": FIELD_KIND, "field_layout_version": FIELD_LAYOUT_VERSION,
                             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "runs": "[]"}
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    ds = xr.Dataset(data, coords=coords | text_coordinates(data), attrs=attrs)
     enc = {"point_hash": {"fill_value": ""}, "status": {"fill_value": 0}, "safe": {"fill_value": 0}}
     warm = xr.Dataset({"warm_w": ((*inputs.dims, "nlp_w"), np.full(shape + (inputs.n_w,), np.nan),
                                   {"long_name": "verified margin NLP solution (primal), NaN-padded"})})

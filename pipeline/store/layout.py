@@ -45,6 +45,7 @@ from pipeline.store.schema import (
     UNITS,
     WARM,
     WARM_GROUP,
+    text_coordinates,
 )
 
 if TYPE_CHECKING:
@@ -126,7 +127,8 @@ def skeleton(grid: Grid, attrs: dict) -> tuple[xr.Dataset, dict]:
     _delay_rule_coordinate(grid, coords)
     if grid.variant_dim == "sample":
         _sample_variables(grid, inputs, coords, data)
-    return xr.Dataset(data, coords=coords, attrs=attrs), enc
+    return xr.Dataset(data, coords=coords | text_coordinates(data), attrs=attrs), enc
+
 
 
 def _point_coords(grid: Grid) -> dict:

@@ -14,7 +14,8 @@ import numpy as np
 
 WARM_GROUP = "warm"
 # Content hashes (64 bits) are stored as 16 lowercase hex digits ('' for none): uint64 has no netCDF-3 type,
-# so `ds.to_netcdf` of a store would fail, and strings compare exactly in any tool.
+# so `ds.to_netcdf` of a store would fail, and strings compare exactly in any tool. They are coordinates, not data
+# variables (text_coordinates): the store's results are then all numbers, as `ds.where` and arithmetic need.
 HASHES = ("point_hash", "reference_hash", "trim_hash", "active_set")
 STR = np.dtypes.StringDType()  # variable-length UTF-8 in Zarr v3 (a data type with a specification)
 
@@ -165,6 +166,14 @@ def hash_hex(value: int) -> str:
     """A content hash as stored: 16 lowercase hex digits ('' for 0, none)."""
     value = int(value)
     return f"{value:016x}" if value else ""
+
+
+def text_coordinates(data: dict) -> dict:
+    """The hashes taken out of `data` as coordinates: a text data variable breaks a user's `ds.where(...)`
+    (numpy cannot promote the StringDType xarray reads Zarr v3 text as) and any arithmetic on the dataset, while
+    `where` and arithmetic leave coordinates alone. On disk they are the same arrays; xarray learns which are
+    coordinates from each data variable's `coordinates` attribute."""
+    return {name: data.pop(name) for name in HASHES if name in data}
 
 
 _HEX = re.compile(r"[0-9a-f]{16}")
