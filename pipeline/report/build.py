@@ -72,8 +72,7 @@ def run_products(store: str | Path, out: str | Path, options: BoundaryOptions | 
     varying = varying_axes(bds)
     for fixed in combos(bds, [d for d in BASE if d != "weight_lb"]):
         tag = slug({k: fixed[k] for k in varying})
-        files += figures.diagram_figure(info.ds, bds, fixed, out / f"hv_diagram{'_' + tag if tag else ''}",
-                                        f"H–V diagram ({info.name})")
+        files += figures.diagram_figure(info.ds, bds, fixed, out / f"hv_diagram{'_' + tag if tag else ''}")
     return files + write_points(bds, out)
 
 

@@ -17,6 +17,7 @@ import xarray as xr
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from pipeline.analysis.boundary import RAY, Boundary, boundary_of, flag_name
 from pipeline.analysis.quality import BIT, flagged
@@ -89,16 +90,35 @@ def _caption(fig: Figure, text: str) -> None:
         fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
 
 
-def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, title: str | None = None) -> list[Path]:
-    """The H-V diagrams of every weight of `fixed` (the other non-kappa coordinates) on one axes, as the paper's
-    Figs. 4 and 7: the boundary curves, the rays' points, the knee, ground rays, flagged and left-out points."""
-    fig = Figure(figsize=(7.5, 5.6), layout="constrained")
-    ax = fig.add_subplot()
+CASE_WORDS = {"oei": "one engine inoperative", "aei": "all engines inoperative"}
+AVOID_ALPHA = 0.22  # light enough that the points and the other weights' curves show through
+
+
+def diagram_title(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping) -> str:
+    """The diagram's title in words: the case, the weight(s), Omega_min and the vehicle file, not the spec's name."""
+    parts = []
+    if "case" in fixed:
+        parts.append(CASE_WORDS.get(str(fixed["case"]), str(fixed["case"])))
+    weights = sorted(float(w) for w in np.atleast_1d(bds["weight_lb"].values))
+    if weights:
+        parts.append(f"{weights[0]:,.0f} lb" if len(weights) == 1 else f"{weights[0]:,.0f} to {weights[-1]:,.0f} lb")
+    if "omega_min" in fixed:
+        parts.append(rf"$\bar{{\Omega}}_{{min}}$ = {float(fixed['omega_min']):g}")
+    vehicle = Path(str(ds.attrs.get("vehicle_file", ""))).name
+    return "H–V diagram: " + ", ".join(parts) + (f" (vehicle {vehicle})" if vehicle else "")
+
+
+def diagram_axes(ax, ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping) -> None:
+    """The H-V diagrams of every weight of `fixed` (the other non-kappa coordinates) drawn on `ax`, as the
+    paper's Figs. 4 and 7 and a flight manual's chart: the unsafe region shaded and labelled "avoid", closed
+    along V = 0 (the unsafe hover interval), the boundary curves, the reference point, the rays' points, the
+    knee, ground rays, flagged and left-out points, a legend."""
     weights = [float(w) for w in bds["weight_lb"].values]
     colors = colormaps["viridis"](np.linspace(0.05, 0.85, max(len(weights), 2)))
     s_codes = flag_codes(ds["status"])
     pts = ds[["V0_kn", "h0_ft", "status", "quality"]].sel(dict(fixed)).load()
-    any_flagged = any_left = any_ground = any_open = False
+    any_flagged = any_left = any_ground = any_open = any_shaded = False
+    regions = []
     for w, color in zip(weights, colors):
         sel = {**fixed, "weight_lb": w}
         b = boundary_of(bds, **sel)
@@ -117,6 +137,14 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
             label += f" (high hover ≥ {h_open:.0f} ft)"
             ax.plot([0.0], [h_open], "^", color=color, ms=8, mec="k", mew=0.5, clip_on=False)
             any_open = True
+        poly = b.polygon()
+        if poly is not None:  # closed: the curve runs from the high hover to the low hover, both at V = V_c
+            ax.fill(b.V_kn, b.h_ft, color=color, alpha=AVOID_ALPHA, lw=0, zorder=0)
+            if abs(b.V_kn[-1] - b.V_kn[0]) < 1e-6:  # both ends on the hover axis: the unsafe hover heights
+                ax.plot([b.V_kn[-1], b.V_kn[0]], [b.h_ft[-1], b.h_ft[0]], "-", color=color, lw=3.0,
+                        solid_capstyle="butt", clip_on=False)
+            regions.append(poly)
+            any_shaded = True
         if b.V_kn.size:
             ax.plot(b.V_kn, b.h_ft, "-", color=color, lw=1.6, label=label)
         else:
@@ -129,12 +157,32 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
         ax.plot(V[left], h[left], "x", color="tab:red", ms=6, mew=1.4)
         if np.isfinite(b.knee_speed_kn):
             ax.plot([b.knee_speed_kn], [b.knee_height_ft], "*", color=color, ms=11, mec="k", mew=0.5)
+        ref = ds[["V_c_kn", "h_c_ft"]].sel(sel)
+        V_c, h_c = float(np.nanmax(ref["V_c_kn"].values)), float(np.nanmax(ref["h_c_ft"].values))
+        if np.isfinite(V_c) and np.isfinite(h_c):
+            ax.plot([V_c], [h_c], "P", color=color, ms=8, mec="k", mew=0.5, clip_on=False)
         any_flagged |= bool(marked.any())
         any_left |= bool(left.any())
         any_ground |= bool((used & ground).any())
+    if len(weights) == 1 and regions:  # one diagram: its characteristic points named where they are
+        named = (("high hover", (0.0, b.high_hover_ft), "bottom"), ("low hover", (0.0, b.low_hover_ft), "top"),
+                 ("knee", (b.knee_speed_kn, b.knee_height_ft), "bottom"))
+        for text, at, va in named:
+            if np.all(np.isfinite(at)):
+                ax.annotate(f"{text} {at[1]:.0f} ft" if text != "knee" else f"knee {at[0]:.1f} kn", at,
+                            xytext=(6, 4 if va == "bottom" else -4), textcoords="offset points", fontsize=8, va=va)
+    if regions:  # the label inside the largest region, where it has room
+        spot = max(regions, key=lambda r: r.area).representative_point()
+        ax.text(spot.x, spot.y, "AVOID", ha="center", va="center", fontsize=11, fontweight="bold", color="0.15")
     handles, labels = ax.get_legend_handles_labels()
-    keys = [(Line2D([], [], ls="none", marker="o", color="0.3", ms=4), "boundary point (one ray)"),
-            (Line2D([], [], ls="none", marker="*", color="0.5", mec="k", ms=10), "knee (largest speed)")]
+    keys = []
+    if any_shaded:
+        keys.append((Patch(color=colors[0], alpha=AVOID_ALPHA + 0.1),
+                     "avoid: no safe landing after an engine failure"))
+        keys.append((Line2D([], [], color="0.3", lw=3.0), "unsafe hover heights (closing edge, V = 0)"))
+    keys += [(Line2D([], [], ls="none", marker="o", color="0.3", ms=4), "boundary point (one ray)"),
+             (Line2D([], [], ls="none", marker="*", color="0.5", mec="k", ms=10), "knee (largest speed)"),
+             (Line2D([], [], ls="none", marker="P", color="0.5", mec="k", ms=8), "reference point (rays' origin)")]
     if any_ground:
         keys.append((Line2D([], [], ls="none", marker="v", color="0.3", ms=5), "ray unsafe to the ground"))
     if any_open:
@@ -148,10 +196,17 @@ def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, 
     ax.legend(handles + [k[0] for k in keys], labels + [k[1] for k in keys], fontsize=8, loc="upper right")
     ax.set_xlabel("speed at engine failure V₀, kn")
     ax.set_ylabel("height at engine failure h₀, ft")
-    ax.set_xlim(left=0)
+    ax.set_xlim(0, ax.get_xlim()[1] * 1.08)  # room right of the knee for its label
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.set_title(title or "H–V diagrams")
+
+
+def diagram_figure(ds: xr.Dataset, bds: xr.Dataset, fixed: Mapping, stem: Path, title: str | None = None) -> list[Path]:
+    """The H-V diagram figure (diagram_axes) with its title in words and caption, as stem.png and stem.pdf."""
+    fig = Figure(figsize=(7.5, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    diagram_axes(ax, ds, bds, fixed)
+    ax.set_title(title or diagram_title(ds, bds, fixed), fontsize=10)
     _caption(fig, caption(ds, fixed))
     return save(fig, stem)
 

@@ -423,7 +423,7 @@ def diagram_products(info: StoreInfo, out: Path) -> tuple[list[Path], list[str]]
             continue
         tag = slug({k: fixed[k] for k in varying})
         stem = out / f"{info.name}_hv{'_' + tag if tag else ''}"
-        paths = figures.diagram_figure(ds, bds, fixed, stem, f"H–V diagrams ({info.name})")
+        paths = figures.diagram_figure(ds, bds, fixed, stem)
         files += paths
         alt = f"{info.name} {tag}".strip()
         lines.append(f"![H–V diagrams, {alt}]({paths[0].name}) ([PDF]({paths[1].name}))")
