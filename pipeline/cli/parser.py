@@ -6,7 +6,7 @@ import argparse
 
 from pipeline.cli import cluster_jobs, store_jobs, vehicle_jobs
 from pipeline.cli.args import Parser
-from pipeline.errors import EXIT_CODES
+from pipeline.errors import EXIT_CODES, RUN_EXIT_CODES, STUDY_EXIT_CODES, exit_codes_text
 
 
 class _Version(argparse.Action):
@@ -27,6 +27,19 @@ class _Version(argparse.Action):
             package = "(not installed)"
         print(f"hv {package}, model code {code_fingerprint()[:12]}, configs {CONFIG_DIR}")
         parser.exit(0)
+
+
+class _Preset(argparse.Action):
+    """--preset NAME: the named case for every option still at its default; an option given after it, or given
+    before it with a value other than its default, wins."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from pipeline.studies.tables import point_preset  # loads the model: only when asked
+
+        for dest, value in point_preset(values).items():
+            if getattr(namespace, dest) == parser.get_default(dest):
+                setattr(namespace, dest, value)
+        setattr(namespace, self.dest, values)
 
 
 def _parent() -> argparse.ArgumentParser:
@@ -71,7 +84,9 @@ def _cluster_options() -> argparse.ArgumentParser:
 
 
 def _case(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--case", default="oei", choices=["oei", "aei"], help="one engine inoperative or all engines")
+    p.add_argument("--case", default="oei", choices=["oei", "aei"],
+                   help="engine failure case: oei, one engine inoperative; aei, all engines inoperative (as the"
+                        " store's 'case' says)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -102,6 +117,9 @@ def _vehicle_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
     p.set_defaults(func=vehicle_jobs.cmd_calibrate)
 
     p = sub.add_parser("point", parents=[vehicle, ambient], help="one boundary point of the H-V diagram (eqs. 41-47)")
+    p.add_argument("--preset", choices=["table2"], action=_Preset,
+                   help="table2: the paper's Table 2 case, first row (OEI, 14,000 lb, kappa 40 deg, h_c 40 ft, V_c 0,"
+                        " 11 nodes, no delay) for every option not given; without it the weight is the config's")
     _case(p)
     p.add_argument("--weight", type=float, help="gross weight, lb (default: the config's weight_lb)")
     p.add_argument("--kappa", type=float, default=40.0, help="ray angle kappa, deg (0 = speed axis)")
@@ -170,7 +188,7 @@ def _vehicle_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
 def _cluster_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
     """Jobs that run on a Dask cluster."""
     vehicle, cluster, embedded = parents["vehicle"], parents["cluster"], parents["embedded"]
-    p = sub.add_parser("run", parents=[vehicle, embedded], epilog=EXIT_CODES,
+    p = sub.add_parser("run", parents=[vehicle, embedded], epilog=exit_codes_text(RUN_EXIT_CODES),
                        help="the main job: trim table, fit figure and the quick sweep into --out")
     p.add_argument("--weight", type=float, help="weight of the trim table, lb (default 13,000, as Table 1)")
     p.add_argument("--out", default="out", help="directory of the results (created)")
@@ -223,7 +241,7 @@ def _cluster_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
     p.add_argument("--json", action="store_true", help="print what was done as JSON")
     p.set_defaults(func=cluster_jobs.cmd_reproduce)
 
-    p = sub.add_parser("calibration-study", parents=[cluster, embedded], epilog=EXIT_CODES,
+    p = sub.add_parser("calibration-study", parents=[cluster, embedded], epilog=exit_codes_text(STUDY_EXIT_CODES),
                        help="score candidate nominal parameter sets against Tables 1-3 and the paper's findings"
                             " (configs/calibration/*.yaml)")
     p.add_argument("study", help="study file (YAML)")

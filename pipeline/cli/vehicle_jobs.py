@@ -74,7 +74,9 @@ def cmd_point(args) -> int:
 
         sens = point_sensitivities(vehicle, cond, result.warm)
     if args.json:
-        out = result.to_dict() if args.trajectory else result.summary()
+        # The weight and the case first: what was solved, where a reader looks (the conditions repeat the rest).
+        out = {"weight_lb": float(vehicle["weight_lb"]), "case": args.case, "preset": args.preset} | (
+            result.to_dict() if args.trajectory else result.summary())
         if vehicle.ambient is not None:
             out["ambient"] = dict(vehicle.ambient) | {"rho_slug_ft3": vehicle["rho_slug_ft3"],
                                                       "P_OEI_hp": vehicle["P_OEI_hp"]}

@@ -42,6 +42,15 @@ class Row:
         return self.V0_kn / self.paper_V0_kn - 1.0
 
 
+def point_preset(name: str) -> dict[str, object]:
+    """`hv point --preset NAME`: the value of each hv point option (by its argparse dest) that gives the case.
+    table2: the first row of Table 2 (the sensitivity case, its fewest nodes, no delay)."""
+    if name != "table2":
+        raise ValueError(f"--preset {name}: no such preset (table2)")
+    return {"case": CASE.case, "weight": WEIGHT_LB, "kappa": CASE.kappa_deg, "hc": CASE.h_c_ft, "vc": CASE.V_c_kn,
+            "nodes": int(paper_targets()["table2"]["rows"][0]["nodes"]), "delay": 0.0}
+
+
 def _row(key, result, paper) -> Row:
     mesh = result.mesh
     label = f"{mesh['nodes']}{'c' if mesh['grading'] != 1 else ''}" if mesh else "-"
