@@ -1,6 +1,7 @@
 """Shared fixtures: the default vehicle, a helper to write a broken copy of its config, the session's one
 LocalCluster, and a small real sweep store. Shared helpers that are not fixtures: tests/helpers.py."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -130,5 +131,6 @@ def main_job_out(tmp_path_factory, shared_cluster) -> Path:
     with shared_cluster.as_current():
         summary = run_sweep(CONFIG_DIR / "sweeps" / "quick.yaml", out / "quick.zarr", shared_cluster, progress=False)
     assert summary.counts["verified"] == 9, summary.counts
+    (out / "sweep_summary.json").write_text(json.dumps(summary.to_dict(), indent=2))  # as hv run writes it
     run_products(out / "quick.zarr", out)
     return out

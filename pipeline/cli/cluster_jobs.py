@@ -61,7 +61,7 @@ def cmd_sweep(args) -> int:
     from model.params import parse_overrides
     from pipeline.sweep.cluster import connect
     from pipeline.sweep.run import plan_sweep, preview, run_sweep
-    from pipeline.sweep.summary import fail_on_hits, parse_fail_on
+    from pipeline.sweep.summary import fail_on_hits, parse_fail_on, plural
 
     try:
         fail_on = parse_fail_on(args.fail_on) if args.fail_on is not None else ()
@@ -76,8 +76,9 @@ def cmd_sweep(args) -> int:
     if args.dry_run:
         plan = preview(grid, args.store, args.force, args.retry_failed)
         print(json.dumps(plan, indent=2) if args.json else
-              f"{plan['store']}: {plan['points']} points ({' x '.join(f'{d} {n}' for d, n in plan['dims'].items())}),"
-              f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
+              f"{plan['store']}: {plural(plan['points'], 'point')}"
+              f" ({' x '.join(f'{d} {n}' for d, n in plan['dims'].items())}),"
+              f" {plural(plan['chains'], 'chain')}; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
         return 0
     started = time.perf_counter()
     try:

@@ -6,6 +6,7 @@ judges the stored results: pipeline/analysis/quality.py), so the store imports n
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import time
@@ -51,6 +52,24 @@ log = logging.getLogger(__name__)
 FLUSH_THREADS = 8
 
 
+
+def _timed(method):
+    """Adds the method's wall time to the writer's `busy_s`, once however the writer's methods nest (write_point
+    flushes): the run's summary splits its wall time into the client's writing and the rest."""
+
+    @functools.wraps(method)
+    def timed(self, *args, **kwargs):
+        if self._timing:
+            return method(self, *args, **kwargs)
+        self._timing, start = True, time.perf_counter()
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            self.busy_s += time.perf_counter() - start
+            self._timing = False
+
+    return timed
+
 class StoreWriter:
     """Writes results into the store as they arrive; the client is the only writer.
 
@@ -68,6 +87,7 @@ class StoreWriter:
 
     def __init__(self, path: Path, flush_interval_s: float = 10.0, max_pending: int = 2048):
         self.path = Path(path)
+        self.busy_s, self._timing = 0.0, False  # the client's time in this writer's writes (_timed)
         self.group = zarr.open_group(path, mode="r+")
         self._arrays = open_arrays(self.path, "r+")
         self._layout = journal_layout(self._arrays)
@@ -90,6 +110,7 @@ class StoreWriter:
         self._journal = open(self._journal_path, "wb")  # noqa: SIM115 - kept open for appends until close()
         self.replayed = len(replayed)
 
+    @_timed
     def write_point(self, out) -> None:
         values = self.point_values(out)
         self._journal.write(encode_record(out.index, values, self._layout))
@@ -127,6 +148,7 @@ class StoreWriter:
             values |= sensitivity_values(getattr(out, "sensitivity", None), self._parameters)
         return values
 
+    @_timed
     def flush(self) -> None:
         """Move the journalled results into the arrays, then empty the journal."""
         self._flush_arrays()
@@ -134,6 +156,7 @@ class StoreWriter:
         self._journal.truncate()
         self._journal.flush()
 
+    @_timed
     def close(self) -> None:
         self.flush()
         self._journal.close()
@@ -169,6 +192,7 @@ class StoreWriter:
             region = tuple(slice(a, min(a + c, n)) for a, c, n in zip(lo, grid, arr.shape))
             yield arr, region, lo, points
 
+    @_timed
     def write_reference(self, out, status: str | None = None) -> None:
         """A diagram's reference point (and the unsafe hover interval the search found)."""
         a, ref, idx = self._arrays, out.reference, out.index
@@ -178,6 +202,7 @@ class StoreWriter:
         a["reference_hash"][idx] = hash_hex(out.reference_hash)
         a["h_high_open"][idx] = int(ref.open_top)
 
+    @_timed
     def write_fixed_references(self, grid: Grid) -> None:
         """Diagrams whose h_c the spec fixes: the spec's reference as it is now (it may have changed since the
         store was made; the points solved against it carry it in their hashes), no search, no interval."""
@@ -193,6 +218,7 @@ class StoreWriter:
         a["reference_hash"][...] = np.full(heads, "", dtype=STR)
         a["h_high_open"][...] = np.zeros(heads, np.int8)
 
+    @_timed
     def mark_swept_back(self, indices) -> None:
         """Chains at their fixed point: flag their points (written directly; a handful of chunk writes)."""
         arr = self._arrays["swept_back"]
@@ -206,6 +232,7 @@ class StoreWriter:
             warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)  # the journal file beside
             return xr.open_zarr(self.path, consolidated=False)
 
+    @_timed
     def write_quality(self, q: np.ndarray) -> dict[str, int]:
         """Store the quality flags of every point (int16, the shape of `status`), judged by the caller from
         `results()` (pipeline.analysis.quality.quality_flags); returns how many points carry each flag."""
@@ -218,6 +245,7 @@ class StoreWriter:
                                               "flag_meanings": " ".join(QUALITY_FLAGS)})  # older stores: new flags
         return {name: int(np.count_nonzero(q & mask)) for name, mask in zip(QUALITY_FLAGS, QUALITY_MASKS)}
 
+    @_timed
     def write_trim(self, out) -> None:
         a = self._arrays
         idx = out.index  # (weight, ambient axes, variant): the store's trim dimensions
@@ -227,6 +255,7 @@ class StoreWriter:
         a["trim_status"][idx] = ([TRIM_CODE.get(p.status, TRIM_CODE["not_converged"]) for p in out.points]
                                  if out.points else TRIM_CODE["crashed"])
 
+    @_timed
     def finish(self, run: dict, attrs: dict) -> None:
         """Record the run, refresh the provenance attributes, consolidate the metadata."""
         self.close()

@@ -3,6 +3,7 @@ and the typed bookkeeping that ties each future to the points it solves."""
 
 from __future__ import annotations
 
+import time
 import uuid
 from collections import Counter, deque
 from dataclasses import dataclass, field
@@ -63,6 +64,9 @@ class Tally:
     improved: int = 0
     rescued: int = 0
     references: int = 0
+    reference_s: float = 0.0  # the reference searches' summed worker time
+    # When the last reference search arrived: (perf_counter, the writer's busy_s then); None: none arrived.
+    references_done: tuple[float, float] | None = None
 
 
 @dataclass(slots=True)
@@ -295,6 +299,8 @@ class ChainGraph:
                     out = fut.result()
                     self.writer.write_reference(out)
                     self.tally.references += 1
+                    self.tally.reference_s += out.seconds
+                    self.tally.references_done = (time.perf_counter(), self.writer.busy_s)
                     if out.message:
                         self.messages[out.index] = out.message
             elif fut in self.backs:

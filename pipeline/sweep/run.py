@@ -113,6 +113,19 @@ def preview(grid: Grid, store_path: Path | str, force: bool = False, retry_faile
             "to_reuse": reused, "stale": len(stale_points(grid, state)), "trims": len(grid.trims)}
 
 
+def wall_phases(start: float, collecting: float, busy_before: float, references_done: tuple[float, float] | None,
+                collected: float, busy_collected: float, end: float) -> dict[str, float]:
+    """The run's wall time split on the client's clock, so that the parts add up to it: setting up (the store
+    opened or created, the graph submitted), the reference search (until the last reference point arrived), the
+    solves (until the last result arrived and the rescues ended) and writing (the client's time in the store's
+    writer while results arrived, and everything after the last one: quality flags, the run's record). Writing
+    while results arrive is taken out of the phase it happened in."""
+    ref_at, busy_ref = references_done if references_done is not None else (collecting, busy_before)
+    return {"setup_s": collecting - start, "reference_search_s": (ref_at - collecting) - (busy_ref - busy_before),
+            "solves_s": (collected - ref_at) - (busy_collected - busy_ref),
+            "writing_s": (busy_collected - busy_before) + (end - collected)}
+
+
 def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, force: bool = False,
               overrides: dict[str, float] | None = None, progress: bool = True, stream=None,
               grid: Grid | None = None, retry_failed: bool = False) -> SweepSummary:
@@ -154,6 +167,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         writer = StoreWriter(store_path)
     run.writer = writer
     run.top_up()
+    collecting, busy_before = time.perf_counter(), writer.busy_s
     try:
         run.collect()
         if grid.spec.continuation.weight_rescue:
@@ -164,18 +178,20 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     finally:
         run.bar.close()
 
-    wall = time.perf_counter() - start
+    collected, busy_collected = time.perf_counter(), writer.busy_s
+    wall = collected - start
     threads = worker_threads(client)
     tally = run.tally
     quality = writer.write_quality(quality_flags(writer.results()))
     final = read_state(store_path).status
     counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
     computed = Counter(run.latest[i].result.status for i in run.computed_points)
+    work = tally.solve_s + tally.build_s + tally.reference_s
     summary = SweepSummary(
         store=str(store_path), points=len(grid.jobs), reused=len(run.reusable), computed=len(run.computed_points),
         counts=counts, computed_counts=dict(computed), trims=tally.trims, wall_s=wall, solve_s=tally.solve_s,
         build_s=tally.build_s, workers=threads,
-        parallel_efficiency=tally.solve_s / (wall * threads) if wall > 0 and tally.solve_s > 0 else 0.0,
+        parallel_efficiency=work / (wall * threads) if wall > 0 and work > 0 else 0.0, reference_s=tally.reference_s,
         dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
         failures=run.failure_list(), quality=quality, improved=tally.improved, rescued=tally.rescued,
         references=tally.references, stale=len(stale_points(grid, state)),
@@ -188,6 +204,10 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
               "stopped_early": run.early.stopped}
     writer.write_fixed_references(grid)  # with the spec attribute it goes with (h_c may have changed)
     writer.finish(record, attrs)
+    summary.phases = wall_phases(start, collecting, busy_before, tally.references_done, collected, busy_collected,
+                                 time.perf_counter())
+    summary.wall_s = sum(summary.phases.values())
+    summary.parallel_efficiency = work / (summary.wall_s * threads) if summary.wall_s > 0 and work > 0 else 0.0
     if grid.variant_dim == "sample":  # the bands, their convergence and comparison, as the store's `band` group
         try:
             uncertainty.write_band(store_path)

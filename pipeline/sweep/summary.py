@@ -23,7 +23,7 @@ class SweepSummary:
     solve_s: float
     build_s: float
     workers: int
-    parallel_efficiency: float  # summed solve time / (wall time x worker threads)
+    parallel_efficiency: float  # the work done (solves, solver builds, reference searches) / (wall x worker threads)
     dashboard: str = ""
     created_store: bool = False
     failures: list[dict] = field(default_factory=list)
@@ -35,6 +35,10 @@ class SweepSummary:
     finished: str = ""  # UTC, ISO 8601
     startup_s: float = 0.0  # starting the cluster before the run (set by `hv sweep`; not in wall_s)
     stopped_early: dict = field(default_factory=dict)  # monte_carlo.stop_when_stable: where and why it stopped
+    reference_s: float = 0.0  # the reference searches' summed worker time
+    # The wall time split on the client's clock (pipeline/sweep/run.py wall_phases): setup_s, reference_search_s,
+    # solves_s, writing_s; they add up to wall_s. Empty where the run did not time them (a margin field).
+    phases: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -46,16 +50,39 @@ class SweepSummary:
                 f"{len(self.failures)} failed in {self.wall_s:.1f} s{startup}")
 
     def text(self) -> str:
-        counts = ", ".join(f"{k} {v}" for k, v in self.counts.items() if v)
-        flags = ", ".join(f"{k} {v}" for k, v in self.quality.items() if v) or "none"
-        stop = (f"\n  stopped early: the band was stable after {self.stopped_early['samples']} samples"
-                f" ({self.stopped_early['not_submitted']} samples not submitted)" if self.stopped_early else "")
-        return (f"{self.store}: {self.points} points; computed {self.computed}, reused {self.reused}; "
-                f"trims {self.trims}; reference searches {self.references}; improved by the sweep back "
-                f"{self.improved}, rescued in weight {self.rescued}\n  status: {counts}\n  quality flags: {flags}\n"
-                f"  wall {self.wall_s:.1f} s, summed solve {self.solve_s:.1f} s (+ solver builds {self.build_s:.1f} s)"
-                f" on {self.workers} worker threads: parallel efficiency {100 * self.parallel_efficiency:.0f} %"
-                f"{stop}")
+        """The closing summary: each count once, with what it means; the wall time split into its parts; the
+        work done against the time the worker threads had."""
+        counts = ", ".join(f"{v} {k}" for k, v in self.counts.items() if v) or "none"
+        flags = ", ".join(f"{v} {k}" + (" (another start beat the chain's first answer)" if k == "improved" else "")
+                          for k, v in self.quality.items() if v) or "none"
+        lines = [f"{self.store}: {plural(self.points, 'point')}: {self.computed} solved by this run,"
+                 f" {self.reused} reused from the store" + (f" ({self.stale} of the solved were stale)"
+                                                              if self.stale else ""),
+                 f"  status of every point now: {counts}",
+                 f"  quality flags (a point may have several; docs/sweeps.md): {flags}",
+                 (f"  {plural(self.references, 'reference search', 'reference searches')},"
+                  f" {plural(self.trims, 'trim')}; the sweep back improved {plural(self.improved, 'point')},"
+                  f" the rescue in weight solved {plural(self.rescued, 'failed point')}")]
+        if self.phases:
+            p = self.phases
+            lines.append(f"  wall {self.wall_s:.1f} s: setup {p['setup_s']:.1f} s, reference search"
+                         f" {p['reference_search_s']:.1f} s, solves {p['solves_s']:.1f} s,"
+                         f" writing {p['writing_s']:.1f} s")
+        else:
+            lines.append(f"  wall {self.wall_s:.1f} s")
+        work = self.solve_s + self.build_s + self.reference_s
+        lines.append(f"  work {work:.1f} s on {plural(self.workers, 'worker thread')} (solves {self.solve_s:.1f} s,"
+                     f" solver builds {self.build_s:.1f} s, reference searches {self.reference_s:.1f} s):"
+                     f" {100 * self.parallel_efficiency:.0f} % of the time they had")
+        if self.stopped_early:
+            lines.append(f"  stopped early: the band was stable after {self.stopped_early['samples']} samples"
+                         f" ({self.stopped_early['not_submitted']} samples not submitted)")
+        return "\n".join(lines)
+
+
+def plural(n: int, one: str, many: str | None = None) -> str:
+    """'1 point', '2 points' (or the given plural)."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 # What `hv sweep --fail-on` names: a status, 'failed' (every status without an answer: pipeline/store/schema.py's
