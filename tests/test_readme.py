@@ -1,4 +1,5 @@
-"""The README's command table against the options `hv` knows, both ways, so that neither goes stale."""
+"""The command table (docs/commands.md, linked from the README) against the options `hv` knows, both ways, and the
+README's two commands against CI, so that neither goes stale."""
 
 from __future__ import annotations
 
@@ -23,8 +24,11 @@ def options(parser: argparse.ArgumentParser) -> set[str]:
     return {o for a in parser._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
 
 
+COMMANDS_PAGE = ROOT / "docs" / "commands.md"
+
+
 def commands_section() -> list[str]:
-    text = (ROOT / "README.md").read_text()
+    text = COMMANDS_PAGE.read_text()
     section = text[text.index("## Commands"):]
     return section[:section.index("\n## ", 3)].splitlines()
 

@@ -1,5 +1,5 @@
-"""Scheduled regeneration: the README's cron line, run as written, solves only stale points and says what it did;
-a comment edit to the model keeps a store current, a changed coefficient makes it stale."""
+"""Scheduled regeneration: the cron line of docs/store.md, run as written, solves only stale points and says what
+it did; a comment edit to the model keeps a store current, a changed coefficient makes it stale."""
 
 import json
 import os
@@ -33,8 +33,8 @@ LINE = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ) (\S+): (\d+) stale, (\d+)
 
 
 def cron_command(spec: Path, store: Path, log: Path) -> str:
-    """The README's cron line without its schedule, pointed at this checkout, a test spec, store and log."""
-    text = (ROOT / "README.md").read_text()
+    """docs/store.md's cron line without its schedule, pointed at this checkout, a test spec, store and log."""
+    text = (ROOT / "docs" / "store.md").read_text()
     (block,) = re.findall(r"```cron\n(.*?)```", text, re.DOTALL)
     (line,) = [ln for ln in block.splitlines() if ln.strip() and not ln.startswith("#")]
     command = line.split(None, 5)[5]  # minute hour day month weekday command
