@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import textwrap
 
 from model.params import ConfigError
 
@@ -28,8 +29,8 @@ STUDY_EXIT_CODES = (EXIT_OK, EXIT_USAGE, EXIT_SCHEDULER, EXIT_WRITE, EXIT_INTERR
 
 
 def exit_codes_text(codes=tuple(EXIT_MEANINGS)) -> str:
-    """The exit codes' line of a --help (argparse reflows it)."""
-    return "exit codes: " + "; ".join(f"{code} {EXIT_MEANINGS[code]}" for code in codes)
+    """The exit codes' paragraph of a --help, wrapped (hv's help formatter keeps an epilog's lines as given)."""
+    return textwrap.fill("exit codes: " + "; ".join(f"{code} {EXIT_MEANINGS[code]}" for code in codes), 110)
 
 
 EXIT_CODES = exit_codes_text()
