@@ -240,17 +240,23 @@ def _landings(ds: xr.Dataset, sel: Mapping, rays: Mapping[str, int]) -> dict[str
     return out
 
 
-def landing_figures(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, stem_path: Path, stem_states: Path) -> list[Path]:
-    """The optimal landings from the high-hover point, the knee and the low-hover point (the stored trajectories
-    of the rays nearest them), as the paper's Figs. 5/6 (OEI) and 8/9 (AEI): height vs distance; states,
-    controls and power vs time."""
-    rays = landing_rays(ds, bds, sel)
-    if not rays:
-        raise AnalysisError(f"no usable ray with a stored trajectory at {dict(sel)}")
-    data = _landings(ds, sel, rays)
+def landing_figures(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, stem_path: Path, stem_states: Path,
+                    solved: Mapping | None = None) -> list[Path]:
+    """The optimal landings from the high-hover point, the knee and the low-hover point, as the paper's Figs.
+    5/6 (OEI) and 8/9 (AEI): height vs distance; states, controls and power vs time. `solved`: the landings
+    solved at those points (pipeline/report/landings.py); without it, the stored trajectories of the rays
+    nearest them, and the caption says so."""
+    if solved:
+        data = dict(solved)
+    else:
+        rays = landing_rays(ds, bds, sel)
+        if not rays:
+            raise AnalysisError(f"no usable ray with a stored trajectory at {dict(sel)}")
+        data = _landings(ds, sel, rays)
     styles = dict(zip(ROLES, ("tab:blue", "tab:green", "tab:red")))
-    label = {r: f"{r}: κ = {d['kappa']:g}°, V₀ = {d['V0']:.1f} kn, h₀ = {d['h0']:.0f} ft" for r, d in data.items()}
-    cap = caption(ds, sel)
+    label = {r: f"{r}: κ = {d['kappa']:.4g}°, V₀ = {d['V0']:.1f} kn, h₀ = {d['h0']:.0f} ft" for r, d in data.items()}
+    cap = caption(ds, sel) + ("; landings solved at the characteristic points" if solved else
+                              "; landings of the stored rays nearest the characteristic points")
 
     fig = Figure(figsize=(7.0, 4.6), layout="constrained")
     ax = fig.add_subplot()

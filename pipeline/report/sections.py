@@ -19,6 +19,7 @@ from pipeline.analysis.quality import flagged
 from pipeline.errors import AnalysisError
 from pipeline.report import figures, paper_tables
 from pipeline.report.inputs import ReportOptions, StoreInfo, StudySpec
+from pipeline.report.landings import solved_landings
 from pipeline.report.paper_tables import markdown
 from pipeline.report.vehicles import ReportVehicle, Vehicles
 from pipeline.values import plain
@@ -401,11 +402,14 @@ def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str) -> tu
             continue
         stem5 = out / f"{info.name}_landings_path{'_' + tag if tag else ''}"
         stem6 = out / f"{info.name}_landings_states{'_' + tag if tag else ''}"
+        solved = solved_landings(info.ds, bds, sel, figures.LANDING_VARS)
         try:
-            paths = figures.landing_figures(info.ds, bds, sel, stem5, stem6)
+            paths = figures.landing_figures(info.ds, bds, sel, stem5, stem6, solved)
         except AnalysisError:
             continue
-        return paths, [f"Landings from the characteristic points at {w:,.0f} lb:",
+        how = ("solved at those points" if solved else
+               "the stored landings of the rays nearest them (they could not be solved at the points)")
+        return paths, [f"Landings from the characteristic points at {w:,.0f} lb, {how}:",
                        f"![landings: height vs distance]({paths[0].name}) ([PDF]({paths[1].name}))",
                        f"![landings: states and controls]({paths[2].name}) ([PDF]({paths[3].name}))"]
     return [], []
