@@ -474,3 +474,18 @@ def test_a_corrupted_length_field_before_the_last_record_refuses_the_journal(tmp
     journal.write_bytes(bytes(data))
     with pytest.raises(SpecError, match="record 3 is not a result of this store .its length field reaches past"):
         read_journal(journal, writer._layout)
+
+
+def test_a_chain_marked_swept_back_stays_marked_when_its_points_were_still_pending(tmp_path):
+    """mark_swept_back wrote 1 into the array and the next flush of the chain's pending results wrote their 0
+    over it: idle runs ended with 1 of 9 points flagged (issue 22, item 2)."""
+    _, store = fresh_store(tmp_path)
+    writer = StoreWriter(store, flush_interval_s=1e9)
+    points = [(0, 0, 0, 0, 0, k) for k in range(3)]
+    for k, p in enumerate(points):
+        writer.write_point(PointOutput(p, k + 1, PointResult(status="verified", h0_ft=50.0), None, "w"))
+    writer.mark_swept_back(points)
+    writer.write_point(PointOutput((1, 1, 0, 0, 0, 0), 9, PointResult(status="infeasible"), None, "w"))
+    writer.close()
+    flags = xr.open_zarr(store).swept_back.values
+    assert all(flags[p] == 1 for p in points) and flags[1, 1, 0, 0, 0, 0] == 0

@@ -226,7 +226,10 @@ class StoreWriter:
 
     @_timed
     def mark_swept_back(self, indices) -> None:
-        """Chains at their fixed point: flag their points (written directly; a handful of chunk writes)."""
+        """Chains at their fixed point: flag their points (written directly; a handful of chunk writes). The
+        pending results go into the arrays first: one of these points still pending would otherwise carry its
+        unflagged value over the flag at the next flush (issue 22, item 2)."""
+        self.flush()
         arr = self._arrays["swept_back"]
         for idx in indices:
             arr[idx] = 1
