@@ -28,7 +28,7 @@ from model.version import code_fingerprint
 from pipeline.analysis.quality import QUALITY_MASKS, quality_flags
 from pipeline.errors import SpecError
 from pipeline.store.compat import layout_of, root_attributes
-from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.store.integrity import arrays_under, chunk_problems, metadata_problems, read_nodes, tree_problems
 from pipeline.store.journal import journal_layout, read_journal
 from pipeline.store.layout import LAYOUT_VERSION, open_arrays, skeleton, warm_skeleton
 from pipeline.store.schema import (
@@ -109,6 +109,13 @@ def verify(path: str | Path) -> Report:
     path = Path(path)
     if not path.exists():
         raise SpecError(f"{path}: no such store")
+    odd = tree_problems(path) if path.is_dir() and not path.is_symlink() else []
+    if odd:  # a link, FIFO, device or huge file: reading on could hang or never end, so nothing else is read
+        report = Report(str(path), None)
+        report.checks.append("files")
+        report.findings += [Finding(p.check, "fault", p.file, p.message) for p in odd]
+        report.skipped["everything else"] = "the store holds files a sweep never writes (listed): nothing was read"
+        return report
     try:
         attrs = root_attributes(path)
     except SpecError as exc:

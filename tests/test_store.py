@@ -489,3 +489,43 @@ def test_a_chain_marked_swept_back_stays_marked_when_its_points_were_still_pendi
     writer.close()
     flags = xr.open_zarr(store).swept_back.values
     assert all(flags[p] == 1 for p in points) and flags[1, 1, 0, 0, 0, 0] == 0
+
+
+def _plant(store, kind: str) -> str:
+    """Something a sweep never writes, planted in a store; returns its path relative to the store."""
+    chunk = next(p for p in sorted((store / "finished_unix_s").rglob("*")) if p.is_file() and p.name != "zarr.json")
+    if kind == "fifo journal":
+        os.mkfifo(store / StoreWriter.JOURNAL)
+        return StoreWriter.JOURNAL
+    if kind == "link loop":
+        (store / "loop").symlink_to(store / "loop")
+        return "loop"
+    if kind == "link to /":
+        (store / "h0_ft" / "root").symlink_to("/")
+        return "h0_ft/root"
+    if kind == "chunk to /dev/zero":
+        chunk.unlink()
+        chunk.symlink_to("/dev/zero")
+        return str(chunk.relative_to(store))
+    raise ValueError(kind)
+
+
+@pytest.mark.reliability
+@pytest.mark.parametrize("kind", ["fifo journal", "link loop", "link to /", "chunk to /dev/zero"])
+def test_a_store_holding_what_a_sweep_never_writes_is_refused_and_verified_without_hanging(tmp_path, kind):
+    """A FIFO, a link loop, a link to / or a chunk linked to /dev/zero made hv verify and the sweep's pre-run
+    check hang or read until memory ran out (issue 22, item 3): now each is named, nothing in the store read."""
+    from pipeline.store.compat import check_compatible
+    from pipeline.verify import verify
+
+    grid, store = fresh_store(tmp_path)
+    writer = StoreWriter(store)
+    writer.write_point(PointOutput((0, 0, 0, 0, 0, 0), 7, PointResult(status="infeasible"), None, "w"))
+    writer.close()  # a chunk on disk
+    planted = _plant(store, kind)
+    with pytest.raises(SpecError) as err:
+        check_compatible(store, grid, chunks=True)
+    assert planted in str(err.value) and "\n" not in str(err.value)
+    report = verify(store)
+    assert not report.clean and any(f.where == planted and f.kind == "fault" for f in report.findings)
+    assert "everything else" in report.skipped

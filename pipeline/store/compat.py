@@ -16,7 +16,15 @@ import xarray as xr
 import zarr
 
 from pipeline.store.errors import refusal
-from pipeline.store.integrity import Problem, arrays_under, chunk_problems, metadata_problems, read_nodes
+from pipeline.store.integrity import (
+    Problem,
+    arrays_under,
+    chunk_problems,
+    metadata_problems,
+    read_nodes,
+    read_regular,
+    tree_problems,
+)
 from pipeline.store.journal import JOURNAL, journal_layout, read_journal
 from pipeline.store.layout import LAYOUT_VERSION, open_arrays, skeleton, warm_skeleton
 from pipeline.store.schema import WARM_GROUP
@@ -31,8 +39,8 @@ def root_attributes(path: Path) -> dict:
     if not Path(path).is_dir() or not meta.is_file():
         raise refusal(f"{path}: exists but is not a sweep store (no zarr.json); use another --store")
     try:
-        attrs = json.loads(meta.read_bytes()).get("attributes", {})
-    except (ValueError, UnicodeDecodeError, AttributeError):
+        attrs = json.loads(read_regular(meta)).get("attributes", {})
+    except (OSError, ValueError, UnicodeDecodeError, AttributeError):
         raise refusal(f"{meta}: not valid Zarr metadata; the store is damaged and was not changed"
                       f" (hv verify {path} lists every fault)") from None
     if not isinstance(attrs, dict) or "spec" not in attrs or "sweep_hash" not in attrs:
@@ -78,6 +86,9 @@ def check_compatible(path: Path, grid: Grid, chunks: bool = False) -> None:
     the readers use saying otherwise), with `chunks` a chunk that cannot be decoded, or a journal the writer
     would refuse. Reads only; the checks run before any cluster starts and again under the store's lock."""
     path = Path(path)
+    odd = tree_problems(path)  # before anything in the store is opened: nothing in it can make a read hang
+    if odd:
+        _damaged(path, odd[0])
     layout = layout_of(root_attributes(path))
     if layout != LAYOUT_VERSION:
         raise refusal(f"{path}: a store of layout {layout} (an earlier version of this tool; this one writes layout"

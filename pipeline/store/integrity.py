@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
+import stat
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +34,66 @@ def _join(*parts: str) -> str:
     return "/".join(p for p in parts if p)
 
 
+# What a sweep writes into a store: directories and regular files, none of them links, none huge. Anything else
+# (a FIFO, a device, a symlink that may leave the store or loop, a file the size of a disk) would make a reader
+# block or read without bound: refused before anything in the store is opened.
+MAX_METADATA_BYTES = 64 << 20
+MAX_FILE_BYTES = 4 << 30  # a chunk or the journal: far above any this tool writes
+MAX_ENTRIES = 2_000_000
+
+
+def read_regular(path: Path, limit: int = MAX_METADATA_BYTES) -> bytes:
+    """A file's bytes, read only if it is a regular file (not a link, FIFO or device) of at most `limit` bytes:
+    OSError otherwise (FileNotFoundError where there is none). Opened without blocking and without following a
+    link, so that no file in someone else's store can make a reader hang."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise OSError(f"{path}: not a regular file")
+        if st.st_size > limit:
+            raise OSError(f"{path}: {st.st_size} bytes, more than {limit}")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            return fh.read(limit + 1)[:limit]
+    finally:
+        os.close(fd)
+
+
+def tree_problems(store: Path) -> list[Problem]:
+    """Every entry of the store that a sweep would not have written: a symbolic link, a FIFO, a device or a
+    socket, a file over MAX_FILE_BYTES; and a tree of more than MAX_ENTRIES entries. Links are not followed."""
+    problems: list[Problem] = []
+    count = 0
+    stack = [(Path(store), "")]
+    while stack:
+        directory, rel = stack.pop()
+        try:
+            entries = sorted(os.scandir(directory), key=lambda e: e.name)
+        except OSError as exc:
+            problems.append(Problem("files", rel or ".", f"not readable ({exc.strerror or exc})"))
+            continue
+        for entry in entries:
+            count += 1
+            if count > MAX_ENTRIES:
+                return [*problems, Problem("files", ".", f"more than {MAX_ENTRIES} entries: not a store of this tool")]
+            name = _join(rel, entry.name)
+            try:
+                st = entry.stat(follow_symlinks=False)
+            except OSError:
+                problems.append(Problem("files", name, "cannot be examined"))
+                continue
+            if stat.S_ISLNK(st.st_mode):
+                problems.append(Problem("files", name, "a symbolic link (a sweep writes none: it may leave the store"
+                                                       " or loop)"))
+            elif stat.S_ISDIR(st.st_mode):
+                stack.append((Path(entry.path), name))
+            elif not stat.S_ISREG(st.st_mode):
+                problems.append(Problem("files", name, "not a regular file (a FIFO, device or socket)"))
+            elif st.st_size > MAX_FILE_BYTES:
+                problems.append(Problem("files", name, f"{st.st_size} bytes: larger than any file a sweep writes"))
+    return problems
+
+
 def read_nodes(store: Path) -> tuple[dict[str, dict], list[Problem]]:
     """Every node's metadata as on disk (node path -> parsed zarr.json; '' is the root), and what could not be
     read: a zarr.json that is not JSON or not Zarr v3 metadata, a directory inside a group without one."""
@@ -43,7 +105,11 @@ def read_nodes(store: Path) -> tuple[dict[str, dict], list[Problem]]:
         kind = None
         if meta.is_file():
             try:
-                parsed = json.loads(meta.read_bytes())
+                parsed = json.loads(read_regular(meta))
+            except OSError:  # a link, FIFO or device in its place: tree_problems names it
+                problems.append(Problem("metadata", _join(rel, META), "not a regular file of at most"
+                                                                      f" {MAX_METADATA_BYTES} bytes"))
+                parsed = None
             except (ValueError, UnicodeDecodeError):  # also json.JSONDecodeError
                 problems.append(Problem("metadata", _join(rel, META), "not valid JSON"))
                 parsed = None
@@ -61,7 +127,7 @@ def read_nodes(store: Path) -> tuple[dict[str, dict], list[Problem]]:
         if kind in ("array", "unreadable"):  # below an array are its chunks, no nodes
             return
         for child in sorted(directory.iterdir()):
-            if child.is_dir() and not (kind is None and child.name == "c"):
+            if child.is_dir() and not child.is_symlink() and not (kind is None and child.name == "c"):
                 visit(child, _join(rel, child.name))
 
     visit(store, "")

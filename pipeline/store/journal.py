@@ -19,6 +19,7 @@ from typing import NoReturn
 import numpy as np
 
 from pipeline.store.errors import refusal
+from pipeline.store.integrity import MAX_FILE_BYTES, read_regular
 from pipeline.store.schema import (
     FLAGS,
     HASHES,
@@ -133,9 +134,11 @@ def read_journal(path: Path, layout: JournalLayout) -> list[tuple[tuple[int, ...
     the record, before anything of it reaches the arrays; the file is left as it is for inspection.
     """
     try:
-        data = memoryview(path.read_bytes())
+        data = memoryview(read_regular(path, MAX_FILE_BYTES))
     except FileNotFoundError:
         return []
+    except OSError as exc:  # a FIFO, a device or a link in its place
+        raise refusal(f"{path}: not a journal this tool writes ({exc}); nothing was replayed") from None
     expected = layout.payload_bytes
     out: list = []
     pos = 0
