@@ -70,6 +70,7 @@ def cmd_sweep(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers: at least 1")
+    slurm = slurm_from(args)
     dashboard = dashboard_from(args.dashboard_address)
     overrides = parse_overrides(args.set or [])
     grid = plan_sweep(args.spec, args.store, overrides)  # spec and store checked before any cluster starts
@@ -78,10 +79,14 @@ def cmd_sweep(args) -> int:
         print(json.dumps(plan, indent=2) if args.json else
               f"{plan['store']}: {plan['points']} points ({' x '.join(f'{d} {n}' for d, n in plan['dims'].items())}),"
               f" {plan['chains']} chains; would solve {plan['to_solve']}, reuse {plan['to_reuse']}")
+        if slurm is not None and not args.json:
+            from pipeline.sweep.slurm import job_script
+
+            print(f"slurm job script (each of {slurm_jobs_text(slurm)}):\n{job_script(slurm)}")
         return 0
     started = time.perf_counter()
     try:
-        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout) as client:
+        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout, slurm=slurm) as client:
             if not args.one_line:  # a log gets one line per run
                 print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
             summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
@@ -99,6 +104,58 @@ def cmd_sweep(args) -> int:
               f" (exit {EXIT_FAIL_ON})", file=sys.stderr)
         return EXIT_FAIL_ON
     return EXIT_CRASHED if summary.counts.get("crashed") else EXIT_OK
+
+
+SLURM_ONLY = ("jobs", "adapt", "slurm_option", "slurm_listen", "slurm_wait")
+
+
+def slurm_from(args):
+    """hv sweep's --slurm options as SlurmOptions (None without --slurm), each checked: UsageError names the
+    option. The embedded cluster's and an existing scheduler's options do not mix with them."""
+    given = [d for d in SLURM_ONLY if getattr(args, d, None) is not None]
+    if not getattr(args, "slurm", False):
+        if given:
+            raise UsageError(f"--{given[0].replace('_', '-')}: only with --slurm")
+        return None
+    from pipeline.sweep.cluster import _HOSTNAME
+    from pipeline.sweep.slurm import (
+        DEFAULT_JOBS,
+        DEFAULT_WAIT_S,
+        MAX_JOBS,
+        SlurmOptions,
+        parse_adapt,
+        parse_slurm_option,
+    )
+
+    if args.scheduler:
+        raise UsageError("--slurm and --scheduler: give one (--slurm starts its own scheduler)")
+    if args.workers is not None:
+        raise UsageError("--workers: the embedded cluster's; with --slurm, --jobs N or --adapt MIN:MAX")
+    if args.jobs is not None and args.adapt is not None:
+        raise UsageError("--jobs and --adapt: give one")
+    if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
+        raise UsageError(f"--jobs {args.jobs}: must lie in [1, {MAX_JOBS}]")
+    try:
+        adapt = parse_adapt(args.adapt) if args.adapt is not None else None
+    except ValueError as exc:
+        raise UsageError(f"--adapt {exc}") from None
+    options = []
+    for text in args.slurm_option or []:
+        try:
+            options.append(parse_slurm_option(text))
+        except ValueError as exc:
+            raise UsageError(f"--slurm-option {exc}") from None
+    if args.slurm_listen is not None and not _HOSTNAME.fullmatch(args.slurm_listen):
+        raise UsageError(f"--slurm-listen {args.slurm_listen!r}: not a host name or IPv4 address")
+    wait = DEFAULT_WAIT_S if args.slurm_wait is None else args.slurm_wait
+    if not 0 < wait <= 86400:  # NaN fails too
+        raise UsageError(f"--slurm-wait {args.slurm_wait:g}: must lie in (0, 86400] s")
+    return SlurmOptions(jobs=args.jobs or DEFAULT_JOBS, adapt=adapt, options=tuple(options),
+                        listen=args.slurm_listen, wait_s=wait)
+
+
+def slurm_jobs_text(slurm) -> str:
+    return f"{slurm.adapt[0]} to {slurm.adapt[1]} jobs" if slurm.adapt else f"{slurm.jobs} jobs"
 
 
 def cmd_reproduce(args) -> int:

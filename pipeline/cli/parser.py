@@ -70,6 +70,28 @@ def _cluster_options() -> argparse.ArgumentParser:
     return p
 
 
+def _slurm_options(p: argparse.ArgumentParser) -> None:
+    """hv sweep --slurm and its options (pipeline/sweep/slurm.py; docs/clusters.md)."""
+    g = p.add_argument_group("Slurm (dask-jobqueue; docs/clusters.md)")
+    g.add_argument("--slurm", action="store_true",
+                   help="run the workers as Slurm jobs, one single-threaded worker per job; the scheduler runs in"
+                        " this process (the store's only writer stays this process)")
+    g.add_argument("--jobs", type=int, metavar="N",
+                   help="with --slurm: jobs kept running, a lost one replaced (default 2)")
+    g.add_argument("--adapt", metavar="MIN:MAX",
+                   help="with --slurm: between MIN and MAX jobs, as the scheduler's load asks (instead of --jobs)")
+    g.add_argument("--slurm-option", action="append", metavar="KEY=VALUE",
+                   help="with --slurm: an sbatch option of every job (repeatable), e.g. partition=normal,"
+                        " account=proj, time=02:00:00, mem=4G; over dask-jobqueue's configuration (jobqueue.slurm)")
+    g.add_argument("--slurm-listen", metavar="HOST",
+                   help="with --slurm: the address the scheduler listens on and the jobs' workers connect to"
+                        " (default 127.0.0.1, this machine only, unless dask-jobqueue's configuration names one;"
+                        " on a login node: its address on the cluster network)")
+    g.add_argument("--slurm-wait", type=float, metavar="S",
+                   help="with --slurm: seconds to wait for the first job's worker (default 300; exit code 3 when"
+                        " none joins, with the jobs' states)")
+
+
 def _case(p: argparse.ArgumentParser) -> None:
     p.add_argument("--case", default="oei", choices=["oei", "aei"], help="one engine inoperative or all engines")
 
@@ -195,6 +217,7 @@ def _cluster_jobs(sub, parents: dict[str, argparse.ArgumentParser]) -> None:
                    help="comma-separated statuses (e.g. unverified,infeasible), 'failed' (any point without an"
                         " answer) or quality flags (e.g. spike): exit code 5 when any point of the store has one"
                         " after the run (exit 1: crashed points; 2: bad input)")
+    _slurm_options(p)
     p.set_defaults(func=cluster_jobs.cmd_sweep)
 
     p = sub.add_parser("wat", parents=[vehicle, cluster, embedded],

@@ -1,6 +1,6 @@
-"""Where the graph runs: an embedded LocalCluster (one single-threaded worker process per core) or an
-existing dask.distributed scheduler. The embedded cluster listens on loopback only: its scheduler accepts
-tasks (code) from anyone who can connect, and the dashboard shows the run."""
+"""Where the graph runs: an embedded LocalCluster (one single-threaded worker process per core), an
+existing dask.distributed scheduler, or Slurm jobs (pipeline/sweep/slurm.py). The embedded cluster listens on
+loopback only: its scheduler accepts tasks (code) from anyone who can connect, and the dashboard shows the run."""
 
 from __future__ import annotations
 
@@ -13,11 +13,15 @@ import signal
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 import dask
 from distributed import Client, LocalCluster
 
 from pipeline.errors import SchedulerUnreachable, UsageError
+
+if TYPE_CHECKING:
+    from pipeline.sweep.slurm import SlurmOptions
 
 # One thread per worker and one BLAS/OpenMP thread per process: a solve is single-threaded by design, and
 # oversubscribed math libraries only slow every worker down.
@@ -76,10 +80,16 @@ CONNECT_TIMEOUT_S = 5.0
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
             dashboard_address: str | None = DEFAULT_DASHBOARD,
-            timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Client]:
+            timeout_s: float = CONNECT_TIMEOUT_S, slurm: SlurmOptions | None = None) -> Iterator[Client]:
     """A client on an existing scheduler (`scheduler`: 'tcp://host:8786'; SchedulerUnreachable if none answers
-    within timeout_s) or on a fresh LocalCluster whose scheduler and workers listen on loopback only, and its
-    dashboard at `dashboard_address` (None: none)."""
+    within timeout_s), on Slurm jobs (`slurm`: pipeline/sweep/slurm.py) or on a fresh LocalCluster whose
+    scheduler and workers listen on loopback only, and its dashboard at `dashboard_address` (None: none)."""
+    if slurm is not None:
+        from pipeline.sweep.slurm import slurm_client  # dask-jobqueue is loaded only for a Slurm run
+
+        with slurm_client(slurm, dashboard_address) as client:
+            yield client
+        return
     if scheduler:
         try:
             client = Client(scheduler, timeout=timeout_s)
