@@ -1,0 +1,207 @@
+"""Sweeps on a real Slurm: the single-node one scripts/local-slurm starts on loopback (munged, slurmctld, slurmd).
+`hv sweep --slurm` runs the quick spec with its workers in Slurm jobs, one of them cancelled mid-sweep with
+scancel, and stores bitwise what the embedded cluster stores; the workers report Slurm's SLURM_JOB_ID. The
+stage of .ci/run that runs these (`pytest -m slurm`) sets HV_REQUIRE_SLURM=1: there a Slurm that cannot be
+started fails the test instead of skipping it. The options' refusals need no Slurm and run in the default run."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+import zarr
+from helpers import HV, run_main
+
+from model.paths import ROOT
+
+SCRIPT = ROOT / "scripts" / "local-slurm"
+QUICK = ROOT / "configs" / "sweeps" / "quick.yaml"
+# What differs between two runs of the same sweep by design: how long things took and when they finished.
+CLOCK = {"solve_s", "build_s", "finished_unix_s"}
+
+
+def _slurm_dir() -> Path:
+    return Path(os.environ.get("HV_SLURM_DIR", "/tmp/hv-slurm"))
+
+
+@pytest.fixture(scope="module")
+def slurm_env():
+    """The local Slurm, started by scripts/local-slurm unless it already runs (then left running), and the
+    environment that reaches it. Skipped, saying why, where it cannot start; failed instead with
+    HV_REQUIRE_SLURM=1 (CI, and this project's machines)."""
+    env = os.environ | {"SLURM_CONF": str(_slurm_dir() / "slurm.conf")}
+    running = subprocess.run([str(SCRIPT), "status"], env=env, capture_output=True, text=True, timeout=60,
+                             check=False).returncode == 0
+    if not running:
+        start = subprocess.run([str(SCRIPT), "start"], env=env, capture_output=True, text=True, timeout=600,
+                               check=False)
+        if start.returncode != 0:
+            why = f"scripts/local-slurm start failed (exit {start.returncode}): {start.stderr.strip()[-800:]}"
+            if os.environ.get("HV_REQUIRE_SLURM") == "1":
+                pytest.fail(why)
+            pytest.skip(why)
+    yield env
+    if not running:
+        subprocess.run([str(SCRIPT), "stop"], env=env, capture_output=True, text=True, timeout=120, check=False)
+
+
+def _squeue(env: dict, *args: str) -> list[str]:
+    out = subprocess.run(["squeue", "-h", *args], env=env, capture_output=True, text=True, timeout=30, check=True)
+    return out.stdout.split()
+
+
+def _jobcomp() -> dict[str, str]:
+    """Slurm's own record of every finished job (jobcomp/filetxt): job id -> JobState."""
+    text = (_slurm_dir() / "log" / "jobcomp.txt").read_text()
+    return dict(re.findall(r"JobId=(\d+) .*?JobState=(\S+)", text))
+
+
+def _arrays(store: Path) -> dict[str, np.ndarray]:
+    """Every array of the store and of its groups, by path, but the clock's."""
+    out = {}
+    for path, array in zarr.open_group(store, mode="r").arrays():
+        out[path] = array[...]
+    for name, group in zarr.open_group(store, mode="r").groups():
+        for path, array in group.arrays():
+            out[f"{name}/{path}"] = array[...]
+    return {p: a for p, a in out.items() if p.rsplit("/", 1)[-1] not in CLOCK}
+
+
+@pytest.mark.slurm
+@pytest.mark.solver
+@pytest.mark.cluster
+def test_workers_are_slurm_jobs_that_report_their_job_id(slurm_env, monkeypatch, tmp_path):
+    """Through the Python API (docs/examples/slurm_sweep.py's route), adaptive at two jobs: every worker runs
+    inside a Slurm job that squeue shows running, and its SLURM_JOB_ID is that job's."""
+    from pipeline.sweep.cluster import connect
+    from pipeline.sweep.slurm import JOB_NAME, SlurmOptions, worker_job_ids
+
+    for name, value in slurm_env.items():
+        monkeypatch.setenv(name, value)
+    options = SlurmOptions(adapt=(2, 2), options=(("output", f"{tmp_path}/%j.out"),), wait_s=120)
+    with connect(dashboard_address=None, slurm=options) as client:
+        client.wait_for_workers(2, timeout=120)
+        ids = worker_job_ids(client)
+        running = set(_squeue(slurm_env, "-n", JOB_NAME, "-t", "RUNNING", "-o", "%i"))
+    assert len(ids) == 2 and None not in ids.values(), ids
+    assert set(ids.values()) <= running, (ids, running)
+    assert len(set(ids.values())) == 2  # one worker per job
+
+
+@pytest.mark.slurm
+@pytest.mark.solver
+@pytest.mark.cluster
+def test_a_slurm_sweep_with_its_job_cancelled_midway_stores_bitwise_the_embedded_clusters(slurm_env, tmp_path):
+    """The quick spec (9 rays and the reference search) through `hv sweep --slurm --jobs 1`, and that one job
+    cancelled with scancel once the sweep has started (its store exists, its first tasks are on the worker):
+    nothing can go on but on the job that replaces it. The sweep finishes, exit 0, every point verified, and
+    the store holds bitwise the numbers of the same sweep on the embedded cluster (all but the clock's)."""
+    embedded = tmp_path / "embedded.zarr"
+    ref = subprocess.run([str(HV), "sweep", str(QUICK), "--store", str(embedded), "--workers", "2", "--no-progress",
+                          "--dashboard-address", "127.0.0.1:0"], capture_output=True, text=True, timeout=600,
+                         check=False, cwd=tmp_path)
+    assert ref.returncode == 0, ref.stderr[-3000:]
+
+    store = tmp_path / "slurm.zarr"
+    logs = tmp_path / "jobs"
+    logs.mkdir()
+    before = set(_jobcomp())
+    started = time.monotonic()
+    proc = subprocess.Popen([str(HV), "sweep", str(QUICK), "--store", str(store), "--slurm", "--jobs", "1",
+                             "--slurm-option", f"output={logs}/%j.out", "--slurm-wait", "120", "--no-progress",
+                             "--dashboard-address", "127.0.0.1:0", "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=slurm_env)
+    stdout: list[str] = []
+    stderr: list[str] = []
+    readers = [threading.Thread(target=lambda f=f, lines=lines: lines.extend(f), daemon=True)
+               for f, lines in ((proc.stdout, stdout), (proc.stderr, stderr))]
+    for reader in readers:
+        reader.start()
+
+    def wait_for(condition, what: str, timeout: float = 180.0) -> None:
+        while not condition():
+            if proc.poll() is not None:
+                pytest.fail(f"hv sweep ended (rc {proc.returncode}) before {what}: {''.join(stderr)}")
+            if time.monotonic() - started > timeout:
+                proc.kill()
+                pytest.fail(f"no {what} within {timeout} s: {''.join(stderr)}")
+            time.sleep(0.1)
+
+    wait_for(lambda: any(ln.startswith("slurm: jobs ") for ln in stderr), "Slurm job's worker")
+    (line,) = [ln for ln in stderr if ln.startswith("slurm: jobs ")]
+    first = re.match(r"slurm: jobs (\d+) ", line).group(1)
+    assert _squeue(slurm_env, "-j", first, "-o", "%T") == ["RUNNING"]
+    wait_for(lambda: (store / "zarr.json").exists(), "store")  # the sweep's first tasks are submitted
+    subprocess.run(["scancel", first], env=slurm_env, check=True, timeout=30)
+    proc.wait(timeout=420)
+    for reader in readers:
+        reader.join(10)
+    elapsed = time.monotonic() - started
+    text = "".join(stderr)
+    assert proc.returncode == 0, text[-3000:]
+    assert "replacing the job(s) of lost worker(s)" in text, text[-3000:]
+
+    # Slurm's own record: the cancelled job, and the job that replaced it and ran the rest (cancelled in its
+    # turn by the sweep's close), both of this run.
+    ran = {job: state for job, state in _jobcomp().items() if job not in before}
+    assert first in ran and ran[first] == "CANCELLED", ran
+    assert len(ran) >= 2, ran
+    summary = json.loads("".join(stdout))
+    assert summary["counts"]["verified"] == 9 and summary["computed"] == 9, summary["counts"]
+
+    a, b = _arrays(embedded), _arrays(store)
+    assert a.keys() == b.keys()
+    differ = sorted(p for p in a if not np.array_equal(a[p], b[p], equal_nan=a[p].dtype.kind == "f"))
+    assert not differ, differ
+    assert xr.open_zarr(store).status.size == 9
+    print(f"slurm sweep with a cancelled job: {elapsed:.1f} s, jobs {sorted(ran, key=int)}")
+
+
+# The refusals: one line naming the option, exit 2, before anything starts (no Slurm needed).
+@pytest.mark.parametrize("argv, message", [
+    (["--jobs", "2"], "--jobs: only with --slurm"),
+    (["--slurm-option", "partition=x"], "--slurm-option: only with --slurm"),
+    (["--slurm", "--scheduler", "tcp://127.0.0.1:1"], "--slurm and --scheduler: give one"),
+    (["--slurm", "--workers", "2"], "--workers: the embedded cluster's"),
+    (["--slurm", "--jobs", "2", "--adapt", "1:2"], "--jobs and --adapt: give one"),
+    (["--slurm", "--jobs", "0"], "--jobs 0: must lie in [1, 10000]"),
+    (["--slurm", "--adapt", "0:4"], "--adapt '0:4': need 1 <= MIN <= MAX"),
+    (["--slurm", "--adapt", "four"], "--adapt 'four': expected MIN:MAX"),
+    (["--slurm", "--slurm-option", "cpus-per-task=4"], "--slurm-option cpus-per-task: hv runs one single-threaded"),
+    (["--slurm", "--slurm-option", "partition"], "--slurm-option 'partition': expected KEY=VALUE"),
+    (["--slurm", "--slurm-option", "comment=a\nrm -rf /"], "--slurm-option comment: the value"),
+    (["--slurm", "--slurm-option", "mem=lots"], "--slurm-option mem: 'lots' is not a Slurm memory size"),
+    (["--slurm", "--slurm-listen", "no host!"], "--slurm-listen 'no host!': not a host name"),
+    (["--slurm", "--slurm-wait", "0"], "--slurm-wait 0: must lie in (0, 86400] s"),
+])
+def test_bad_slurm_options_are_one_line_and_exit_2(argv, message, tmp_path, capsys):
+    code, _, err = run_main(["sweep", QUICK, "--store", tmp_path / "s.zarr", *argv], capsys)
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "s.zarr").exists()
+
+
+def test_the_job_script_is_one_single_threaded_worker_on_one_cpu(capsys, tmp_path):
+    """--dry-run --slurm prints the script each job runs; the sbatch options given land in it, over hv's."""
+    code, out, err = run_main(["sweep", QUICK, "--store", tmp_path / "s.zarr", "--slurm", "--dry-run",
+                               "--slurm-option", "partition=long", "--slurm-option", "mem=4000",
+                               "--slurm-option", "time=2:00:00", "--slurm-option", "qos=low"], capsys)
+    assert code == 0, err
+    script = out[out.index("#!"):]
+    for line in ("#SBATCH -J hv-worker", "#SBATCH -p long", "#SBATCH -n 1", "#SBATCH --cpus-per-task=1",
+                 "#SBATCH --mem=4000", "#SBATCH -t 2:00:00", "#SBATCH --qos=low", "export OMP_NUM_THREADS=1",
+                 "export OPENBLAS_NUM_THREADS=1", "export MKL_NUM_THREADS=1",
+                 "export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False"):
+        assert line in script.splitlines(), (line, script)
+    worker = script.strip().splitlines()[-1]
+    # one thread, the memory limit from mem (MB, binary), on loopback, retired a minute before the time limit
+    for arg in ("--nthreads 1", "--memory-limit 3.91GiB", "--host 127.0.0.1", "--lifetime 7140s"):
+        assert arg in worker, (arg, worker)
+    assert not (tmp_path / "s.zarr").exists()
