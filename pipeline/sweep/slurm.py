@@ -47,6 +47,10 @@ _MEM = re.compile(r"(\d+)([KMGTkmgt]?)")
 # job whose worker left does not.
 LOST_WORKER_TIMEOUT = "5s"
 REPLACE_INTERVAL_MS = 2000
+# Adaptive scaling's pace for Slurm jobs: dask's default retires a worker idle for 3 s (3 checks 1 s apart), and
+# a job costs a queue wait, a start and its solver builds (seen with the quick spec: jobs started and retired
+# twice in 20 s); an idle worker is kept for 30 s.
+ADAPT = {"interval": "2s", "wait_count": 15}
 # A job's worker retires this long before its walltime: its task moves to another worker as a graceful
 # departure (not counted as a failure of the task) instead of dying with the job mid-solve.
 RETIRE_BEFORE_S = 60
@@ -186,15 +190,29 @@ def job_script(opts: SlurmOptions, scheduler: str = "tcp://SCHEDULER:PORT") -> s
     return SLURMJob(scheduler, name="hv-worker-N", **_job_kwargs(opts, host)).job_script()
 
 
-def _replace_lost(cluster) -> None:
-    """In the cluster's event loop, periodically: a job whose worker was lost (its name still wanted, no job
-    behind it) is submitted again. dask's SpecCluster opens missing workers only when it is rescaled, and
-    adaptive scaling at an unchanged target never rescales."""
-    if cluster.status != Status.running:
-        return
-    missing = set(cluster.worker_spec) - set(cluster.workers)
-    if missing:
-        log.warning("slurm: replacing the job(s) of lost worker(s) %s", ", ".join(sorted(map(str, missing))))
+class _Replacer:
+    """Called in the cluster's event loop every REPLACE_INTERVAL_MS: a job whose worker was lost (its name still
+    wanted, no job behind it any more) is submitted again. dask's SpecCluster opens missing workers only when it
+    is rescaled, and adaptive scaling at an unchanged target never rescales. Only names that had a job count:
+    a name adaptive scaling has just added is not lost, its job is being submitted."""
+
+    def __init__(self, cluster) -> None:
+        self.cluster = cluster
+        self.seen: set = set()
+        self.reported: set = set()
+
+    def __call__(self) -> None:
+        cluster = self.cluster
+        if cluster.status != Status.running:
+            return
+        self.seen |= set(cluster.workers)
+        self.reported &= set(cluster.worker_spec) - set(cluster.workers)  # a name with a job again: forget it
+        lost = (set(cluster.worker_spec) - set(cluster.workers)) & self.seen
+        if not lost:
+            return
+        if lost - self.reported:
+            log.warning("slurm: replacing the job(s) of lost worker(s) %s", ", ".join(sorted(map(str, lost))))
+            self.reported |= lost
         cluster.scale(jobs=len(cluster.worker_spec))  # reopens the missing names, touches the others not
 
 
@@ -248,9 +266,9 @@ def slurm_client(opts: SlurmOptions, dashboard_address: str | None) -> Iterator[
         with cluster, Client(cluster) as client:
             _check_submission(cluster)
             if opts.adapt:
-                cluster.adapt(minimum_jobs=opts.adapt[0], maximum_jobs=opts.adapt[1])
+                cluster.adapt(minimum_jobs=opts.adapt[0], maximum_jobs=opts.adapt[1], **ADAPT)
             cluster.scale(jobs=opts.first_jobs)
-            replacer = PeriodicCallback(partial(_replace_lost, cluster), REPLACE_INTERVAL_MS)
+            replacer = PeriodicCallback(_Replacer(cluster), REPLACE_INTERVAL_MS)
             cluster.periodic_callbacks["hv-replace-lost"] = replacer  # stopped by the cluster's close
             cluster.loop.add_callback(replacer.start)
             try:
