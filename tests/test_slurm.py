@@ -209,3 +209,41 @@ def test_the_job_script_is_one_single_threaded_worker_on_one_cpu(capsys, tmp_pat
     for arg in ("--nthreads 1", "--memory-limit 3.91GiB", "--host 127.0.0.1", "--lifetime 7140s"):
         assert arg in worker, (arg, worker)
     assert not (tmp_path / "s.zarr").exists()
+
+
+def test_no_sbatch_on_path_is_exit_3_in_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))  # a directory without sbatch
+    code, _, err = run_main(["sweep", QUICK, "--store", tmp_path / "s.zarr", "--slurm"], capsys)
+    assert code == 3 and err.count("\n") == 1 and "--slurm: no sbatch on PATH" in err, err
+    assert not (tmp_path / "s.zarr").exists()
+
+
+def _slurm_sweep(argv, slurm_env, tmp_path, capsys, monkeypatch) -> tuple[int, str]:
+    for name, value in slurm_env.items():
+        monkeypatch.setenv(name, value)
+    code, _, err = run_main(["sweep", QUICK, "--store", tmp_path / "s.zarr", "--slurm", "--dashboard-address",
+                             "127.0.0.1:0", "--slurm-option", f"output={tmp_path}/%j.out", *argv], capsys)
+    return code, err
+
+
+@pytest.mark.slurm
+def test_a_job_script_slurm_refuses_is_one_line_naming_sbatchs_reason(slurm_env, tmp_path, capsys, monkeypatch):
+    code, err = _slurm_sweep(["--slurm-option", "partition=nope"], slurm_env, tmp_path, capsys, monkeypatch)
+    assert code == 2 and err.count("\n") == 1, err
+    assert "--slurm: sbatch refused the job script: " in err and "invalid partition" in err, err
+    assert not (tmp_path / "s.zarr").exists()
+
+
+@pytest.mark.slurm
+def test_jobs_that_never_start_are_exit_3_with_their_states_and_are_cancelled(slurm_env, tmp_path, capsys,
+                                                                               monkeypatch):
+    before = set(_jobcomp())
+    code, err = _slurm_sweep(["--slurm-option", "begin=now+1hour", "--slurm-wait", "3"], slurm_env, tmp_path,
+                             capsys, monkeypatch)
+    assert code == 3 and err.count("\n") == 1, err
+    assert "--slurm: no worker joined within 3 s (--slurm-wait): " in err and "PENDING (BeginTime)" in err, err
+    assert not (tmp_path / "s.zarr").exists()
+    # Both jobs were cancelled by the run's close: none is left queued for the hour.
+    ids = re.findall(r"(\d+) PENDING", err)
+    assert len(ids) == 2 and not _squeue(slurm_env, "-j", ",".join(ids), "-o", "%i"), ids
+    assert {job: state for job, state in _jobcomp().items() if job not in before} == dict.fromkeys(ids, "CANCELLED")
