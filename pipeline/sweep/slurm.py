@@ -8,9 +8,11 @@ import contextlib
 import logging
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -182,9 +184,21 @@ def _scheduler_options(opts: SlurmOptions, dashboard_address: str | None) -> tup
     return configured, host
 
 
+def _jobqueue():
+    """dask_jobqueue, imported with this process's SIGINT handler kept: its runner module installs one at import
+    (sys.exit), which turned a Ctrl-C into exit code 0 without a word instead of hv's interrupt (exit 130)."""
+    previous = signal.getsignal(signal.SIGINT)
+    import dask_jobqueue
+
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is not previous:
+        # None: a handler installed outside Python; Python's own is the nearest to it that can be restored
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+    return dask_jobqueue
+
+
 def job_script(opts: SlurmOptions, scheduler: str = "tcp://SCHEDULER:PORT") -> str:
     """The sbatch script one job runs (with a placeholder scheduler address unless given); starts nothing."""
-    from dask_jobqueue.slurm import SLURMJob
+    SLURMJob = _jobqueue().slurm.SLURMJob
 
     _, host = _scheduler_options(opts, None)
     return SLURMJob(scheduler, name="hv-worker-N", **_job_kwargs(opts, host)).job_script()
@@ -254,9 +268,9 @@ def slurm_client(opts: SlurmOptions, dashboard_address: str | None) -> Iterator[
     if shutil.which("sbatch") is None:
         raise SchedulerUnreachable("--slurm: no sbatch on PATH (run hv on a Slurm login node or in an allocation;"
                                    " scripts/local-slurm starts a Slurm on this machine)")
-    from dask_jobqueue import SLURMCluster
-
     from pipeline.sweep.cluster import QUIET
+
+    SLURMCluster = _jobqueue().SLURMCluster
 
     scheduler_options, host = _scheduler_options(opts, dashboard_address)
     started = time.perf_counter()
