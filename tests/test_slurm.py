@@ -68,6 +68,17 @@ def _jobcomp() -> dict[str, str]:
     return dict(re.findall(r"JobId=(\d+) .*?JobState=(\S+)", text))
 
 
+def _finished_since(before: set[str], count: int, timeout: float = 30.0) -> dict[str, str]:
+    """The jobs Slurm recorded as finished since `before`, once there are `count` of them (a job cancelled at
+    the sweep's close is recorded when its processes have exited: a moment later)."""
+    t0 = time.monotonic()
+    while True:
+        ran = {job: state for job, state in _jobcomp().items() if job not in before}
+        if len(ran) >= count or time.monotonic() - t0 > timeout:
+            return ran
+        time.sleep(0.2)
+
+
 def _arrays(store: Path) -> dict[str, np.ndarray]:
     """Every array of the store and of its groups, by path, but those NOT_COMPARED."""
     out = {}
@@ -155,7 +166,7 @@ def test_a_slurm_sweep_with_its_job_cancelled_midway_stores_bitwise_the_embedded
 
     # Slurm's own record: the cancelled job, and the job that replaced it and ran the rest (cancelled in its
     # turn by the sweep's close), both of this run.
-    ran = {job: state for job, state in _jobcomp().items() if job not in before}
+    ran = _finished_since(before, 2)
     assert first in ran and ran[first] == "CANCELLED", ran
     assert len(ran) >= 2, ran
     summary = json.loads("".join(stdout))
@@ -246,4 +257,37 @@ def test_jobs_that_never_start_are_exit_3_with_their_states_and_are_cancelled(sl
     # Both jobs were cancelled by the run's close: none is left queued for the hour.
     ids = re.findall(r"(\d+) PENDING", err)
     assert len(ids) == 2 and not _squeue(slurm_env, "-j", ",".join(ids), "-o", "%i"), ids
-    assert {job: state for job, state in _jobcomp().items() if job not in before} == dict.fromkeys(ids, "CANCELLED")
+    assert _finished_since(before, 2) == dict.fromkeys(ids, "CANCELLED")
+
+
+@pytest.mark.slurm
+@pytest.mark.solver
+@pytest.mark.cluster
+def test_ctrl_c_is_exit_130_in_one_line_and_cancels_the_jobs(slurm_env, tmp_path):
+    """dask_jobqueue installs a SIGINT handler of its own at import (sys.exit: exit 0, not a word); hv keeps its
+    own, so a Ctrl-C of a Slurm sweep is the embedded cluster's: one line, exit 130, and the jobs cancelled."""
+    import signal
+
+    store = tmp_path / "s.zarr"
+    before = set(_jobcomp())
+    # SIGINT at its default in the child, as a terminal's shell starts a command (see tests/test_sweep_faults.py)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([str(HV), "sweep", str(QUICK), "--store", str(store), "--slurm", "--no-progress",
+                                 "--dashboard-address", "127.0.0.1:0", "--slurm-option", f"output={tmp_path}/%j.out"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=slurm_env,
+                                start_new_session=True)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)
+    t0 = time.monotonic()
+    while not (store / "zarr.json").exists():  # the sweep has started on the jobs' workers
+        assert proc.poll() is None and time.monotonic() - t0 < 180, proc.stderr.read() if proc.poll() else "timeout"
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+    _, err = proc.communicate(timeout=120)
+    lines = [ln for ln in err.splitlines() if not ln.startswith(("slurm: jobs ", "dashboard: "))]
+    assert proc.returncode == 130, err
+    assert lines == [f"hv: interrupted; the points already written stay in {store}: run again to resume"], err
+    ran = _finished_since(before, 2)
+    assert len(ran) == 2 and set(ran.values()) == {"CANCELLED"}, ran
+    assert not _squeue(slurm_env, "-j", ",".join(ran), "-o", "%i")
