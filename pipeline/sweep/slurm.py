@@ -176,9 +176,9 @@ def _scheduler_options(opts: SlurmOptions, dashboard_address: str | None) -> tup
         host = configured.get("host")
     else:
         host = configured["host"] = LOOPBACK
-    # None given explicitly: dask-jobqueue's default (':8787') would open the scheduler's HTTP server on every
-    # interface; None serves it (its health routes only) where the scheduler listens.
-    configured["dashboard_address"] = dashboard_address
+    # Always given: dask-jobqueue's default (':8787') would open the scheduler's HTTP server on every interface.
+    # Without a dashboard the server still serves its health routes: on loopback, on any free port.
+    configured["dashboard_address"] = dashboard_address or f"{LOOPBACK}:0"
     if not dashboard_address:
         configured["dashboard"] = False
     return configured, host
