@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import zarr
-from helpers import HV, run_main
+from helpers import HV, cheap_solver, run_main, write_spec
 
 from model.paths import ROOT
 
@@ -268,19 +268,30 @@ def test_ctrl_c_is_exit_130_in_one_line_and_cancels_the_jobs(slurm_env, tmp_path
     own, so a Ctrl-C of a Slurm sweep is the embedded cluster's: one line, exit 130, and the jobs cancelled."""
     import signal
 
+    # Twelve rays at a fixed h_c, no searches: the first result comes seconds after the workers join (the quick
+    # spec's reference search takes 15 s), and the interrupt is sent once it is in the journal, as in
+    # tests/test_sweep_faults.py (an interrupt while the store is being created leaves zarr's coroutines
+    # unawaited, and Python warns of them).
+    spec = write_spec(tmp_path / "twelve.yaml", {
+        "name": "twelve", "axes": {"case": ["oei"], "weight_lb": [14000], "omega_min": [0.78],
+                                   "kappa_deg": list(range(25, 85, 5))},
+        "reference": {"h_c_ft": 40.0}, "solver": cheap_solver(branch_search=False),
+        "continuation": {"points_per_task": 1, "sweep_back": False, "weight_rescue": False},
+        "trim": {"speeds_kn": [0.0]}})
     store = tmp_path / "s.zarr"
     before = set(_jobcomp())
     # SIGINT at its default in the child, as a terminal's shell starts a command (see tests/test_sweep_faults.py)
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        proc = subprocess.Popen([str(HV), "sweep", str(QUICK), "--store", str(store), "--slurm", "--no-progress",
+        proc = subprocess.Popen([str(HV), "sweep", str(spec), "--store", str(store), "--slurm", "--no-progress",
                                  "--dashboard-address", "127.0.0.1:0", "--slurm-option", f"output={tmp_path}/%j.out"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=slurm_env,
                                 start_new_session=True)
     finally:
         signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)
     t0 = time.monotonic()
-    while not (store / "zarr.json").exists():  # the sweep has started on the jobs' workers
+    journal = store / "_journal.bin"
+    while not (journal.exists() and journal.stat().st_size > 0):  # the first result is in
         assert proc.poll() is None and time.monotonic() - t0 < 180, proc.stderr.read() if proc.poll() else "timeout"
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
