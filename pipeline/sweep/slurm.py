@@ -53,8 +53,8 @@ REPLACE_INTERVAL_MS = 2000
 # a job costs a queue wait, a start and its solver builds (seen with the quick spec: jobs started and retired
 # twice in 20 s); an idle worker is kept for 30 s.
 ADAPT = {"interval": "2s", "wait_count": 15}
-# A job's worker retires this long before its walltime: its task moves to another worker as a graceful
-# departure (not counted as a failure of the task) instead of dying with the job mid-solve.
+# A job's worker is told to close this long before its walltime (dask's --lifetime): it leaves the scheduler as
+# a planned departure instead of being killed by Slurm mid-solve, and the replacer submits its successor.
 RETIRE_BEFORE_S = 60
 
 
