@@ -89,7 +89,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (3, "64efcc17562d60e68537c9560d1404bef702c55049e37dd42e5cb53d5dd58ed7")
+RECORDED = (4, "3ee2322c6ec20ea4a85d4141d75abd9e6d4ff1490ae5ab4c09fd560e32e1ac7d")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -118,6 +118,7 @@ class MarginResult:
     nodes: int = 0
     attempts: list = field(default_factory=list)
     warm: WarmStart | None = field(default=None, repr=False)  # the margin problem's solution (primal, dual)
+    every_cold: bool = False  # every cold start was solved (multistart, or the offered starts gave nothing)
 
     def summary(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "warm"}
@@ -163,13 +164,20 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     search = _MarginSearch(fns, vehicle, cond, q, scales, options)
     for label, warm in starts:
         search.from_start(label, warm, structure)
+    # Where the offered starts gave nothing verified, the cold starts run until one verifies safe, else all of
+    # them (the lowest verified wins): an unsafe answer is then the cold starts' own, and a caller need not run
+    # them again (reference.py); a verified safe landing needs no second opinion.
+    fallback = bool(starts) and search.best is None
+    every_cold = options.multistart or fallback
     if search.best is None or options.multistart:
         long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
         for tf in sorted({*options.tf_guesses_s, long_tf}):
             search.cold(structure, tf)
-            if search.best is not None and not options.multistart:
+            if search.best is not None and (not every_cold or (not options.multistart and search.best[0] <= 0)):
                 break
-    return search.result(time.perf_counter() - t0)
+    result = search.result(time.perf_counter() - t0)
+    result.every_cold = every_cold
+    return result
 
 
 class _MarginSearch:
@@ -195,13 +203,24 @@ class _MarginSearch:
         if warm.structure == structure and len(w) == dst.n_w and warm.lam_g is not None:
             self.attempt(structure, f"warm:{label}", w, warm.lam_x, warm.lam_g, max_iter=self.options.warm_max_iter)
             return
+        if warm.structure == structure and len(w) == _ray_size(structure) and warm.lam_g is not None:
+            # A ray landing on this mesh: at its own start it is the margin's solution (e = 0), and its
+            # multipliers, rescaled, are the margin's (ray_duals). Warm from both, a few iterations; where that
+            # stops short, the states alone below.
+            duals = ray_duals(dst, w, warm.lam_x, warm.lam_g, self.q)
+            if duals is not None:
+                w0 = np.append(w, 0.0)
+                w0[-2] = 0.0  # rho: the start is fixed
+                if self.attempt(structure, f"warm:{label}", w0, *duals, max_iter=self.options.warm_max_iter,
+                                refine=False) and self.best is not None:
+                    return
         at_floor = len(w) == dst.n_w and w[-1] <= MARGIN_BOUNDS[0] + 1e-6
         if at_floor:
             w = w.copy()
             w[-1] = 0.0
         if (warm.structure.delay_nodes > 0) != (structure.delay_nodes > 0):
             return
-        src = HermiteSimpson(warm.structure, self.fns, margin=len(w) != _ray_size(warm.structure))
+        src = _transcription(warm.structure, len(w) != _ray_size(warm.structure))
         w0 = interpolate(src, w, dst)
         if not src.margin:  # a ray landing: the start moves to this one, e starts where the landing is safe
             w0[-1] = 0.0
@@ -214,7 +233,7 @@ class _MarginSearch:
         self.attempt(structure, f"cold:tf={tf_s:g}", w0)
 
     def attempt(self, structure: Structure, label: str, w0, lam_x=None, lam_g=None,
-                max_iter: int | None = None) -> bool:
+                max_iter: int | None = None, refine: bool = True) -> bool:
         """One solve (verified, and refined where it fails the check, when it could win); True if it converged."""
         from model.ocp.solve import PointOptions, _verify
 
@@ -234,7 +253,7 @@ class _MarginSearch:
                     self.best = (float(out.w[-1]), structure, out, ver, label)
         self.attempts.append(record)
         self.last = (float(out.w[-1]), structure, out, ver, label)
-        if ver is not None and not ver.passed and self.options.refine:
+        if ver is not None and not ver.passed and self.options.refine and refine:
             finer = _finer(structure, self.options)
             if finer is not None:
                 self.attempt(finer, label.split("+")[0] + "+refine", interpolate(tr, out.w, self.driver(finer)
@@ -268,6 +287,52 @@ def _finer(structure: Structure, options: MarginOptions) -> Structure | None:
     if 2 * structure.nodes - 1 <= options.max_nodes:
         return dataclasses.replace(structure, nodes=2 * structure.nodes - 1)
     return None
+
+
+def ray_duals(tr: HermiteSimpson, w_ray, lam_x_ray, lam_g_ray, q) -> tuple[np.ndarray, np.ndarray] | None:
+    """The margin problem's multipliers at a ray solution, from the ray's (None where they give none).
+
+    At the ray solution's own start the landing is the margin's solution with e = 0: the ray's rows come first
+    in the margin problem, unchanged, and each relaxed limit that was a variable bound there is a margin row
+    here, r_i = (limit side of x_j) / scale + e. The bound's multiplier moves to its row (lam_r dr/dx_j =
+    lam_x_j) and every multiplier is scaled by c so that the margin's stationarity in e, 1 + sum(lam_r) = 0,
+    holds; the ray's objective (rho) is fixed in the margin problem, so nothing else changes."""
+    n_ray = len(lam_g_ray)
+    if len(lam_x_ray) != tr.n_w - 1 or n_ray > len(tr.lbg):
+        return None
+    if tr.group_slices["margin_touchdown"].start != n_ray:
+        return None
+    J = _margin_rows_jacobian(tr)(np.append(w_ray, 0.0), q).sparse().tocsr()
+    lam_x = np.append(np.asarray(lam_x_ray, float), 0.0)
+    lam_r = np.zeros(len(tr.lbg) - n_ray)
+    for i in range(J.shape[0]):
+        cols = [j for j in J.getrow(i).indices if j < tr.n_w - 1]  # the one state or control the row limits
+        if len(cols) != 1:
+            return None
+        j = cols[0]
+        lam_r[i] = lam_x[j] / J[i, j]
+        lam_x[j] = 0.0  # that bound is open in the margin problem
+    total = lam_r.sum()
+    if not total < -1e-12:  # no relaxed limit active at the ray's answer: nothing to scale by
+        return None
+    c = -1.0 / total
+    lam_x *= c
+    lam_x[-2] = 0.0  # rho, fixed
+    return lam_x, np.concatenate([c * np.asarray(lam_g_ray, float), c * lam_r])
+
+
+@lru_cache(maxsize=16)
+def _margin_rows_jacobian(tr: HermiteSimpson):
+    import casadi as ca
+
+    rows = slice(tr.group_slices["margin_touchdown"].start, len(tr.lbg))
+    g = tr.nlp["g"][rows]
+    return ca.Function("margin_rows_jac", [tr.w, tr.nlp["p"]], [ca.jacobian(g, tr.w)])
+
+
+@lru_cache(maxsize=32)
+def _transcription(structure: Structure, margin: bool) -> HermiteSimpson:
+    return HermiteSimpson(structure, model_functions(), margin)
 
 
 @lru_cache(maxsize=64)
