@@ -97,7 +97,7 @@ def test_workers_are_slurm_jobs_that_report_their_job_id(slurm_env, monkeypatch,
     """Through the Python API (docs/examples/slurm_sweep.py's route), adaptive at two jobs: every worker runs
     inside a Slurm job that squeue shows running, and its SLURM_JOB_ID is that job's."""
     from pipeline.sweep.cluster import connect
-    from pipeline.sweep.slurm import JOB_NAME, SlurmOptions, worker_job_ids
+    from pipeline.sweep.slurm import JOB_NAME, SlurmOptions, job_ids, worker_job_ids
 
     for name, value in slurm_env.items():
         monkeypatch.setenv(name, value)
@@ -105,8 +105,10 @@ def test_workers_are_slurm_jobs_that_report_their_job_id(slurm_env, monkeypatch,
     with connect(dashboard_address=None, slurm=options) as client:
         client.wait_for_workers(2, timeout=120)
         ids = worker_job_ids(client)
+        submitted = set(job_ids(client.cluster))
         running = set(_squeue(slurm_env, "-n", JOB_NAME, "-t", "RUNNING", "-o", "%i"))
     assert len(ids) == 2 and None not in ids.values(), ids
+    assert set(ids.values()) == submitted, (ids, submitted)  # the jobs this cluster submitted, no others
     assert set(ids.values()) <= running, (ids, running)
     assert len(set(ids.values())) == 2  # one worker per job
 
