@@ -24,12 +24,8 @@ from model.paths import ROOT
 
 SCRIPT = ROOT / "scripts" / "local-slurm"
 QUICK = ROOT / "configs" / "sweeps" / "quick.yaml"
-# What differs between two runs of the same sweep by design: how long things took and when they finished. And
-# swept_back, which differs between two runs on the embedded cluster alike (seen: [0 0 0 0 0 0 1 0 0] and
-# [0 0 0 0 0 1 1 1 1] for the quick spec): StoreWriter.mark_swept_back writes the arrays directly, and results
-# still pending in the journal, moved in by the next timed flush, write it back to 0, so its value depends on
-# where the 10 s flush falls.
-NOT_COMPARED = {"solve_s", "build_s", "finished_unix_s", "swept_back"}
+# What differs between two runs of the same sweep by design: how long things took and when they finished.
+NOT_COMPARED = {"solve_s", "build_s", "finished_unix_s"}
 
 
 def _slurm_dir() -> Path:
