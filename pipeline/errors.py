@@ -17,7 +17,7 @@ EXIT_INTERRUPTED = 130
 EXIT_MEANINGS = {
     EXIT_OK: "done", EXIT_CRASHED: "a point crashed",
     EXIT_USAGE: "bad input (one line naming the option, key or file; nothing created or changed)",
-    EXIT_SCHEDULER: "no scheduler answered at --scheduler",
+    EXIT_SCHEDULER: "no scheduler answered at --scheduler (with --slurm: no sbatch, or no worker joined)",
     EXIT_WRITE: "a write failed (disk full, file size limit: what was stored before stays valid, run again to resume)",
     EXIT_FAIL_ON: "hv sweep --fail-on found a named status or flag",
     EXIT_INTERRUPTED: "interrupted (the store stays valid and resumable)",

@@ -322,7 +322,8 @@ def test_exit_codes_and_the_connect_timeout_are_in_the_help(capsys):
     code, out, _ = run_main(["sweep", "--help"], capsys)
     assert code == 0
     flat = " ".join(out.split())
-    assert "3 no scheduler answered at --scheduler" in flat and "130 interrupted" in flat
+    assert "3 no scheduler answered at --scheduler (with --slurm: no sbatch, or no worker joined)" in flat
+    assert "130 interrupted" in flat
     assert "--connect-timeout S" in out and "(default: 5.0)" in flat
 
 
