@@ -14,15 +14,15 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "4b6569bcc12c"
+FINGERPRINT = "93a9775600ad"
 RECORDED = {
-    "certification_aei.yaml": "7342b96b42195434", "certification_oei.yaml": "0740036eef60fec9",
-    "fig4_oei.yaml": "face350680d1e267", "fig7_aei.yaml": "48b14511835b94b7", "monte_carlo.yaml": "faef426f4ec67689",
-    "monte_carlo_1000.yaml": "1019977d0424e5cb", "quick.yaml": "4776464309f422d9",
-    "sec8_constant_nacelle.yaml": "cb7a3f263a760d40", "sec8_delay.yaml": "793907ac48d5300d",
-    "sec8_omega_min.yaml": "4d6bc97f6e060c90", "sec8_rate_limits.yaml": "3b823271479c25f7",
-    "table2_nodes.yaml": "85f24b7f9412d3d7", "table3_delay.yaml": "472c0d49cf780418",
-    "table4_parameters.yaml": "cf1b0ef9cbb4728d", "margin_field_oei.yaml": "82afff3ee502559e",
+    "certification_aei.yaml": "d9bee1a89a7091da", "certification_oei.yaml": "7611605e64f9bfbb",
+    "fig4_oei.yaml": "3a3006d0418fc5e4", "fig7_aei.yaml": "1133a98f81734a7b", "monte_carlo.yaml": "1ac0b354489347da",
+    "monte_carlo_1000.yaml": "33c0d73fa13ebf28", "quick.yaml": "f96462dc318ef462",
+    "sec8_constant_nacelle.yaml": "db5d603ab75e4acd", "sec8_delay.yaml": "321537e96c213e9d",
+    "sec8_omega_min.yaml": "f69eeb0cac3bd412", "sec8_rate_limits.yaml": "b3c173a40fcde949",
+    "table2_nodes.yaml": "d83d3501c5bcf113", "table3_delay.yaml": "1299a355ef796a96",
+    "table4_parameters.yaml": "173aa02be6381275", "margin_field_oei.yaml": "7fcb0487cbdee3fc",
 }
 
 

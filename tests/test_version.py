@@ -89,7 +89,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (4, "3ee2322c6ec20ea4a85d4141d75abd9e6d4ff1490ae5ab4c09fd560e32e1ac7d")
+RECORDED = (5, "23ac03d9f500c680602fa084777352081c9241a593365b66610808071247c91d")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -25,7 +25,7 @@ from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 # solve (trim.py), the numeric bounds (problem.py), the outcome's reading (driver.py, result.py). Symbolic
 # functions, the fits, solver options and module-level constants are hashed as they are and need no bump.
 # tests/test_version.py fails when those modules' code (not comments) changes until the change is recorded.
-STRATEGY_VERSION = 4
+STRATEGY_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -211,6 +211,11 @@ class _Search:
         return [WarmStart(c.structure, c.outcome.w, c.outcome.lam_x, c.outcome.lam_g)
                 for c in out[:self.options.max_families]]
 
+    def at_tf_cap(self, cand: _Candidate) -> bool:
+        """Whether a candidate's free flight time sits at its upper bound (a landing that flies on until the cap)."""
+        tau_f = self.transcription(cand.structure).unpack(cand.outcome.w).tau_f
+        return bool(tau_f > self.b.tf_tau[1] * (1 - 1e-4))
+
     def ground_rho(self) -> float:
         """Normalized distance along the ray to the ground (inf for rays that do not point down)."""
         if self.cond.kappa_deg >= 0:
@@ -254,8 +259,10 @@ def solve_point(vehicle: Vehicle, cond: Conditions, structure: Structure, option
     # Rung 2: the paper's constant guess, once per guessed flight time (with multistart every guess is run and
     # the best verified kept). In a branch search the cold results live on as families in the neighbours' starts,
     # so a point runs them when no offered start verified (the chain's first point, a lost branch) or always
-    # with `exhaustive`.
-    if (search.best is None or o.exhaustive) and not o.neighbours_only:
+    # with `exhaustive`. A neighbour's answer that lands at the flight-time cap is the fly-on family, which
+    # often sits on a larger rho than a short landing the cold starts find: it gets them too.
+    fly_on = search.best is not None and search.at_tf_cap(search.best)
+    if (search.best is None or o.exhaustive or fly_on) and not o.neighbours_only:
         for rho in search.rho_guesses(hint):
             for tf in o.tf_guesses_s or (6.0,):
                 search.refine(search.cold(tf, rho), lambda: False)
