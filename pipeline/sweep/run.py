@@ -195,7 +195,8 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
         failures=run.failure_list(), quality=quality, improved=tally.improved, rescued=tally.rescued,
         references=tally.references, stale=len(stale_points(grid, state)),
-        finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), stopped_early=run.early.stopped)
+        finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), stopped_early=run.early.stopped,
+        recorded_wall_s=wall)
     record = {"id": run.run_id, "finished": summary.finished, "force": force,
               **{k: getattr(summary, k) for k in ("points", "stale", "reused", "computed", "wall_s", "solve_s",
                                                    "workers", "improved", "rescued", "references")},

@@ -39,6 +39,9 @@ class SweepSummary:
     # The wall time split on the client's clock (pipeline/sweep/run.py wall_phases): setup_s, reference_search_s,
     # solves_s, writing_s; they add up to wall_s. Empty where the run did not time them (a margin field).
     phases: dict[str, float] = field(default_factory=dict)
+    # The wall time until the last result was stored: what the store's `runs` record says (it is written before
+    # the run ends), and so what the one-line summary says too, in the log and in the record alike.
+    recorded_wall_s: float | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -47,7 +50,11 @@ class SweepSummary:
         """The run in one line, for logs (`hv sweep --one-line`, the store's `runs` record)."""
         startup = f" (+{self.startup_s:.1f} s starting the cluster)" if self.startup_s > 0 else ""
         return (f"{self.finished} {self.store}: {self.stale} stale, {self.reused} reused, {self.computed} solved, "
-                f"{len(self.failures)} failed in {self.wall_s:.1f} s{startup}")
+                f"{len(self.failures)} failed in {self.line_wall_s:.1f} s{startup}")
+
+    @property
+    def line_wall_s(self) -> float:
+        return self.wall_s if self.recorded_wall_s is None else self.recorded_wall_s
 
     def text(self) -> str:
         """The closing summary: each count once, with what it means; the wall time split into its parts; the
