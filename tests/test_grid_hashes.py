@@ -14,15 +14,15 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "93a9775600ad"
+FINGERPRINT = "0ea445dbc9b6"
 RECORDED = {
-    "certification_aei.yaml": "d9bee1a89a7091da", "certification_oei.yaml": "7611605e64f9bfbb",
-    "fig4_oei.yaml": "3a3006d0418fc5e4", "fig7_aei.yaml": "1133a98f81734a7b", "monte_carlo.yaml": "1ac0b354489347da",
-    "monte_carlo_1000.yaml": "33c0d73fa13ebf28", "quick.yaml": "f96462dc318ef462",
-    "sec8_constant_nacelle.yaml": "db5d603ab75e4acd", "sec8_delay.yaml": "321537e96c213e9d",
-    "sec8_omega_min.yaml": "f69eeb0cac3bd412", "sec8_rate_limits.yaml": "b3c173a40fcde949",
-    "table2_nodes.yaml": "d83d3501c5bcf113", "table3_delay.yaml": "1299a355ef796a96",
-    "table4_parameters.yaml": "173aa02be6381275", "margin_field_oei.yaml": "7fcb0487cbdee3fc",
+    "certification_aei.yaml": "0d56c15f2fa34d9d", "certification_oei.yaml": "b0b04e4a362550e5",
+    "fig4_oei.yaml": "3dd1013f939d2f04", "fig7_aei.yaml": "e6428c7ac70e39b6", "monte_carlo.yaml": "86a5f2370c1e8389",
+    "monte_carlo_1000.yaml": "8dbd17d8e9a15197", "quick.yaml": "7839a5e70f9f33dc",
+    "sec8_constant_nacelle.yaml": "c777cf324dd908bd", "sec8_delay.yaml": "d983a1566617cab0",
+    "sec8_omega_min.yaml": "f60755bde10710e8", "sec8_rate_limits.yaml": "d134f57e3fc59184",
+    "table2_nodes.yaml": "1327902d3f2d37ab", "table3_delay.yaml": "99b2860349732044",
+    "table4_parameters.yaml": "b21c7398c762ee4c", "margin_field_oei.yaml": "54dc555fb389c837",
 }
 
 

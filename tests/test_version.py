@@ -89,7 +89,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (5, "23ac03d9f500c680602fa084777352081c9241a593365b66610808071247c91d")
+RECORDED = (6, "2e3289b9b7d1786483e26e1603ee5794caa760c19f77c131c600c81ce8067906")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -268,7 +268,10 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
             # only on a finer mesh (long descents) are not its evidence: there the rotor speed dips below its
             # minimum between the coarse mesh's nodes, which the rays cannot see either (docs/margin.md).
             own = [h for h in seen if scan(h).safe is False and scan(h).warm.structure.nodes == branch.structure.nodes]
-            top = max(own) if own else max(h for h in seen if scan(h).safe is False)
+            unsafe_here = [h for h in seen if scan(h).safe is False]
+            if not unsafe_here:  # no verified margin on this branch at all (a delay rule's upper delay): no verdict
+                raise _Unresolved(base)
+            top = max(own) if own else max(unsafe_here)
             return _continued_end(vehicle, case, branch.structure, ray, search, top, V, branch.delay_s, conditions)
 
         if below:
@@ -276,12 +279,15 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
             h_low = end(scan, below[-1], h_unsafe, -89.0, here)
         else:
             h_low = 0.0
-        h_high, exact = high_end(scan, h_u, here)
-        h_c = 0.5 * (h_low + _within_scan(h_high, heights))
-        if upper is not None and upper != here:
-            up = _Scan(vehicle, case, V, upper, conditions, checks, search.check_max_iter)
-            up.ascend([h for h in heights if h >= h_u])
-            h_high, exact = high_end(up, h_u, upper)
+        try:
+            h_high, exact = high_end(scan, h_u, here)
+            h_c = 0.5 * (h_low + _within_scan(h_high, heights))
+            if upper is not None and upper != here:
+                up = _Scan(vehicle, case, V, upper, conditions, checks, search.check_max_iter)
+                up.ascend([h for h in heights if h >= h_u])
+                h_high, exact = high_end(up, h_u, upper)
+        except _Unresolved:  # the high end has no verified margin to rest on: the diagram has no verdict
+            return ReferencePoint("unresolved", checks=checks)
         open_top = not (exact and h_high <= heights[-1])  # also NaN: no safe start found above
         h_high = _within_scan(h_high, heights)
         return ReferencePoint("hover" if V == 0.0 else "off_hover", h_c, V, h_low, h_high, open_top, checks)

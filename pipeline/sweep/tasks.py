@@ -101,12 +101,13 @@ def with_reference(job: PointJob, reference) -> PointJob:
 
 def _no_region(reference) -> bool:
     ref = reference.reference if isinstance(reference, ReferenceOutput) else reference
-    return ref is not None and ref.status in ("no_region", "crashed")
+    return ref is not None and ref.status == "no_region"
 
 
 def _unresolved(reference) -> bool:
+    """No verdict on the diagram: the search is unresolved, or it crashed (never read as 'no region')."""
     ref = reference.reference if isinstance(reference, ReferenceOutput) else reference
-    return ref is not None and ref.status == "unresolved"
+    return ref is not None and ref.status in ("unresolved", "crashed")
 
 
 def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None,
@@ -118,9 +119,11 @@ def solve_task(job: PointJob, upstream=None, label: str = "prev", reference=None
         return PointOutput(job.index, job.point_hash, PointResult(status="no_region"), warm, _worker(),
                            "no unsafe start found by the reference search: no region to bound")
     if _unresolved(reference):  # no verdict on the diagram: a failure, never an answer
-        return PointOutput(job.index, job.point_hash, PointResult(status="solver_error"), warm, _worker(),
-                           "the reference search is unresolved: no verified unsafe start, and some start's margin"
-                           " did not verify")
+        why = (f"the reference search crashed ({reference.message})" if isinstance(reference, ReferenceOutput)
+               and reference.reference.status == "crashed" else
+               "the reference search is unresolved: no verified unsafe start, or no verified margin at the high"
+               " end, and some start's margin did not verify")
+        return PointOutput(job.index, job.point_hash, PointResult(status="solver_error"), warm, _worker(), why)
     try:
         job = with_reference(job, reference)
         starts = _starts_of(upstream, label) + tuple(extra_starts)
