@@ -7,6 +7,7 @@ per spec and tree the wall time of each repeat, the median, and the ratio baseli
 statuses, so that a faster tree that answers worse shows.
 
 Run: .venv/bin/python benchmarks/bench_figures.py [--specs fig4_oei,fig7_aei] [--baseline REV] [--repeat 1]
+     [--keep DIR]
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def main() -> None:
     ap.add_argument("--baseline", help="a git revision to compare against (default: none, this tree only)")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--keep", help="a folder to keep the last run's stores in (SPEC.TREE.zarr), to compare answers")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -69,6 +71,10 @@ def main() -> None:
                         spec = (tree or ROOT) / "configs" / "sweeps" / f"{name}.yaml"
                         wall, counts = sweep(tree, spec, tmp / f"{name}.zarr", args.workers)
                         times[label].append(wall)
+                        if args.keep:
+                            kept = Path(args.keep) / f"{name}.{'baseline' if tree else 'tree'}.zarr"
+                            shutil.rmtree(kept, ignore_errors=True)
+                            shutil.copytree(tmp / f"{name}.zarr", kept)
                         print(f"{name} [{label}] run {r + 1}: {wall:.1f} s, {counts}", flush=True)
                 medians = {k: statistics.median(v) for k, v in times.items()}
                 line = ", ".join(f"{k} {v:.1f} s" for k, v in medians.items())

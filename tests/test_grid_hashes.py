@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "4a3ae7c687cf"
+FINGERPRINT = "2c6a5e104933"
 RECORDED = {
-    "certification_aei.yaml": "a26b2569d0876321", "certification_oei.yaml": "fad75d1308d199b4",
-    "fig4_oei.yaml": "5274ad06887403a3", "fig7_aei.yaml": "b2e9bfe5514db5dd", "monte_carlo.yaml": "3b842205d31c0800",
-    "monte_carlo_1000.yaml": "ddedda230601a4a6", "quick.yaml": "3993604e2c956ff1",
-    "sec8_constant_nacelle.yaml": "a4deeb6cb21e9359", "sec8_delay.yaml": "2853fa9d5ea49aee",
-    "sec8_omega_min.yaml": "5982ceaef0af0ec4", "sec8_rate_limits.yaml": "a3ebd51121cad82b",
-    "table2_nodes.yaml": "9381e0ce91b0310f", "table3_delay.yaml": "cf36c1e89f2308a8",
-    "table4_parameters.yaml": "28132bbe727e3425", "margin_field_oei.yaml": "ac99622efb82424e",
-    "certification_oei_paper.yaml": "2f772492fdf17234", "certification_aei_paper.yaml": "a11d0c8df64c1709",
-    "fig4_oei_flight.yaml": "11941b326f3558e2", "fig7_aei_flight.yaml": "b284661c0254fb13",
+    "certification_aei.yaml": "18742bdd8c335f5b", "certification_oei.yaml": "53e9309eaec51e19",
+    "fig4_oei.yaml": "5880471e1f8feef1", "fig7_aei.yaml": "69a0fe231b22d8da", "monte_carlo.yaml": "70b21e09db13d299",
+    "monte_carlo_1000.yaml": "4f5c52d471001fac", "quick.yaml": "03fda0e73ef6d3f5",
+    "sec8_constant_nacelle.yaml": "d43b28d3831668c2", "sec8_delay.yaml": "bb4a4b39e4bde029",
+    "sec8_omega_min.yaml": "82834b2de560d3c1", "sec8_rate_limits.yaml": "adabea5e70c5a2f2",
+    "table2_nodes.yaml": "5152eedae03c1ba1", "table3_delay.yaml": "e12513bbbce1f291",
+    "table4_parameters.yaml": "c9299dfc8fc97868", "margin_field_oei.yaml": "ccc1872b55647eeb",
+    "certification_oei_paper.yaml": "7ceb9bf166896759", "certification_aei_paper.yaml": "3d1fa2f117325232",
+    "fig4_oei_flight.yaml": "f0ffca63acc5ab71", "fig7_aei_flight.yaml": "18c07dd358a9cda6",
 }
 
 

@@ -92,8 +92,14 @@ class MarginOptions:
 
     max_iter: int = 300
     warm_max_iter: int = 60  # a primal-dual warm start that needs more is on another active set (from_start)
+    # A refinement starts from a converged answer interpolated to the finer mesh: measured on the certification
+    # searches, those that converge take 7-133 iterations, and the rest ran to the 300-iteration cap.
+    refine_max_iter: int = 150
     tf_guesses_s: tuple[float, ...] = (2.0, 6.0, 16.0)
     multistart: bool = False
+    # With multistart: stop at the first cold start that verifies safe (a safe verdict needs no second opinion;
+    # an unsafe one still sees every cold start). The reference search's checks decide a sign, not a value.
+    until_safe: bool = False
     refine: bool = True
     cluster_grading: float = 1.6
     max_nodes: int = 41
@@ -171,9 +177,13 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     every_cold = options.multistart or fallback
     if search.best is None or options.multistart:
         long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
-        for tf in sorted({*options.tf_guesses_s, long_tf}):
+        guesses = sorted({*options.tf_guesses_s, long_tf})
+        if options.until_safe:  # the long descent first: from high up it is the start that finds a safe landing
+            guesses.insert(0, guesses.pop(guesses.index(long_tf)))
+        for tf in guesses:
             search.cold(structure, tf)
-            if search.best is not None and (not every_cold or (not options.multistart and search.best[0] <= 0)):
+            if search.best is not None and (not every_cold or ((not options.multistart or options.until_safe)
+                                                                and search.best[0] <= 0)):
                 break
     result = search.result(time.perf_counter() - t0)
     result.every_cold = every_cold
@@ -258,7 +268,8 @@ class _MarginSearch:
             finer = _finer(structure, self.options)
             if finer is not None:
                 self.attempt(finer, label.split("+")[0] + "+refine", interpolate(tr, out.w, self.driver(finer)
-                                                                                 .transcription))
+                                                                                 .transcription),
+                             max_iter=min(self.options.refine_max_iter, self.options.max_iter))
         return out.status == "converged"
 
     def result(self, elapsed_s: float) -> MarginResult:

@@ -37,6 +37,11 @@ class ReferenceSearch:
     # the high end.
     continuation_kappas_deg: tuple[float, ...] = (45.0, 65.0, 80.0, 85.0, 89.0)
     family_tf_ratio: float = 1.5
+    # A line of starts with no unsafe one yet ends after two margins in a row on e's floor above its largest,
+    # once the scan has reached this height (ft): the unsafe hover interval's low end lies below 40 ft in every
+    # diagram measured (Figs. 4 and 7, the certification specs; docs/margin.md), so a line deeply safe up to
+    # here and falling back to the floor has no interval above it.
+    floor_stop_ft: float = 64.0
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,7 @@ def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structur
     as given (to compare with a ray solved on it)."""
     structure = margin_structure(structure) if clustered else structure
     starts = tuple((f"near{k}", c.warm) for k, c in enumerate(near) if c.warm is not None)
-    options = MarginOptions(max_iter=max_iter, multistart=not starts)
+    options = MarginOptions(max_iter=max_iter, multistart=not starts, until_safe=True)
     r = solve_margin(vehicle, case, V_kn, h_ft, structure, options, starts, delay_s, **conditions)
     if starts and cold and not (r.status == "verified" and r.safe) and not r.every_cold:
         cold = solve_margin(vehicle, case, V_kn, h_ft, structure, dataclasses.replace(options, multistart=True),
@@ -119,8 +124,9 @@ class _Scan:
     """The margins of one line of starts (speed V, one branch), each warm from the nearest evaluated height."""
 
     def __init__(self, vehicle: Vehicle, case: str, V: float, branch: Branch, conditions: dict,
-                 checks: list[Check], max_iter: int):
+                 checks: list[Check], max_iter: int, floor_stop_ft: float = math.inf):
         self.vehicle, self.case, self.V, self.branch = vehicle, case, V, branch
+        self.floor_stop_ft = floor_stop_ft
         self.conditions, self.checks, self.max_iter = conditions, checks, max_iter
         self.verdicts: dict[float, Check] = {}
         self.confirmed: set[float] = set()  # heights whose verdict has seen every cold start
@@ -133,6 +139,14 @@ class _Scan:
             near = tuple(n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
                                          key=lambda c: abs(c.h_ft - h), default=None) for side in (-1, 1))
                          if n is not None)
+            # A neighbour on e's floor (a whole scale of spare margin: e at its bound) on this very mesh has another
+            # active set than a start off the floor, and its primal-dual warm start stops at its iteration cap
+            # there (measured on the certification searches: none converged off the floor); the other side's
+            # neighbour is the start, and the cold starts remain the fallback. A floor neighbour on another mesh
+            # stays: it seeds the primal only, and that has found lower branches.
+            mesh = margin_structure(self.branch.structure)
+            if len(near) == 2 and sum(_on_floor(n) for n in near) == 1:
+                near = tuple(n for n in near if not (_on_floor(n) and n.warm.structure == mesh))
             c = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s,
                              near, self.max_iter, cold, **self.conditions)
             self.verdicts[h] = c
@@ -164,11 +178,19 @@ class _Scan:
         bracket its ends) are confirmed from every cold start. Where one turns out safe the interval is smaller
         and its new bounding heights are confirmed in turn, or the scan goes on up."""
         while True:
-            seen_unsafe = False
+            seen_unsafe, best, floor_run = False, None, 0
             for h in heights:
                 c = self(h, cold=False)
                 seen_unsafe = seen_unsafe or c.safe is False
                 if seen_unsafe and c.safe:
+                    break
+                if c.safe is None:
+                    continue
+                # No unsafe start yet: two margins in a row on e's floor above the largest, from floor_stop_ft up,
+                # end the line as in hover_peak (the interval is one interval, and its low end lies lower).
+                best = c if best is None or c.margin > best.margin else best
+                floor_run = floor_run + 1 if _on_floor(c) and c is not best else 0
+                if floor_run >= 2 and h >= self.floor_stop_ft:
                     break
             unsafe = [h for h in self.scanned(heights) if self.verdicts[h].safe is not True]
             if not unsafe:
@@ -199,6 +221,11 @@ class _Scan:
             return float(brentq(m, lo, hi, xtol=0.25 * tolerance_ft, rtol=1e-6, maxiter=40))
         except _Unresolved:
             return None
+
+
+def _on_floor(c: Check) -> bool:
+    """The margin sits on e's floor (MARGIN_BOUNDS[0]): the start is safe by a whole scale or more."""
+    return c.margin <= MARGIN_BOUNDS[0] + 1e-6
 
 
 class _Unresolved(Exception):
@@ -232,11 +259,11 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     unresolved = False
     for V in (0.0, *search.speeds_kn):
         here = Branch(structure, delay_s)
-        scan = _Scan(vehicle, case, V, here, conditions, checks, search.check_max_iter)
+        scan = _Scan(vehicle, case, V, here, conditions, checks, search.check_max_iter, search.floor_stop_ft)
         scan.ascend(heights)
         unsafe = [h for h in scan.scanned(heights) if scan(h).safe is False]
         if not unsafe:
-            unresolved = unresolved or any(scan(h).safe is None for h in heights)
+            unresolved = unresolved or any(scan(h).safe is None for h in scan.scanned(heights))
             continue
         h_u = max(unsafe, key=lambda h: scan(h).margin)
         below = [h for h in scan.scanned(heights) if h < h_u and scan(h).safe]

@@ -87,6 +87,16 @@ def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
     return ca.Function("interval_flow", [xs0, aux_in, p_in], [path(xs0, aux_in, p_in)[:, -1]])
 
 
+@lru_cache(maxsize=32)
+def open_loop(fns: ModelFunctions, substeps: int, intervals: int) -> ca.Function:
+    """x(t_0) -> x(t_1) ... x(t_n): interval_flow chained over `intervals` intervals in one call (one CasADi call
+    instead of one per interval; the same arithmetic)."""
+    flow = interval_flow(fns, substeps)
+    x, aux_in, p_in = ca.MX.sym("x", NX), ca.MX.sym("aux", flow.size1_in(1)), ca.MX.sym("p", fns.n_p)
+    step = ca.Function("replay_step", [x, aux_in, p_in], [flow(ca.vertcat(x, 0.0), aux_in, p_in)])
+    return step.mapaccum("replay", intervals)
+
+
 @lru_cache(maxsize=8)
 def interval_path(fns: ModelFunctions, substeps: int) -> ca.Function:
     """x(t_k) -> the state after each of the `substeps` RK4 steps to t_k+1 (NX x substeps; the last is
@@ -171,11 +181,10 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
     worst = np.unravel_index(np.argmax(scaled), scaled.shape) if scaled.size else (0, 0)
     integrator_error = float(np.max(np.abs(fine - coarse) / tolerance[:, None]))
 
-    flow = interval_flow(fns, substeps)
     replay = np.empty_like(X)
     replay[:, 0] = X[:, 0]
-    for k in range(M - 1):
-        replay[:, k + 1] = np.asarray(flow(np.append(replay[:, k], 0.0), aux[:, k], p)).ravel()
+    if M > 1:
+        replay[:, 1:] = np.asarray(open_loop(fns, substeps, M - 1)(X[:, 0], aux, p))
     off = np.max(np.abs(replay - X) / tolerance[:, None], axis=0)
     departed = np.nonzero(off > 1.0)[0]
     max_error = float(np.max(scaled)) if scaled.size else 0.0
