@@ -177,10 +177,7 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     every_cold = options.multistart or fallback
     if search.best is None or options.multistart:
         long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
-        guesses = sorted({*options.tf_guesses_s, long_tf})
-        if options.until_safe:  # the long descent first: from high up it is the start that finds a safe landing
-            guesses.insert(0, guesses.pop(guesses.index(long_tf)))
-        for tf in guesses:
+        for tf in sorted({*options.tf_guesses_s, long_tf}):
             search.cold(structure, tf)
             if search.best is not None and (not every_cold or ((not options.multistart or options.until_safe)
                                                                 and search.best[0] <= 0)):

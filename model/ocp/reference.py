@@ -139,14 +139,6 @@ class _Scan:
             near = tuple(n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
                                          key=lambda c: abs(c.h_ft - h), default=None) for side in (-1, 1))
                          if n is not None)
-            # A neighbour on e's floor (a whole scale of spare margin: e at its bound) on this very mesh has another
-            # active set than a start off the floor, and its primal-dual warm start stops at its iteration cap
-            # there (measured on the certification searches: none converged off the floor); the other side's
-            # neighbour is the start, and the cold starts remain the fallback. A floor neighbour on another mesh
-            # stays: it seeds the primal only, and that has found lower branches.
-            mesh = margin_structure(self.branch.structure)
-            if len(near) == 2 and sum(_on_floor(n) for n in near) == 1:
-                near = tuple(n for n in near if not (_on_floor(n) and n.warm.structure == mesh))
             c = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s,
                              near, self.max_iter, cold, **self.conditions)
             self.verdicts[h] = c

@@ -27,9 +27,8 @@ from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 # tests/test_version.py fails when those modules' code (not comments) changes until the change is recorded.
 STRATEGY_VERSION = 9  # 7: results carry path_error (verify.py), touchdown_sink_earth picks the NLP; 8: a resume
 # reuses only complete chains and re-solves a reused root's first point as the seed (issue 22, item 2); 9: the
-# reference search's checks stop at the first cold start that verifies safe (long descent first), end a deeply
-# safe line early, start no primal-dual warm solve from a floor neighbour on the same mesh, and cap a margin's
-# refinement at 150 iterations (issue 18)
+# reference search's checks stop at the first cold start that verifies safe and end a deeply safe line early, and
+# a margin's refinement is capped at 150 iterations (issue 18)
 
 
 @dataclass(frozen=True)
