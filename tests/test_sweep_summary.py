@@ -17,7 +17,7 @@ def _summary(**kw) -> SweepSummary:
     phases = {"setup_s": 1.0, "reference_search_s": 8.0, "solves_s": 9.0, "writing_s": 2.0}
     base = SweepSummary("s.zarr", points=9, reused=0, computed=9, counts={"verified": 9}, computed_counts={},
                         trims=1, wall_s=20.0, solve_s=4.0, build_s=2.0, workers=2, parallel_efficiency=0.2,
-                        quality={"improved": 1}, improved=0, rescued=0, references=1, reference_s=2.0,
+                        quality={"improved": 1}, improved=0, rescued=0, references=1, reference_s=2.0, check_s=1.5,
                         phases=phases)
     return dataclasses.replace(base, **kw)
 
@@ -30,7 +30,8 @@ def test_the_main_jobs_summary_adds_up(main_job_out):
     assert sum(phases.values()) == pytest.approx(s["wall_s"], rel=1e-9)
     assert phases["reference_search_s"] > 0 and phases["solves_s"] > 0 and phases["writing_s"] > 0  # h_c auto
     assert s["references"] == 1 and s["reference_s"] > 0
-    work = s["solve_s"] + s["build_s"] + s["reference_s"]
+    work = s["solve_s"] + s["build_s"] + s["reference_s"] + s["check_s"]
+    assert s["check_s"] > 0  # the margins either side of each point are work too
     assert s["parallel_efficiency"] == pytest.approx(work / (s["wall_s"] * s["workers"]))
     assert 0 < s["parallel_efficiency"] <= 1
 
@@ -52,7 +53,8 @@ def test_the_text_says_each_count_once_with_its_meaning_and_plurals_right():
     assert "1 improved (another start beat the chain's first answer)" in text
     assert "1 reference search, 1 trim; the sweep back improved 0 points" in text
     assert "wall 20.0 s: setup 1.0 s, reference search 8.0 s, solves 9.0 s, writing 2.0 s" in text
-    assert "work 8.0 s on 2 worker threads (solves 4.0 s, solver builds 2.0 s, reference searches 2.0 s)" in text
+    assert ("work 9.5 s on 2 worker threads (solves 4.0 s, solver builds 2.0 s, reference searches 2.0 s, margin"
+            " checks and sweeps back 1.5 s)") in text
     one = _summary(points=1, computed=1, workers=1, references=2, trims=3, improved=1, rescued=1).text()
     assert "1 point: 1 solved" in one and "1 worker thread " in one and "2 reference searches, 3 trims" in one
     assert "improved 1 point," in one and "solved 1 failed point" in one

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 
 from model.ocp.problem import Conditions, Structure, start_on_ray
@@ -83,6 +84,8 @@ def confirmed(vehicle: Vehicle, cond: Conditions, structure: Structure, options:
               result: PointResult, epsilon: float = EPSILON) -> PointResult:
     """A solved point checked against the margin either side, and solved again where it is not on the boundary
     (checked_point's second half, for a point solved elsewhere)."""
+    start = time.perf_counter()
+    spent = result.check_s
     check = check_boundary(vehicle, cond, structure, result, epsilon)
     if check.consistent is False and check.inside is not None and check.inside.safe:
         landing = check.inside.landing()
@@ -98,4 +101,5 @@ def confirmed(vehicle: Vehicle, cond: Conditions, structure: Structure, options:
             check = check_boundary(vehicle, cond, structure, result, epsilon)
     result.margin_inside, result.margin_outside = check.margin_inside, check.margin_outside
     result.not_boundary = check.consistent is False
+    result.check_s = spent + time.perf_counter() - start
     return result

@@ -60,6 +60,7 @@ class PointResult:
     iterations: int = 0
     solve_s: float = 0.0  # wall time of the solves and verifications, excluding one-off solver builds
     build_s: float = 0.0  # time spent building NLP solvers (once per structure and process)
+    check_s: float = 0.0  # wall time of the margins either side (model/ocp/consistency.py) and their re-solve
     max_interval_error: float = float("nan")
     integrator_error: float = float("nan")
     worst_state: str = ""

@@ -61,6 +61,7 @@ class Tally:
 
     solve_s: float = 0.0
     build_s: float = 0.0
+    check_s: float = 0.0  # the margins either side of each point and the sweeps back (their trials, mesh checks)
     trims: int = 0
     improved: int = 0
     rescued: int = 0
@@ -379,6 +380,7 @@ class ChainGraph:
                     outs = fut.result()
                     self.tally.improved += sum(o.result.improved and StartLabel.parse(o.result.start).pass_ is not None
                                               for o in outs)
+                    self.tally.check_s += sum(o.back_s for o in outs)
                     for out in outs:
                         self.write(out, count=False)
                     kill_at.reached("back")  # tests only: the sweep back journalled, the chain not complete
@@ -423,6 +425,7 @@ class ChainGraph:
             self.computed_points.add(out.index)
             self.tally.solve_s += out.result.solve_s
             self.tally.build_s += out.result.build_s
+            self.tally.check_s += out.result.check_s
         if out.message:
             self.messages[out.index] = out.message
 

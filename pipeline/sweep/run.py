@@ -190,12 +190,13 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     final = read_state(store_path).status
     counts = {name: int(np.sum(final == code)) for code, name in enumerate(FLAGS)}
     computed = Counter(run.latest[i].result.status for i in run.computed_points)
-    work = tally.solve_s + tally.build_s + tally.reference_s
+    work = tally.solve_s + tally.build_s + tally.reference_s + tally.check_s
     summary = SweepSummary(
         store=str(store_path), points=len(grid.jobs), reused=len(run.reusable), computed=len(run.computed_points),
         counts=counts, computed_counts=dict(computed), trims=tally.trims, wall_s=wall, solve_s=tally.solve_s,
         build_s=tally.build_s, workers=threads,
         parallel_efficiency=work / (wall * threads) if wall > 0 and work > 0 else 0.0, reference_s=tally.reference_s,
+        check_s=tally.check_s,
         dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
         failures=run.failure_list(), quality=quality, improved=tally.improved, rescued=tally.rescued,
         references=tally.references, stale=len(stale_points(grid, state)),

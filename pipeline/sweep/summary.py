@@ -23,7 +23,7 @@ class SweepSummary:
     solve_s: float
     build_s: float
     workers: int
-    parallel_efficiency: float  # the work done (solves, solver builds, reference searches) / (wall x worker threads)
+    parallel_efficiency: float  # the work done (solves, builds, reference searches, checks) / (wall x worker threads)
     dashboard: str = ""
     created_store: bool = False
     failures: list[dict] = field(default_factory=list)
@@ -36,6 +36,7 @@ class SweepSummary:
     startup_s: float = 0.0  # starting the cluster before the run (set by `hv sweep`; not in wall_s)
     stopped_early: dict = field(default_factory=dict)  # monte_carlo.stop_when_stable: where and why it stopped
     reference_s: float = 0.0  # the reference searches' summed worker time
+    check_s: float = 0.0  # the margins either side of the points and the sweeps back, summed worker time
     # The wall time split on the client's clock (pipeline/sweep/run.py wall_phases): setup_s, reference_search_s,
     # solves_s, writing_s; they add up to wall_s. Empty where the run did not time them (a margin field).
     phases: dict[str, float] = field(default_factory=dict)
@@ -77,9 +78,10 @@ class SweepSummary:
                          f" writing {p['writing_s']:.1f} s")
         else:
             lines.append(f"  wall {self.wall_s:.1f} s")
-        work = self.solve_s + self.build_s + self.reference_s
+        work = self.solve_s + self.build_s + self.reference_s + self.check_s
         lines.append(f"  work {work:.1f} s on {plural(self.workers, 'worker thread')} (solves {self.solve_s:.1f} s,"
-                     f" solver builds {self.build_s:.1f} s, reference searches {self.reference_s:.1f} s):"
+                     f" solver builds {self.build_s:.1f} s, reference searches {self.reference_s:.1f} s,"
+                     f" margin checks and sweeps back {self.check_s:.1f} s):"
                      f" {100 * self.parallel_efficiency:.0f} % of the time they had")
         if self.stopped_early:
             lines.append(f"  stopped early: the band was stable after {self.stopped_early['samples']} samples"

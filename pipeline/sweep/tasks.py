@@ -40,6 +40,7 @@ class PointOutput:
     message: str = ""
     swept_back: bool = False
     sensitivity: Sensitivity | None = None  # a verified point's, when its job asks (model/ocp/sensitivity.py)
+    back_s: float = 0.0  # the sweep back's wall time, shared among the outputs it returns (the run's work)
 
 
 @dataclass
@@ -173,6 +174,7 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
     them marked swept back."""
     if _no_region(reference) or _unresolved(reference):
         return []
+    began = time.perf_counter()
     state: dict[tuple, PointOutput | StoredPoint] = {}
     for part in parts:
         for item in part if isinstance(part, list) else [part]:
@@ -222,6 +224,7 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
                 improved[i] = out
     for out in improved.values():
         out.swept_back = True
+        out.back_s = (time.perf_counter() - began) / len(improved)
     return list(improved.values())
 
 
