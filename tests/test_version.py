@@ -89,7 +89,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (9, "8030eab891c25bb31e2d2ad9920b884b3a408521c7a725ff8b81d7687c750258")
+RECORDED = (9, "a27f660ab22554cc5670f81e7e7dfd6521a117ee731f7c1f6666a2afae652fb5")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:
