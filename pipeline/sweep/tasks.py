@@ -40,7 +40,9 @@ class PointOutput:
     message: str = ""
     swept_back: bool = False
     sensitivity: Sensitivity | None = None  # a verified point's, when its job asks (model/ocp/sensitivity.py)
-    back_s: float = 0.0  # the sweep back's wall time, shared among the outputs it returns (the run's work)
+    # The sweep back's wall time, shared among the outputs it returns (the run's work); a sweep back that returns
+    # nothing (no mesh check, no point improved) goes uncounted.
+    back_s: float = 0.0
 
 
 @dataclass
@@ -222,9 +224,10 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
             if isinstance(out, PointOutput) and out.result.status == "verified":
                 out.result.fine_mesh_change = _fine_mesh_change(only[i], out, reference)
                 improved[i] = out
+    share = (time.perf_counter() - began) / max(len(improved), 1)
     for out in improved.values():
         out.swept_back = True
-        out.back_s = (time.perf_counter() - began) / len(improved)
+        out.back_s = share
     return list(improved.values())
 
 
