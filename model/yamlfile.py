@@ -18,7 +18,12 @@ class YamlFileError(ValueError):
     """A file that cannot be read as YAML data; the message names the file (and the line where there is one)."""
 
 
-class StrictLoader(yaml.SafeLoader):
+# libyaml's parser where PyYAML was built with it (the same safe constructor, five to ten times faster: the vehicle
+# file is parsed by every sweep plan and every worker); the pure-Python one otherwise.
+_SAFE_BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class StrictLoader(_SAFE_BASE):
     """PyYAML's SafeLoader (standard tags only, nothing constructed from a tag's name) that refuses a key given
     twice in one mapping: PyYAML keeps the last value silently, so a duplicated parameter or axis would be a
     setting nobody sees."""
