@@ -160,8 +160,8 @@ def _check_metadata(path: Path, nodes: dict, unreadable: list[Problem], warm: xr
 def _check_grid(path: Path, grid: Grid, fresh: xr.Dataset, warm: xr.Dataset) -> None:
     """The store's dimensions, coordinates and variables against the layout this grid makes."""
     try:
-        old = xr.open_zarr(path)
-        old_warm = xr.open_zarr(path, group=WARM_GROUP)
+        old = xr.open_zarr(path, chunks=None)  # numpy-backed and lazy: no Dask graph for a check of coordinates
+        old_warm = xr.open_zarr(path, group=WARM_GROUP, chunks=None)
     except Exception as exc:  # noqa: BLE001 - any unreadable path is the same user error
         raise refusal(f"{path}: exists but is not a sweep store ({type(exc).__name__}); use another --store") from None
     sizes, want = dict(old.sizes) | dict(old_warm.sizes), dict(fresh.sizes) | dict(warm.sizes)

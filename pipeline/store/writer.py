@@ -245,7 +245,9 @@ class StoreWriter:
         self.flush()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)  # the journal file beside
-            return xr.open_zarr(self.path, consolidated=False)
+            # chunks=None: lazy numpy arrays. Dask arrays would be computed on the sweep's cluster (the default
+            # scheduler while a Client is open): a round trip per variable for what a local read does.
+            return xr.open_zarr(self.path, consolidated=False, chunks=None)
 
     @_timed
     def write_quality(self, q: np.ndarray) -> dict[str, int]:
