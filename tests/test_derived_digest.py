@@ -79,3 +79,33 @@ def test_a_garbled_boundary_metadata_file_is_one_finding_and_the_next_sweep_drop
     assert [(f.check, f.kind, f.where) for f in findings] == [("metadata", "fault", f"{GROUP}/zarr.json")]
     assert main(["sweep", str(spec), "--store", str(path), "--workers", "1"]) == 0
     assert not (path / GROUP).exists() and verify(path).clean
+
+
+def _log_a_run(path, run_id: str) -> None:
+    """What a rerun that solves nothing leaves: one more entry in the run log, the same arrays."""
+    import json
+
+    root = zarr.open_group(path, mode="r+")
+    runs = json.loads(root.attrs.get("runs", "[]"))
+    root.attrs["runs"] = json.dumps(runs + [{"id": run_id, "computed": 0}])
+    zarr.consolidate_metadata(path)
+
+
+def test_a_rerun_that_changed_no_point_refreshes_the_group_instead_of_rewriting_it(tmp_path):
+    from pipeline.analysis.derived import refresh_boundary
+
+    path = _store(tmp_path)
+    _log_a_run(path, "r1")
+    assert not is_current(open_boundary(path), open_store(path))  # stale by the run log alone
+    chunks = {p: p.stat().st_mtime_ns for p in (path / GROUP).rglob("c/*")}
+    assert chunks
+    assert refresh_boundary(path, analyze(open_store(path)))
+    assert is_current(open_boundary(path), open_store(path))
+    assert {p: p.stat().st_mtime_ns for p in (path / GROUP).rglob("c/*")} == chunks  # no value written
+    assert boundary_for(path)[1] == "boundary group"
+
+    # Other values (a point moved): not refreshed; the caller writes the group.
+    moved = analyze(open_store(path))
+    moved["curve_h_ft"] = moved["curve_h_ft"] + 1.0
+    assert not refresh_boundary(path, moved)
+    assert is_current(open_boundary(path), open_store(path))  # and the group left as it was

@@ -148,6 +148,34 @@ def write_boundary(path: str | Path, bds: xr.Dataset) -> Path:
     return p / GROUP
 
 
+def refresh_boundary(path: str | Path, bds: xr.Dataset) -> bool:
+    """Where the store's `boundary` group already holds exactly `bds`'s values (a rerun that changed no point
+    makes it stale by the run log alone), bring its provenance attributes up to `bds`'s instead of writing the
+    group again; True if so. Else nothing is changed (the caller writes it: write_boundary)."""
+    import zarr
+
+    from pipeline.store.lock import StoreLock
+
+    p = Path(path)
+    try:
+        old = open_boundary(p)
+        same = intact(old) and old.attrs.get(DIGEST) == content_digest(bds) and set(old.variables) == set(
+            bds.variables)
+    except Exception:  # noqa: BLE001 - an unreadable group is simply written again
+        return False
+    if not same:
+        return False
+    try:
+        with StoreLock(p), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            group = zarr.open_group(p, path=GROUP, mode="r+")
+            group.attrs.update({k: v for k, v in stamped(bds).attrs.items()})
+            zarr.consolidate_metadata(p)
+    except OSError:
+        return False
+    return True
+
+
 def analyze_store(path: str | Path, options: BoundaryOptions = DEFAULT_OPTIONS, write: bool = True) -> xr.Dataset:
     """Analyse a store and (by default) write the result back as its `boundary` group."""
     bds = _analyze(open_store(path, field=True), options)

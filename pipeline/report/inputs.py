@@ -20,7 +20,7 @@ import xarray as xr
 from pipeline.analysis import bands
 from pipeline.analysis import boundary as boundary_analysis
 from pipeline.analysis.boundary import BoundaryOptions
-from pipeline.analysis.derived import intact, is_current, open_boundary, open_store, write_boundary
+from pipeline.analysis.derived import intact, is_current, open_boundary, open_store, refresh_boundary, write_boundary
 from pipeline.analysis.perturbation import monte_carlo_band
 from pipeline.errors import AnalysisError
 from pipeline.store.integrity import arrays_under, chunk_problems, read_nodes
@@ -149,7 +149,8 @@ def derive_band(info: StoreInfo) -> None:
 def write_back(info: StoreInfo) -> None:
     """Store the groups the report computed (hv report --write-back)."""
     if info.boundary_source != "boundary group":
-        write_boundary(info.path, info.bds)
+        if not refresh_boundary(info.path, info.bds):  # the same values: only its provenance brought up to date
+            write_boundary(info.path, info.bds)
         info.written.append("boundary")
     if info.kind == "monte_carlo" and info.band_source != "band group":
         from pipeline.store.lock import StoreLock
@@ -174,13 +175,14 @@ def _readable(path: Path) -> None:
         raise AnalysisError(f"{path}: {p.file}: {p.message}{more}; `hv verify {path}` lists every fault")
 
 
-def open_inputs(paths: Sequence[str | Path], options: ReportOptions) -> list[StoreInfo]:
+def open_inputs(paths: Sequence[str | Path], options: ReportOptions, decode: bool = True) -> list[StoreInfo]:
     """Every store with its derived groups (read, or computed where missing or not current; stored only with
-    options.write_back)."""
+    options.write_back). decode=False leaves out decoding every chunk first (a caller that just did)."""
     infos = []
     for name, p in zip(store_names(paths), paths):  # every store opened before anything is computed
         ds = open_store(p)
-        _readable(Path(p))
+        if decode:
+            _readable(Path(p))
         infos.append(StoreInfo(name, Path(p), ds, kind_of(ds)))
     for info in infos:
         derive_boundary(info, options.boundary)
