@@ -65,6 +65,12 @@ def test_reproduce_cold_then_warm(tmp_path):
     assert (out / "study_one_diagram.pdf").stat().st_size > 1000
     assert (out / "study_one_diagram.csv").read_text().count("\n") == 2  # header + the one curve found
     assert json.loads((out / "safe_weight.json").read_text())[0]["case"] == "aei"
+    # What the report reuses (pipeline/report/landings.py, drawn.py): the landings solved on the cluster, the
+    # figures with the inputs they were drawn from.
+    assert set(json.loads((out / "landings.json").read_text())["landings"]) or done["landings_solved"] == 0
+    drawn = json.loads((out / "figures.json").read_text())["figures"]
+    assert "report_small_hv" in drawn and "study_one_diagram" in drawn
+    figures = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.glob("*.p[nd][gf]")}
 
     warm = _hv("reproduce", "--out", str(out), "--plan", str(plan), "--workers", "2", "--no-progress", "--json")
     assert warm.returncode == 0, warm.stderr
@@ -72,7 +78,12 @@ def test_reproduce_cold_then_warm(tmp_path):
     assert again["sweeps"]["report_small"]["computed"] == 0
     assert again["sweeps"]["report_small"]["reused"] == 4
     assert again["safe_weight_reused"] == 1
+    assert again["landings_solved"] == 0
     assert (out / "report.md").read_text() == report  # deterministic for the same stores
+    kept = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.glob("*.p[nd][gf]")}
+    recorded = {f for r in drawn.values() for f in r["files"]}
+    assert {n: kept[n] for n in recorded} == {n: figures[n] for n in recorded}  # not drawn again
+    assert {n: v[1] for n, v in kept.items()} == {n: v[1] for n, v in figures.items()}  # and every file the same
 
 
 @pytest.mark.parametrize("extra, key", [

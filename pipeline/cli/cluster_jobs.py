@@ -169,12 +169,12 @@ def cmd_reproduce(args) -> int:
     dashboard = dashboard_from(args.dashboard_address)
     plan_path = Path(args.plan) if args.plan else DEFAULT_PLAN
     plan = load_plan(plan_path)
-    plan_all(plan, plan_path, out)  # every spec and store checked before the cluster starts
+    grids = plan_all(plan, plan_path, out)  # every spec and store checked before the cluster starts
     vehicle = load_vehicle()
     try:
         with connect(args.scheduler, args.workers, dashboard, args.connect_timeout) as client:
             print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
-            result = reproduce(plan, out, client, vehicle, plan_path, progress=not args.no_progress)
+            result = reproduce(plan, out, client, vehicle, plan_path, progress=not args.no_progress, grids=grids)
     except KeyboardInterrupt:
         print(f"hv: interrupted; the points already written stay in {out / 'stores'}: run again to resume",
               file=sys.stderr)

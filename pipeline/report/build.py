@@ -9,7 +9,11 @@ nothing in it depends on the time or the order of the machine's files.
 A report reads its stores and writes nothing into them: the derived groups (`boundary`, `band`) are read
 while current and computed in memory otherwise (pipeline/report/inputs.py); `ReportOptions.write_back`
 (hv report --write-back) stores what was computed. Table 1 and any solve use the vehicle the stores
-recorded (pipeline/report/vehicles.py). Each section is one function of pipeline/report/sections.py.
+recorded (pipeline/report/vehicles.py). The landings solved at the characteristic points are kept in
+landings.json beside report.md, by what decides each (pipeline/report/landings.py): a report over the same
+stores reads them back instead of solving again, and figures.json records which figure was drawn from what:
+one whose inputs and files are unchanged is not drawn again (pipeline/report/drawn.py). Each section is one
+function of pipeline/report/sections.py.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import xarray as xr
 from pipeline.analysis.boundary import BoundaryOptions, characteristic_rows
 from pipeline.analysis.derived import open_store
 from pipeline.report import figures, paper_tables, sections
+from pipeline.report.drawn import DrawnFigures
 from pipeline.report.inputs import (
     ReportOptions,
     StoreInfo,
@@ -31,6 +36,7 @@ from pipeline.report.inputs import (
     open_inputs,
     store_derived_groups,
 )
+from pipeline.report.landings import CACHE_FILE, LandingCache
 from pipeline.report.methods import methods_section
 from pipeline.report.sections import (
     BASE,
@@ -87,8 +93,10 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
     out.mkdir(parents=True, exist_ok=True)
     vehicles = report_vehicles([(i.name, i.ds) for i in infos], vehicle)
     wats = sections.load_wats(options.wat_paths)
-    table4 = sections.table4_section(out, infos)
-    shown = sections.store_figures(out, infos, wats)
+    landings, drawn = LandingCache(out / CACHE_FILE), DrawnFigures(out)
+    table4 = sections.table4_section(out, infos, drawn)
+    shown = sections.store_figures(out, infos, wats, landings, drawn)
+    landings.save()
     methods_md, methods_figures = methods_section(out, infos, options.field_paths)
     solver = vehicles.main if options.solve_tables else None
     stores = [(i.name, i.ds) for i in infos]
@@ -99,8 +107,9 @@ def build_report(paths: Sequence[str | Path], out: str | Path, vehicle=None,
           *sections.point_table_section(out, "table3", stores, solver), *table4.md,
           *sections.characteristic_section(out, infos), *sections.sensitivity_section(out, infos),
           *sections.wat_section(out, wats), *sections.safe_weight_section(out, infos, vehicles, options),
-          *sections.studies_section(options.studies, infos, out), *methods_md, *sections.left_out_section(infos),
+          *sections.studies_section(options.studies, infos, out, drawn), *methods_md, *sections.left_out_section(infos),
           *sections.figures_section(table4.figures + shown.figures + methods_figures)]
+    drawn.save()
     report = out / "report.md"
     report.write_text("\n".join(md).rstrip() + "\n")
     return report

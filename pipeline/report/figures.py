@@ -22,12 +22,11 @@ from matplotlib.patches import Patch
 from pipeline.analysis.boundary import RAY, Boundary, boundary_of, flag_name
 from pipeline.analysis.quality import BIT, flagged
 from pipeline.errors import AnalysisError
+from pipeline.report.landings import LANDING_VARS
 from pipeline.values import flag_codes
 
 # Quality flags that keep a point in the boundary but are worth seeing on the figure.
 MARKED_FLAGS = ("tf_at_bound", "family_change", "mesh_dependent", "over_power")
-LANDING_VARS = ("t_s", "h_ft", "x_ft", "u_ft_s", "w_ft_s", "theta_deg", "Omega_bar", "C_T", "i_n_deg", "stick",
-                "power_required_hp", "power_available_hp")
 ROLES = ("high hover", "knee", "low hover")
 
 

@@ -14,12 +14,14 @@ import numpy as np
 import xarray as xr
 
 from pipeline.analysis.boundary import RAY, boundary_of, characteristic_rows
+from pipeline.analysis.derived import content_digest
 from pipeline.analysis.perturbation import elasticity_ranking, perturbation_table
 from pipeline.analysis.quality import flagged
 from pipeline.errors import AnalysisError
 from pipeline.report import figures, paper_tables
+from pipeline.report.drawn import DrawnFigures
 from pipeline.report.inputs import ReportOptions, StoreInfo, StudySpec
-from pipeline.report.landings import solved_landings
+from pipeline.report.landings import LANDING_VARS, LandingCache, LandingJob, landing_jobs, solved_landings
 from pipeline.report.paper_tables import markdown
 from pipeline.report.vehicles import ReportVehicle, Vehicles
 from pipeline.values import plain
@@ -163,7 +165,7 @@ FIRST_ORDER_NOTE = ("The first-order columns come from the nominal solve alone: 
                     "other constraints (active set 'changed'), the prediction is not expected to reach it.")
 
 
-def table4_store(out: Path, info: StoreInfo) -> Section:
+def table4_store(out: Path, info: StoreInfo, drawn: DrawnFigures | None = None) -> Section:
     """Table 4 of one perturbation store (Markdown, CSV) and its tornado per diagram."""
     rows = perturbation_table(info.ds)
     flat = [{**r.diagram, **{k: v for k, v in r.to_dict().items() if k != "diagram"}} for r in rows]
@@ -181,18 +183,20 @@ def table4_store(out: Path, info: StoreInfo) -> Section:
     for at in combos(info.bds, heads):
         mine = [r for r in rows if all(r.diagram.get(k) == v for k, v in at.items())]
         tag = slug({k: at[k] for k in heads if info.ds.sizes[k] > 1})
-        paths = figures.tornado_figure(mine, info.ds, out / f"{info.name}_tornado{'_' + tag if tag else ''}")
+        stem = out / f"{info.name}_tornado{'_' + tag if tag else ''}"
+        paths = _figure(drawn, stem.name, info, {"at": at},
+                        lambda mine=mine, stem=stem: figures.tornado_figure(mine, info.ds, stem))
         section.figures.append(f"![Table 4 tornado ({info.name})]({paths[0].name}) ([PDF]({paths[1].name}))")
     return section
 
 
-def table4_section(out: Path, infos: Sequence[StoreInfo]) -> Section:
+def table4_section(out: Path, infos: Sequence[StoreInfo], drawn: DrawnFigures | None = None) -> Section:
     section = Section([f"### {paper_tables.TITLES['table4']}", ""])
     pert = [i for i in infos if i.kind == "perturbation"]
     if not pert:
         section.md += ["No perturbation store given (configs/sweeps/table4_parameters.yaml makes one).", ""]
     for info in pert:
-        one = table4_store(out, info)
+        one = table4_store(out, info, drawn)
         section.md += one.md
         section.figures += one.figures
     return section
@@ -374,7 +378,8 @@ def over_power_lines(ds: xr.Dataset, fixed: Mapping) -> list[str]:
             for w, n in zip(counts["weight_lb"].values, counts.values) if int(n)]
 
 
-def manual_products(info: StoreInfo, out: Path, wats: Mapping[str, xr.Dataset]) -> tuple[list[Path], list[str]]:
+def manual_products(info: StoreInfo, out: Path, wats: Mapping[str, xr.Dataset],
+                    drawn: DrawnFigures | None = None) -> tuple[list[Path], list[str]]:
     """The flight-manual H-V chart (KIAS, avoid areas shaded) per combination of the non-weight axes, with the
     WAT chart of its case beside it where one was given."""
     bds = info.bds
@@ -383,28 +388,71 @@ def manual_products(info: StoreInfo, out: Path, wats: Mapping[str, xr.Dataset]) 
     for fixed in combos(bds, [d for d in BASE if d != "weight_lb"]):
         tag = slug({k: fixed[k] for k in varying})
         stem = out / f"{info.name}_manual{'_' + tag if tag else ''}"
-        paths = figures.manual_chart(info.ds, bds, fixed, stem, wats.get(str(fixed.get("case"))))
+        wat = wats.get(str(fixed.get("case")))
+        paths = _figure(drawn, stem.name, info, {"fixed": fixed, "wat": None if wat is None else content_digest(wat)},
+                        lambda fixed=fixed, stem=stem, wat=wat: figures.manual_chart(info.ds, bds, fixed, stem, wat))
         files += paths
         lines.append(f"![flight-manual H–V chart, {info.name} {tag}]({paths[0].name}) ([PDF]({paths[1].name}))")
         lines += over_power_lines(info.ds, fixed)
     return files, lines
 
 
-def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str) -> tuple[list[Path], list[str]]:
-    """The landings from the characteristic points of the closed diagram nearest the paper's weight (or the
-    middle one): Figs. 5/6 or 8/9."""
-    bds = info.bds
+def _figure(drawn: DrawnFigures | None, name: str, info: StoreInfo, inputs: Mapping, draw) -> list[Path]:
+    """A figure of one store: kept where `drawn` records it current for the store as it is, else drawn."""
+    if drawn is None:
+        return draw()
+    return drawn.figure(name, {"store": drawn.store(info.name, info.ds, info.bds), **inputs}, draw)
+
+
+def _landing_weights(bds: xr.Dataset, fixed: Mapping) -> list[float]:
+    """The closed diagrams' weights, nearest the paper's landing weight (or the middle one) first."""
     weights = [float(w) for w in bds["weight_lb"].values]
     want = LANDING_WEIGHT_LB.get(str(fixed.get("case")), weights[len(weights) // 2])
-    for w in sorted(weights, key=lambda w: (abs(w - want), w)):
-        sel = {**fixed, "weight_lb": w}
-        if figures.diagram_status_text(bds, sel) != "closed":
+    return [w for w in sorted(weights, key=lambda w: (abs(w - want), w))
+            if figures.diagram_status_text(bds, {**fixed, "weight_lb": w}) == "closed"]
+
+
+def _diagram_combos(bds: xr.Dataset) -> list[dict]:
+    """The non-weight coordinates of every drawn H-V figure (the nominal one of a perturbation store)."""
+    dims = [d for d in BASE if d != "weight_lb"] + (["perturbation"] if "perturbation" in bds.dims else [])
+    return [f for f in combos(bds, dims) if f.get("perturbation", "nominal") == "nominal"]
+
+
+def landing_plan(infos: Sequence[StoreInfo]) -> list[LandingJob]:
+    """The solves the report's landing figures will ask for (the first weight landing_products tries per
+    figure), so that hv reproduce can solve them on its cluster before the report draws."""
+    jobs = []
+    for info in infos:
+        if info.kind != "diagram":
             continue
+        for fixed in _diagram_combos(info.bds):
+            weights = _landing_weights(info.bds, fixed)
+            if weights:
+                jobs += landing_jobs(info.ds, info.bds, {**fixed, "weight_lb": weights[0]}) or []
+    return jobs
+
+
+def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str, cache: LandingCache | None = None,
+                     drawn: DrawnFigures | None = None) -> tuple[list[Path], list[str]]:
+    """The landings from the characteristic points of the closed diagram nearest the paper's weight (or the
+    middle one): Figs. 5/6 or 8/9. Solved landings are read from `cache` where it has them."""
+    bds = info.bds
+    for w in _landing_weights(bds, fixed):
+        sel = {**fixed, "weight_lb": w}
         stem5 = out / f"{info.name}_landings_path{'_' + tag if tag else ''}"
         stem6 = out / f"{info.name}_landings_states{'_' + tag if tag else ''}"
-        solved = solved_landings(info.ds, bds, sel, figures.LANDING_VARS)
+        solved = solved_landings(info.ds, bds, sel, LANDING_VARS, cache)
+
+        def draw(sel=sel, solved=solved, stem5=stem5, stem6=stem6):
+            return figures.landing_figures(info.ds, bds, sel, stem5, stem6, solved)
+
         try:
-            paths = figures.landing_figures(info.ds, bds, sel, stem5, stem6, solved)
+            if solved and drawn is not None:  # the stored rays' landings are drawn every time (not keyed)
+                keys = [j.key for j in landing_jobs(info.ds, bds, sel)]
+                paths = drawn.figure(stem5.name, {"store": drawn.store(info.name, info.ds, bds), "sel": sel,
+                                                  "landings": keys}, draw)
+            else:
+                paths = draw()
         except AnalysisError:
             continue
         how = ("solved at those points" if solved else
@@ -415,50 +463,57 @@ def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str) -> tu
     return [], []
 
 
-def diagram_products(info: StoreInfo, out: Path) -> tuple[list[Path], list[str]]:
+def diagram_products(info: StoreInfo, out: Path, cache: LandingCache | None = None,
+                     drawn: DrawnFigures | None = None) -> tuple[list[Path], list[str]]:
     """The H-V figure per combination of the non-weight axes, and the landings at the paper's weight (or the
     middle one); returns the files and Markdown lines listing them."""
     ds, bds = info.ds, info.bds
     files, lines = [], []
     varying = varying_axes(bds)
-    dims = [d for d in BASE if d != "weight_lb"] + (["perturbation"] if "perturbation" in bds.dims else [])
-    for fixed in combos(bds, dims):
-        if fixed.get("perturbation", "nominal") != "nominal":
-            continue
+    for fixed in _diagram_combos(bds):
         tag = slug({k: fixed[k] for k in varying})
         stem = out / f"{info.name}_hv{'_' + tag if tag else ''}"
-        paths = figures.diagram_figure(ds, bds, fixed, stem)
+        paths = _figure(drawn, stem.name, info, {"fixed": fixed},
+                        lambda fixed=fixed, stem=stem: figures.diagram_figure(ds, bds, fixed, stem))
         files += paths
         alt = f"{info.name} {tag}".strip()
         lines.append(f"![H–V diagrams, {alt}]({paths[0].name}) ([PDF]({paths[1].name}))")
-        more, more_lines = landing_products(info, out, fixed, tag)
+        more, more_lines = landing_products(info, out, fixed, tag, cache, drawn)
         files += more
         lines += more_lines
     return files, lines
 
 
-def band_products(info: StoreInfo, infos: Sequence[StoreInfo], out: Path) -> list[str]:
+def band_products(info: StoreInfo, infos: Sequence[StoreInfo], out: Path,
+                  drawn: DrawnFigures | None = None) -> list[str]:
     """The Monte Carlo band of a Monte Carlo store per diagram, with the nominal curve of a plain store of the same
     diagram where the report has one."""
     band, lines = info.band, []
     heads = [d for d in BASE if d in band.dims]
     for at in combos(band, heads):
         tag = slug({k: at[k] for k in heads if band.sizes[k] > 1})
-        paths = figures.monte_carlo_figure(band, info.ds, at, out / f"{info.name}_band{'_' + tag if tag else ''}",
-                                           _nominal_curve(infos, at))
+        stem, nominal = out / f"{info.name}_band{'_' + tag if tag else ''}", _nominal_curve(infos, at)
+        inputs = {"at": at, "band": content_digest(band),
+                  "nominal": None if nominal is None else [nominal[0].tolist(), nominal[1].tolist(), nominal[2]]}
+        paths = _figure(drawn, stem.name, info, inputs, lambda at=at, stem=stem, nominal=nominal:
+                        figures.monte_carlo_figure(band, info.ds, at, stem, nominal))
         lines.append(f"![Monte Carlo band ({info.name})]({paths[0].name}) ([PDF]({paths[1].name}))")
     return lines
 
 
-def store_figures(out: Path, infos: Sequence[StoreInfo], wats: Sequence[tuple[str, str | Path, xr.Dataset]]) -> Section:
-    """Every store's figures in store order: diagrams (H-V, landings, flight-manual chart) and bands."""
+def store_figures(out: Path, infos: Sequence[StoreInfo], wats: Sequence[tuple[str, str | Path, xr.Dataset]],
+                  cache: LandingCache | None = None, drawn: DrawnFigures | None = None) -> Section:
+    """Every store's figures in store order: diagrams (H-V, landings, flight-manual chart) and bands; solved
+    landings are read from `cache` where it has them (and the new ones added to it), and a figure `drawn`
+    records as current is kept (pipeline/report/drawn.py)."""
     by_case = {case: wat for case, _, wat in wats}  # the last WAT store of a case is drawn beside its charts
     section = Section()
     for info in infos:
         if info.kind == "diagram":
-            section.figures += diagram_products(info, out)[1] + manual_products(info, out, by_case)[1]
+            section.figures += (diagram_products(info, out, cache, drawn)[1]
+                                + manual_products(info, out, by_case, drawn)[1])
         elif info.kind == "monte_carlo":
-            section.figures += band_products(info, infos, out)
+            section.figures += band_products(info, infos, out, drawn)
     return section
 
 
@@ -521,7 +576,8 @@ def study_curves(study: StudySpec, by_name: Mapping[str, StoreInfo]) -> tuple[li
     return curves, rows, sels, missing
 
 
-def study_lines(name: str, study: StudySpec, by_name: Mapping[str, StoreInfo], out: Path) -> list[str]:
+def study_lines(name: str, study: StudySpec, by_name: Mapping[str, StoreInfo], out: Path,
+                drawn: DrawnFigures | None = None) -> list[str]:
     """One study: its table (CSV too) and figure, the paper's claim, and the curves not in the stores."""
     md = [f"### {study.title}", ""] + ([f"> Paper: “{study.paper}”", ""] if study.paper else [])
     curves, rows, sels, missing = study_curves(study, by_name)
@@ -533,14 +589,25 @@ def study_lines(name: str, study: StudySpec, by_name: Mapping[str, StoreInfo], o
         omegas = "/".join(dict.fromkeys(f"{float(x['omega_min']):g}" for x in sels if "omega_min" in x))
         text = (f"{cases}, " + (rf"$\bar{{\Omega}}_{{min}}$ = {omegas}; " if omegas else "")
                 + "; ".join(figures.spec_label(by_name[s].ds) for s in stores))
-        paths = figures.study_figure(curves, study.title, text, out / f"study_{name}")
+        stem = out / f"study_{name}"
+
+        def draw():
+            return figures.study_figure(curves, study.title, text, stem)
+
+        if drawn is None:
+            paths = draw()
+        else:
+            inputs = {"stores": [drawn.store(n, by_name[n].ds, by_name[n].bds) for n in stores], "sels": sels,
+                      "labels": [label for label, _ in curves], "title": study.title, "text": text}
+            paths = drawn.figure(stem.name, inputs, draw)
         md += [f"![{study.title}]({paths[0].name}) ([PDF]({paths[1].name}))", ""]
     if missing:
         md += ["Not in the stores: " + "; ".join(missing) + ".", ""]
     return md
 
 
-def studies_section(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo], out: Path) -> list[str]:
+def studies_section(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo], out: Path,
+                    drawn: DrawnFigures | None = None) -> list[str]:
     """The Section VIII studies: per study a figure of its diagrams on one axes, a table of their characteristic
     points (CSV too) and the paper's claim beside them; nothing without studies."""
     if not studies:
@@ -549,7 +616,7 @@ def studies_section(studies: Mapping[str, StudySpec], infos: Sequence[StoreInfo]
     md = ["## Section VIII studies", "",
           "Each study draws one diagram under several settings; the paper's statement is quoted under its title.", ""]
     for name, study in studies.items():
-        md += study_lines(name, study, by_name, out)
+        md += study_lines(name, study, by_name, out, drawn)
     return md
 
 

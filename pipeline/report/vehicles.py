@@ -13,8 +13,10 @@ they differ in, and each table names the vehicle it used.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import xarray as xr
@@ -76,13 +78,25 @@ def label(path: str, values: Mapping[str, float], engine: Mapping[str, float], s
     return f"{path or '(no file recorded)'}" + (f" + {extra}" if extra else ", no overrides")
 
 
+def _stamp(path: str) -> tuple[int, int]:
+    st = os.stat(path)
+    return st.st_mtime_ns, st.st_size
+
+
+@lru_cache(maxsize=16)
+def _file_engine(path: str, mtime_ns: int, size: int) -> dict:
+    """A vehicle file's engine constants, read once per version of the file (a report asks per store and per
+    landing: the YAML parse is the cost)."""
+    return dict(load_vehicle(path).engine)
+
+
 def _engine(attrs: Mapping, path: str, sources: Mapping[str, str], fallback: Vehicle | None) -> tuple[dict, list[str]]:
     """The engine model's constants of a recorded vehicle (not among its values): the recorded file's (else the
     --config vehicle's) with the spec's overrides applied; and notes on what could not be recovered."""
     notes = []
     try:
-        engine = dict(load_vehicle(path).engine) if path and Path(path).is_file() else None
-    except ConfigError:
+        engine = dict(_file_engine(path, *_stamp(path))) if path and Path(path).is_file() else None
+    except (ConfigError, OSError):
         engine = None
     if engine is None:
         engine = dict(fallback.engine) if fallback is not None else {}

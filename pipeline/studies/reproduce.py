@@ -10,13 +10,17 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from distributed import Client
+from distributed import Client, wait
 from pydantic import ConfigDict, Field, model_validator
 
 from model.paths import CONFIG_DIR
 from model.version import code_fingerprint
 from pipeline.errors import SpecError
-from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report, store_derived_groups
+from pipeline.report.build import ReportOptions, StudyCurve, StudySpec, build_report
+from pipeline.report.inputs import open_inputs
+from pipeline.report.landings import CACHE_FILE as LANDING_CACHE
+from pipeline.report.landings import LandingCache, solve_landing
+from pipeline.report.sections import landing_plan
 from pipeline.sweep.run import plan_sweep, run_sweep
 from pipeline.yaml_schema import Strict, load_validated
 
@@ -104,6 +108,7 @@ class Reproduction:
     sweeps: dict[str, dict] = field(default_factory=dict)
     safe_weight: list[dict] = field(default_factory=list)
     safe_weight_reused: int = 0
+    landings_solved: int = 0  # characteristic-point landings solved for the report (the others were cached)
     wall_s: float = 0.0
 
     def to_dict(self) -> dict:
@@ -121,6 +126,7 @@ class Reproduction:
                          f"  {counts}")
         solved = len(self.safe_weight) - self.safe_weight_reused
         lines.append(f"safe-VTOL searches: {len(self.safe_weight)} ({solved} run, {self.safe_weight_reused} reused)")
+        lines.append(f"characteristic-point landings solved for the report: {self.landings_solved}")
         lines.append(f"report: {self.report}; total wall {self.wall_s:.1f} s")
         return "\n".join(lines)
 
@@ -161,16 +167,28 @@ def _safe_weight_task(vehicle, case: str, omega_min: float, nodes: int, low: flo
     return search(vehicle, case, omega_min, nodes, low, high, tolerance).to_dict()
 
 
+def _submit_landings(client: Client, store: Path, landings: LandingCache, submitted: set[str]) -> dict:
+    """The report's landing solves for one swept store (pipeline/report/landings.py), submitted to the cluster
+    while the next specs sweep: key -> future, for those neither cached nor submitted yet."""
+    # The store's derived groups, stored now (as hv report --write-back would) for the report to read. Its
+    # chunks were decoded by plan_all before the cluster started, and the sweep that just ran wrote it whole.
+    infos = open_inputs([store], ReportOptions(write_back=True), decode=False)
+    jobs = [j for j in landings.missing(landing_plan(infos)) if j.key not in submitted]
+    return {j.key: client.submit(solve_landing, j, pure=False, key=f"hv-landing-{j.key[:16]}") for j in jobs}
+
+
 def reproduce(plan: Plan, out: Path | str, client: Client, vehicle, plan_path: Path | str = DEFAULT_PLAN,
-              progress: bool = True, stream=None) -> Reproduction:
+              progress: bool = True, stream=None, grids: dict | None = None) -> Reproduction:
     """Sweep every spec of the plan into out/stores/NAME.zarr and write out/report.md. Every spec and store is
-    checked before anything runs; the safe-VTOL searches run on the cluster beside the sweeps and are kept in
-    out/stores/safe_weight.json, keyed by what decides them, so a warm rerun repeats none."""
+    checked before anything runs (`grids`: plan_all's answer, where the caller already has it); the safe-VTOL
+    searches run on the cluster beside the sweeps and are kept in out/stores/safe_weight.json, keyed by what
+    decides them, so a warm rerun repeats none; likewise the report's landings (out/landings.json), solved on
+    the cluster after each store's sweep."""
     start = time.perf_counter()
     out = Path(out)
     stores = out / "stores"
     paths = spec_paths(plan, Path(plan_path))
-    grids = plan_all(plan, plan_path, out)
+    grids = grids if grids is not None else plan_all(plan, plan_path, out)  # the caller's, when it checked them
     stores.mkdir(parents=True, exist_ok=True)
 
     cache_path = stores / SAFE_WEIGHT_CACHE
@@ -181,22 +199,30 @@ def reproduce(plan: Plan, out: Path | str, client: Client, vehicle, plan_path: P
                                 sw.tolerance_lb, pure=False, key=f"hv-safe-weight-{k[:16]}")
                for k, c in zip(keys, sw.cases) if k not in cache}
     result = Reproduction(str(out), str(out / "report.md"), safe_weight_reused=len(keys) - len(futures))
+    landings = LandingCache(out / LANDING_CACHE)
+    landing_futures = {}
     for name, path in paths.items():
         summary = run_sweep(path, stores / f"{name}.zarr", client, progress=progress, stream=stream,
                             grid=grids[name])
         result.sweeps[name] = summary.to_dict()
+        landing_futures |= _submit_landings(client, stores / f"{name}.zarr", landings, set(landing_futures))
     for k, fut in futures.items():
         cache[k] = fut.result()
     _write_cache(cache_path, cache)
     result.safe_weight = [cache[k] for k in keys]
+    wait(list(landing_futures.values()))
+    for k, fut in landing_futures.items():
+        if fut.status == "finished":  # one that raised is solved again by the report, which then says why
+            landings.put(k, fut.result())
+    landings.save()
+    result.landings_solved = len(landing_futures)
 
     studies = {name: StudySpec(s.title, tuple(StudyCurve(c.label, c.store, dict(c.at)) for c in s.curves), s.paper)
                for name, s in plan.studies.items()}
     options = ReportOptions(safe_weight_records=result.safe_weight, studies=studies)
     reported = [stores / f"{name}.zarr" for name in paths]
-    # hv reproduce made these stores: it stores their derived groups (boundary, band) first, then its report
-    # only reads them, so a cold run and a warm rerun give the same report.
-    store_derived_groups(reported, options.boundary)
+    # hv reproduce made these stores and stored their derived groups (boundary, band) after each sweep
+    # (_submit_landings); its report only reads them, so a cold run and a warm rerun give the same report.
     build_report(reported, out, vehicle, options)
     result.wall_s = time.perf_counter() - start
     (out / "reproduce.json").write_text(json.dumps(result.to_dict(), indent=2, default=float) + "\n")
