@@ -169,7 +169,7 @@ def refresh_boundary(path: str | Path, bds: xr.Dataset) -> bool:
         with StoreLock(p), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             group = zarr.open_group(p, path=GROUP, mode="r+")
-            group.attrs.update({k: v for k, v in stamped(bds).attrs.items()})
+            group.update_attributes(dict(stamped(bds).attrs))  # one metadata write
             zarr.consolidate_metadata(p)
     except OSError:
         return False

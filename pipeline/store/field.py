@@ -208,7 +208,7 @@ class FieldWriter:
         """Record the run, refresh the provenance attributes, consolidate the metadata."""
         runs = json.loads(self.group.attrs.get("runs", "[]"))
         runs.append(run)
-        self.group.attrs.update({k: v for k, v in attrs.items() if k != "created"} | {"runs": json.dumps(runs)})
+        self.group.update_attributes({k: v for k, v in attrs.items() if k != "created"} | {"runs": json.dumps(runs)})
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             zarr.consolidate_metadata(self.path)

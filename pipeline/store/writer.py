@@ -258,8 +258,8 @@ class StoreWriter:
             raise ValueError(f"quality: shape {q.shape}, the store holds {self._arrays['quality'].shape}")
         self.flush()
         self._arrays["quality"][...] = q
-        self._arrays["quality"].attrs.update({"flag_masks": QUALITY_MASKS.tolist(),
-                                              "flag_meanings": " ".join(QUALITY_FLAGS)})  # older stores: new flags
+        self._arrays["quality"].update_attributes({"flag_masks": QUALITY_MASKS.tolist(),  # older stores: new flags
+                                                   "flag_meanings": " ".join(QUALITY_FLAGS)})
         return {name: int(np.count_nonzero(q & mask)) for name, mask in zip(QUALITY_FLAGS, QUALITY_MASKS)}
 
     @_timed
@@ -278,7 +278,8 @@ class StoreWriter:
         self.close()
         runs = json.loads(self.group.attrs.get("runs", "[]"))
         runs.append(run)
-        self.group.attrs.update({k: v for k, v in attrs.items() if k != "created"} | {"runs": json.dumps(runs)})
+        # One metadata write (attrs.update writes the group's zarr.json once per key).
+        self.group.update_attributes({k: v for k, v in attrs.items() if k != "created"} | {"runs": json.dumps(runs)})
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", category=zarr.errors.ZarrUserWarning)
             zarr.consolidate_metadata(self.path)
