@@ -103,8 +103,12 @@ class Driver:
         self._derivatives = self._nlp.derivatives(self.options.derivatives)
         if warm not in self._solvers:
             kind = ("margin_" if self.transcription.margin else "") + ("warm" if warm else "cold")
+            # show_eval_warnings off: an evaluation that gives NaN (a trial step IPOPT then cuts back) is part of
+            # its line search, not news; printed, it is hundreds of lines from the workers of a hard sweep. Display
+            # only, so it stays out of SolverOptions and the code fingerprint (no stored answer depends on it).
             self._solvers[warm] = ca.nlpsol(f"hv_{kind}", "ipopt", self.transcription.nlp,
-                                            self.options.ipopt(warm) | self._derivatives)
+                                            self.options.ipopt(warm) | self._derivatives
+                                            | {"show_eval_warnings": False})
         return self._solvers[warm]
 
     def solve(self, w0, q, lbx, ubx, lam_x0=None, lam_g0=None) -> SolverOutcome:
