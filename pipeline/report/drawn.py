@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 import xarray as xr
 
 from pipeline.analysis.derived import content_digest
+from pipeline.report.records import read_records, write_records
 
 RECORD_FILE = "figures.json"
 RECORD_VERSION = 1
@@ -72,16 +72,10 @@ class DrawnFigures:
     def __init__(self, out: Path):
         self.out = Path(out)
         self.path = self.out / RECORD_FILE
-        self._old: dict[str, dict] = {}
         self._new: dict[str, dict] = {}
         self._stores: dict[str, str] = {}
         self.kept = self.drawn = 0
-        try:
-            data = json.loads(self.path.read_text())
-            if isinstance(data, dict) and data.get("version") == RECORD_VERSION:
-                self._old = {str(k): r for k, r in dict(data.get("figures", {})).items() if _valid(r)}
-        except (OSError, ValueError, TypeError):
-            pass  # unreadable or garbled: every figure is drawn again and the record rewritten
+        self._old = read_records(self.path, RECORD_VERSION, "figures", _valid)  # {}: every figure drawn again
 
     def store(self, name: str, ds: xr.Dataset, bds: xr.Dataset | None = None) -> str:
         """store_key of the report's store `name` (computed once per report)."""
@@ -115,11 +109,7 @@ class DrawnFigures:
 
     def save(self) -> None:
         """Write the record of this report's figures (only those: a figure no longer drawn leaves it)."""
-        self.out.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_suffix(f".{os.getpid()}.tmp")
-        body = {"version": RECORD_VERSION, "figures": dict(sorted(self._new.items()))}
-        tmp.write_text(json.dumps(body, indent=1) + "\n")
-        tmp.replace(self.path)  # atomic: a crash leaves the old record or the new one
+        write_records(self.path, RECORD_VERSION, "figures", self._new)
 
 
 def _valid(record) -> bool:

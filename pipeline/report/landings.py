@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from pipeline.report.records import read_records, write_records
 from pipeline.report.vehicles import recorded
 
 ROLE_KAPPA = {"high hover": 90.0, "low hover": -90.0}  # the knee's angle is the diagram's own
@@ -127,15 +127,9 @@ class LandingCache:
 
     def __init__(self, path: str | Path | None):
         self.path = Path(path) if path is not None else None
-        self._old: dict[str, dict] = {}
         self._used: dict[str, dict] = {}
-        if self.path is not None:
-            try:
-                data = json.loads(self.path.read_text())
-                if isinstance(data, dict) and data.get("version") == CACHE_VERSION:
-                    self._old = {str(k): r for k, r in dict(data.get("landings", {})).items() if _valid(r)}
-            except (OSError, ValueError, TypeError):
-                pass  # unreadable or garbled: every landing is solved again and the file rewritten
+        # {} where missing, unreadable or garbled: every landing is solved again and the file rewritten
+        self._old = read_records(self.path, CACHE_VERSION, "landings", _valid) if self.path is not None else {}
 
     def get(self, key: str) -> dict | None:
         record = self._used.get(key) or self._old.get(key)
@@ -157,13 +151,8 @@ class LandingCache:
         return out
 
     def save(self) -> None:
-        if self.path is None:
-            return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_suffix(f".{os.getpid()}.tmp")
-        body = {"version": CACHE_VERSION, "landings": dict(sorted(self._used.items()))}
-        tmp.write_text(json.dumps(body, indent=1, allow_nan=True) + "\n")
-        tmp.replace(self.path)  # atomic: a crash leaves the old file or the new one, never half of it
+        if self.path is not None:
+            write_records(self.path, CACHE_VERSION, "landings", self._used)
 
 
 def solved_landings(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, variables: tuple[str, ...] = LANDING_VARS,
