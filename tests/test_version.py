@@ -89,7 +89,9 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-RECORDED = (9, "a27f660ab22554cc5670f81e7e7dfd6521a117ee731f7c1f6666a2afae652fb5")
+# Session 10: driver.py turned CasADi's evaluation warnings off (display only: no stored result can change, so
+# STRATEGY_VERSION stays 9).
+RECORDED = (9, "5c15d426f62754fef0dd4a74e9c849a21170f285970ad49c4683637c641c8de6")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:
