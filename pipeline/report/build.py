@@ -34,7 +34,6 @@ from pipeline.report.inputs import (
     StudyCurve,
     StudySpec,
     open_inputs,
-    store_derived_groups,
 )
 from pipeline.report.landings import CACHE_FILE, LandingCache
 from pipeline.report.methods import methods_section
@@ -51,7 +50,7 @@ from pipeline.report.sections import (
 from pipeline.report.vehicles import report_vehicles, vehicle_markdown
 
 __all__ = ["ReportOptions", "StoreInfo", "StudyCurve", "StudySpec", "build_report", "characteristic_markdown",
-           "diagram_products", "left_out_markdown", "manual_products", "run_products", "store_derived_groups",
+           "diagram_products", "left_out_markdown", "manual_products", "run_products",
            "write_points"]
 
 

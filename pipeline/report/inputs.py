@@ -191,11 +191,3 @@ def open_inputs(paths: Sequence[str | Path], options: ReportOptions, decode: boo
         if options.write_back:
             write_back(info)
     return infos
-
-
-def store_derived_groups(paths: Sequence[str | Path], options: BoundaryOptions | None = None) -> dict[str, list[str]]:
-    """Store every derived group of the stores that is missing or not current (what `hv report --write-back`
-    does, without the report): per store name the groups written. hv reproduce calls it before its report, so
-    that the report reads current groups on a cold run and on a warm rerun alike."""
-    infos = open_inputs(paths, ReportOptions(write_back=True, boundary=options or BoundaryOptions()))
-    return {i.name: i.written for i in infos}

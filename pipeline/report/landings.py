@@ -21,6 +21,7 @@ import hashlib
 import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +47,7 @@ class LandingJob:
     cond: object  # model.ocp.problem.Conditions
     structure: object  # model.ocp.problem.Structure
 
-    @property
+    @cached_property  # asked for by the cache, the cluster's task keys and the figure record alike
     def key(self) -> str:
         """sha256 (hex) of everything that decides the landing: vehicle, conditions, mesh, options, model code."""
         from model.ocp.solve import PointOptions
@@ -157,9 +158,9 @@ class LandingCache:
 
 def solved_landings(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, variables: tuple[str, ...] = LANDING_VARS,
                     cache: LandingCache | None = None) -> dict | None:
-    """{role: {"kappa", "V0", "h0", variable: node values}} for the three characteristic points of the diagram
-    `sel`, each solved at its point (or read from `cache`); None where they cannot be solved faithfully or one
-    does not verify."""
+    """{role: {"key", "kappa", "V0", "h0", variable: node values}} for the three characteristic points of the
+    diagram `sel`, each solved at its point (or read from `cache`; "key": its LandingJob.key); None where they
+    cannot be solved faithfully or one does not verify."""
     jobs = landing_jobs(ds, bds, sel)
     if jobs is None:
         return None
@@ -171,10 +172,9 @@ def solved_landings(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping, variables: tu
             if cache is not None:
                 cache.put(job.key, record)
         if record["status"] != "verified":
-            for rest in jobs[i + 1:]:  # kept (not solved): hv reproduce solves all three up front
-                if cache is not None:
-                    cache.get(rest.key)
+            for rest in jobs[i + 1:] if cache is not None else ():  # kept, not solved: hv reproduce solves all three
+                cache.get(rest.key)
             return None
-        out[job.role] = {"kappa": record["kappa"], "V0": record["V0"], "h0": record["h0"],
+        out[job.role] = {"key": job.key, "kappa": record["kappa"], "V0": record["V0"], "h0": record["h0"],
                          **{v: np.asarray(record[v], float) for v in variables}}
     return out

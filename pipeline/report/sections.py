@@ -448,9 +448,8 @@ def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str, cache
 
         try:
             if solved and drawn is not None:  # the stored rays' landings are drawn every time (not keyed)
-                keys = [j.key for j in landing_jobs(info.ds, bds, sel)]
-                paths = drawn.figure(stem5.name, {"store": drawn.store(info.name, info.ds, bds), "sel": sel,
-                                                  "landings": keys}, draw)
+                paths = _figure(drawn, stem5.name, info, {"sel": sel, "landings": [d["key"] for d in solved.values()]},
+                                draw)
             else:
                 paths = draw()
         except AnalysisError:
