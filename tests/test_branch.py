@@ -15,7 +15,8 @@ from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_segment, sweep_back
 
-pytestmark = pytest.mark.solver  # real IPOPT solves
+pytestmark = [pytest.mark.solver,  # real IPOPT solves
+              pytest.mark.xdist_group("branch")]  # one worker sweeps the module's chain once
 
 N11 = Structure(nodes=11)
 

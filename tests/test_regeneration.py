@@ -16,7 +16,8 @@ import yaml
 import zarr
 from helpers import HV, cheap_solver
 
-pytestmark = [pytest.mark.reliability, pytest.mark.e2e, pytest.mark.solver, pytest.mark.cluster]
+pytestmark = [pytest.mark.reliability, pytest.mark.e2e, pytest.mark.solver, pytest.mark.cluster,
+              pytest.mark.xdist_group("regeneration")]  # one worker sweeps the module's store once
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = {

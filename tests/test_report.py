@@ -15,6 +15,8 @@ from pipeline.analysis.quality import BIT
 from pipeline.cli.main import main
 from pipeline.store.synthetic import bell, ellipse, synthetic_store, write_store
 
+pytestmark = pytest.mark.xdist_group("report")  # one worker sweeps the module's store once
+
 SPEC = Path(__file__).parent / "specs" / "report_small.yaml"
 AXES = {"weight_lb": [13000.0, 14000.0, 15000.0]}
 

@@ -24,9 +24,10 @@ def _plan(tmp: Path, **extra) -> Path:
                                     "curves": [{"label": "nominal", "store": "report_small"},
                                                {"label": "not there", "store": "report_small",
                                                 "at": {"weight_lb": 12345}}]}},
-        # AEI has an unsafe hover height at every weight (the paper: no VTOL with all engines out): the search
-        # ends after the first weight's checks, so this exercises the cluster task and the cache cheaply.
-        "safe_weight": {"range_lb": [13000, 15000], "tolerance_lb": 500, "cases": [{"case": "aei", "omega_min": 0.6}]},
+        # OEI at 13,000 lb and up has an unsafe hover height (its safe-VTOL weight is about 11,900 lb): the search
+        # ends after the first weight's checks, so this exercises the cluster task and the cache cheaply (11 s of
+        # solves, where AEI's long descents took 19 s).
+        "safe_weight": {"range_lb": [13000, 15000], "tolerance_lb": 500, "cases": [{"case": "oei", "omega_min": 0.78}]},
     } | extra
     path = tmp / "plan.yaml"
     path.write_text(json.dumps(plan))  # JSON is YAML
@@ -64,7 +65,7 @@ def test_reproduce_cold_then_warm(tmp_path):
     assert png[..., :3].std() > 0.01  # not blank
     assert (out / "study_one_diagram.pdf").stat().st_size > 1000
     assert (out / "study_one_diagram.csv").read_text().count("\n") == 2  # header + the one curve found
-    assert json.loads((out / "safe_weight.json").read_text())[0]["case"] == "aei"
+    assert json.loads((out / "safe_weight.json").read_text())[0]["case"] == "oei"
     # What the report reuses (pipeline/report/landings.py, drawn.py): the landings solved on the cluster, the
     # figures with the inputs they were drawn from.
     assert set(json.loads((out / "landings.json").read_text())["landings"]) or done["landings_solved"] == 0

@@ -18,7 +18,8 @@ from pipeline.sweep.run import plan_sweep, run_sweep
 from pipeline.sweep.spec import load_spec
 from pipeline.sweep.tasks import solve_task, sweep_back
 
-pytestmark = [pytest.mark.solver, pytest.mark.cluster]
+pytestmark = [pytest.mark.solver, pytest.mark.cluster,
+              pytest.mark.xdist_group("sweep_cluster")]  # one worker sweeps the module's store once
 
 # One chain that solves (the paper's sensitivity case, 14,000 lb) and one that cannot (30,000 lb: IPOPT never
 # meets the constraints, max_violation stays above 1). The failing chain is capped so that it fails for that

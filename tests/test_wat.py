@@ -9,6 +9,8 @@ from matplotlib.image import imread
 
 from pipeline.studies.wat import WatPlan, open_wat, table_rows, wat_limits, write
 
+pytestmark = pytest.mark.xdist_group("wat")  # one worker sweeps the module's store once
+
 
 def _drawn(path) -> bool:
     img = imread(path)[..., :3]
