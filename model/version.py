@@ -121,7 +121,7 @@ def _graphs(fns) -> dict[str, ca.Function]:
            "wing_block": ca.Function("wing_block", [flap], [ca.vertcat(*fns.aero.wing_block(flap))]),
            "trim_residual": trim_residual(fns), "newton_inflow": newton_inflow(fns),
            "rk4_step_16": rk4_step(fns, 16), "rk4_step_8": rk4_step(fns, 8)}
-    out["node_fj"], out["node_fjh"] = node_functions(fns)
+    out["node_fj"], out["node_fjh"] = node_functions(fns)[:2]  # node_f is node_fj's first output
     for label, structure in _structures().items():
         tr = HermiteSimpson(structure, fns)
         lbg, ubg = ca.DM(tr.lbg), ca.DM(tr.ubg)

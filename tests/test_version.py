@@ -89,9 +89,10 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
                     "model/ocp/margin.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
-# Session 10: driver.py turned CasADi's evaluation warnings off (display only: no stored result can change, so
-# STRATEGY_VERSION stays 9).
-RECORDED = (9, "5c15d426f62754fef0dd4a74e9c849a21170f285970ad49c4683637c641c8de6")
+# Session 11: driver.py gives nlpsol an MX oracle with every derivative supplied and g evaluated through the
+# compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
+# compared), so STRATEGY_VERSION stays 9.
+RECORDED = (9, "2aca1c5af7c706b8e3f7435c14427c9364d85e02e7a4b2399078d82fa934bde9")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -5,7 +5,8 @@ Here one C function computes f_bar, its Jacobian and its weighted Hessian for a 
 once per machine, independent of the mesh) and is mapped over the evaluations; the rest of the NLP is cheap
 and stays SX. The assembly is exact: with the outputs F of f_bar replaced by their second-order model about
 the current point, U0 = U(w), F~(U) = F0 + J0 (U - U0) and the curvature 1/2 dU' Hm dU added to the Lagrangian,
-the value, Jacobian and Hessian of the surrogate at w equal those of the NLP.
+the value, Jacobian and Hessian of the surrogate at w equal those of the NLP. The constraints g themselves are
+evaluated the same way (nlp_constraints), with the compiled f_bar alone.
 """
 
 from __future__ import annotations
@@ -22,25 +23,44 @@ NZ = NX + NU + 2  # inputs of one evaluation: x_bar, c_bar, vbar, P_a
 NF = NX + 1  # outputs: xdot_bar, inflow residual
 
 
-def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function]:
-    """(node_fj(z, p) -> F, J;  node_fjh(z, p, m) -> F, J, triu Hessian of m'F) for one evaluation of f_bar."""
+def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """(node_fj(z, p) -> F, J;  node_fjh(z, p, m) -> F, J, triu Hessian of m'F;  node_f(z, p) -> F) for one
+    evaluation of f_bar."""
     z, p, m = ca.SX.sym("z", NZ), ca.SX.sym("p", fns.f_bar.size1_in(4)), ca.SX.sym("m", NF)
     F = ca.vertcat(*fns.f_bar(z[:NX], z[NX:NX + NU], z[NX + NU], z[-1], p))
     J = ca.jacobian(F, z)
     H = ca.triu(ca.hessian(ca.dot(m, F), z)[0])
-    return (ca.Function("hv_node_fj", [z, p], [F, J]), ca.Function("hv_node_fjh", [z, p, m], [F, J, H]))
+    return (ca.Function("hv_node_fj", [z, p], [F, J]), ca.Function("hv_node_fjh", [z, p, m], [F, J, H]),
+            ca.Function("hv_node_f", [z, p], [F]))
 
 
 @lru_cache(maxsize=4)
-def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ca.Function]:
+def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ca.Function, ca.Function]:
     """The per-evaluation functions, compiled where gcc works (else the SX virtual machine, same values)."""
-    fj, fjh = node_functions(fns)
-    return compiled_or_interpreted((fj, fjh)) if compiled else (fj, fjh)  # type: ignore[return-value]
+    functions = node_functions(fns)
+    if not compiled:
+        return functions
+    # node_f's reverse derivative in the same library ("adj1_hv_node_f", CasADi's name for it): nlpsol builds a
+    # gradient of the Lagrangian from the NLP at init, and an external function without it has no derivatives.
+    return compiled_or_interpreted(functions + (functions[2].reverse(1),))[:3]  # type: ignore[return-value]
+
+
+def nlp_constraints(tr, fns: ModelFunctions, compiled: bool = True) -> ca.Function:
+    """g(x, p) of a HermiteSimpson transcription with f_bar evaluated per evaluation by node_f (compiled where
+    gcc works): the same arithmetic as the SX expression of g, without the virtual machine's cost."""
+    f = node_derivatives(fns, compiled)[2]
+    w, q = ca.SX.sym("w", tr.n_w), ca.SX.sym("q", tr.nlp["p"].numel())
+    U = tr.node_inputs(w, q)
+    F0 = ca.SX.sym("F0", NF, U.size2())
+    inputs = ca.Function("hv_inputs_g", [w, q], [U])
+    parts = ca.Function("hv_g_parts", [w, q, F0], [tr.g_split(w, q, F0)])
+    W, Q = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", q.numel())
+    return ca.Function("hv_g", [W, Q], [parts(W, Q, f.map(U.size2())(inputs(W, Q), Q[:f.size1_in(1)]))])
 
 
 def nlp_derivatives(tr, fns: ModelFunctions, compiled: bool = True) -> dict[str, ca.Function]:
     """nlpsol options jac_g and hess_lag for a HermiteSimpson transcription (its node_inputs and g_split)."""
-    fj, fjh = node_derivatives(fns, compiled)
+    fj, fjh, _ = node_derivatives(fns, compiled)
     w = ca.SX.sym("w", tr.n_w)
     q = ca.SX.sym("q", tr.nlp["p"].numel())
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", tr.lbg.size)

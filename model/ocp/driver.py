@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from model.dynamics import ModelFunctions, model_functions
-from model.ocp.derivatives import nlp_derivatives
+from model.ocp.derivatives import nlp_constraints, nlp_derivatives
 from model.ocp.problem import Structure
 from model.ocp.transcription import HermiteSimpson
 from model.params import PAPER_MODEL, ModelFeatures
@@ -100,15 +100,14 @@ class Driver:
         self._g = self._nlp.g
 
     def solver(self, warm: bool) -> ca.Function:
-        self._derivatives = self._nlp.derivatives(self.options.derivatives)
         if warm not in self._solvers:
+            oracle, derivatives = self._nlp.oracle(self.options.derivatives)
             kind = ("margin_" if self.transcription.margin else "") + ("warm" if warm else "cold")
             # show_eval_warnings off: an evaluation that gives NaN (a trial step IPOPT then cuts back) is part of
             # its line search, not news; printed, it is hundreds of lines from the workers of a hard sweep. Display
             # only, so it stays out of SolverOptions and the code fingerprint (no stored answer depends on it).
-            self._solvers[warm] = ca.nlpsol(f"hv_{kind}", "ipopt", self.transcription.nlp,
-                                            self.options.ipopt(warm) | self._derivatives
-                                            | {"show_eval_warnings": False})
+            self._solvers[warm] = ca.nlpsol(f"hv_{kind}", "ipopt", oracle,
+                                            self.options.ipopt(warm) | derivatives | {"show_eval_warnings": False})
         return self._solvers[warm]
 
     def solve(self, w0, q, lbx, ubx, lam_x0=None, lam_g0=None) -> SolverOutcome:
@@ -149,11 +148,30 @@ class _NLP:
         self.g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]], [self.transcription.nlp["g"]])
         self._derivatives: dict[str, dict] = {}
 
-    def derivatives(self, kind: str) -> dict:
+    def oracle(self, kind: str) -> tuple[dict | ca.Function, dict]:
+        """What nlpsol is given for derivatives of `kind`: the NLP and the derivative options. With every
+        derivative supplied (objective gradient, constraint Jacobian, Lagrangian Hessian), the NLP is an MX
+        function calling f and g (g with f_bar compiled per evaluation: derivatives.nlp_constraints, bitwise the SX
+        expression's values at a third of its cost), so nlpsol differentiates nothing: a solver for another
+        iteration cap or warm start builds in about a millisecond instead of 0.15-0.4 s, and iterates the same."""
+        if kind == "casadi":  # nlpsol's own AD needs the expressions
+            return self.transcription.nlp, {}
         if kind not in self._derivatives:
-            self._derivatives[kind] = ({} if kind == "casadi" else
-                                       nlp_derivatives(self.transcription, self.fns, kind == "compiled"))
-        return self._derivatives[kind]
+            tr = self.transcription
+            x, p = tr.w, tr.nlp["p"]
+            # f and g as separate calls: IPOPT evaluates the objective alone, and it must not cost a g.
+            f = ca.Function("hv_f", [x, p], [tr.nlp["f"]])
+            grad_f = ca.Function("hv_grad_f", [x, p], [tr.nlp["f"], ca.gradient(tr.nlp["f"], x)], ["x", "p"],
+                                 ["f", "grad_f_x"])
+            X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
+            g = nlp_constraints(tr, self.fns, kind == "compiled")
+            oracle = ca.Function("hv_oracle", [X, P], [f(X, P), g(X, P)], ["x", "p"], ["f", "g"])
+            # calc_lam_p off: nothing reads the parameters' multipliers, and computing them needs reverse
+            # derivatives of g, which the compiled node function does not have.
+            self._derivatives[kind] = {"oracle": oracle, "grad_f": grad_f, "calc_lam_p": False}
+            self._derivatives[kind] |= nlp_derivatives(tr, self.fns, kind == "compiled")
+        d = dict(self._derivatives[kind])
+        return d.pop("oracle"), d
 
 
 @lru_cache(maxsize=32)
