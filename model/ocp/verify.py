@@ -13,8 +13,8 @@ bounds, C_T <= C_T_max): a quality flag (path_error, between_nodes in the store)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -37,23 +37,68 @@ CT_PATH_TOLERANCE = 0.005
 PATH_LIMITS = ("Omega_bar_min", "theta_min", "theta_max", "C_T_max")
 
 
+@dataclass(frozen=True)
+class _Flight:
+    """What the interval check integrated, kept for the replay and the self-check computed on demand."""
+
+    fns: ModelFunctions
+    X: np.ndarray
+    t: np.ndarray
+    aux: np.ndarray
+    start: np.ndarray
+    fine: np.ndarray
+    p: np.ndarray
+    tolerance: np.ndarray
+    substeps: int
+
+
 @dataclass
 class Verification:
-    """Interval errors are normalized by the tolerance: max_interval_error <= 1 passes."""
+    """Interval errors are normalized by the tolerance: max_interval_error <= 1 passes. The open-loop replay and
+    the integrator's self-check are information about a stored answer, not part of passing: they are computed
+    when first read (most solves verified are attempts that do not win), from the same inputs."""
 
     max_interval_error: float
     interval_errors: np.ndarray  # (7, M-1) physical units
     worst_state: str
     worst_interval: int
-    integrator_error: float  # normalized estimate of the RK4 error itself (step halving)
-    replay: np.ndarray  # (7, M) open-loop states at the node times
-    replay_departure_s: float | None  # first node time where the replay leaves the tolerance band
-    replay_final: dict
     passed: bool
     ground_margin_ft: float = float("nan")  # lowest height before touchdown (interpolated between nodes)
     inflow_error: float = float("nan")  # worst |vbar_NLP - vbar_Newton| at the nodes, over INFLOW_TOLERANCE
     path_error: float = float("nan")  # worst path-limit excess between nodes over its tolerance (> 1: flagged)
     path_worst: str = ""  # which limit (PATH_LIMITS) and interval gave path_error, e.g. 'Omega_bar_min@9'
+    _flight: _Flight | None = field(default=None, repr=False)
+
+    @cached_property
+    def integrator_error(self) -> float:
+        """Normalized estimate of the RK4 error itself (step halving)."""
+        f = self._flight
+        coarse = np.asarray(interval_flow(f.fns, f.substeps // 2).map(f.X.shape[1] - 1)(f.start, f.aux, f.p))
+        return float(np.max(np.abs(f.fine - coarse) / f.tolerance[:, None]))
+
+    @cached_property
+    def replay(self) -> np.ndarray:
+        """(7, M) open-loop states at the node times."""
+        f = self._flight
+        replay = np.empty_like(f.X)
+        replay[:, 0] = f.X[:, 0]
+        if f.X.shape[1] > 1:
+            replay[:, 1:] = np.asarray(open_loop(f.fns, f.substeps, f.X.shape[1] - 1)(f.X[:, 0], f.aux, f.p))
+        return replay
+
+    @property
+    def replay_departure_s(self) -> float | None:
+        """First node time where the replay leaves the tolerance band."""
+        f = self._flight
+        off = np.max(np.abs(self.replay - f.X) / f.tolerance[:, None], axis=0)
+        departed = np.nonzero(off > 1.0)[0]
+        return float(f.t[departed[0]]) if departed.size else None
+
+    @property
+    def replay_final(self) -> dict:
+        r = self.replay
+        return {"h_ft": float(r[5, -1]), "w_ft_s": float(r[0, -1]), "u_ft_s": float(r[1, -1]),
+                "theta_deg": float(np.degrees(r[2, -1]))}
 
 
 def rk4_step(fns: ModelFunctions, substeps: int) -> ca.Function:
@@ -175,18 +220,9 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
     start = np.vstack([X[:, :-1], np.zeros((1, M - 1))])
     path = np.asarray(interval_path(fns, substeps).map(M - 1)(start, aux, p))  # (7, substeps (M-1)), by interval
     fine = path[:, substeps - 1::substeps]
-    coarse = np.asarray(interval_flow(fns, substeps // 2).map(M - 1)(start, aux, p))
     errors = np.abs(fine - X[:, 1:])
     scaled = errors / tolerance[:, None]
     worst = np.unravel_index(np.argmax(scaled), scaled.shape) if scaled.size else (0, 0)
-    integrator_error = float(np.max(np.abs(fine - coarse) / tolerance[:, None]))
-
-    replay = np.empty_like(X)
-    replay[:, 0] = X[:, 0]
-    if M > 1:
-        replay[:, 1:] = np.asarray(open_loop(fns, substeps, M - 1)(X[:, 0], aux, p))
-    off = np.max(np.abs(replay - X) / tolerance[:, None], axis=0)
-    departed = np.nonzero(off > 1.0)[0]
     max_error = float(np.max(scaled)) if scaled.size else 0.0
     margin = ground_margin(X, t)
     s_frac = np.tile(np.arange(1, substeps + 1) / substeps, M - 1)  # each substep's place in its interval
@@ -202,15 +238,11 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
         interval_errors=errors,
         worst_state=STATE_LABELS[worst[0]],
         worst_interval=int(worst[1]),
-        integrator_error=integrator_error,
-        replay=replay,
-        replay_departure_s=float(t[departed[0]]) if departed.size else None,
-        replay_final={"h_ft": float(replay[5, -1]), "w_ft_s": float(replay[0, -1]),
-                      "u_ft_s": float(replay[1, -1]), "theta_deg": float(np.degrees(replay[2, -1]))},
         passed=bool(np.isfinite(max_error) and max_error <= 1.0 and margin >= -GROUND_TOLERANCE_FT
                     and inflow_err <= 1.0),
         ground_margin_ft=margin,
         inflow_error=inflow_err,
         path_error=path_err,
         path_worst=f"{PATH_LIMITS[limit]}@{k_of[sample] if k_of.size else 0}",
+        _flight=_Flight(fns, X, t, aux, start, fine, p, tolerance, substeps),
     )
