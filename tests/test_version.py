@@ -91,8 +91,9 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
 # Session 11: driver.py gives nlpsol an MX oracle with every derivative supplied and g evaluated through the
 # compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
-# compared), so STRATEGY_VERSION stays 9.
-RECORDED = (9, "2aca1c5af7c706b8e3f7435c14427c9364d85e02e7a4b2399078d82fa934bde9")
+# compared), so STRATEGY_VERSION stays 9; solve.py and margin.py keep each mesh's variable bounds for the attempts of
+# one search (the same numbers, built once).
+RECORDED = (9, "c4c0a556f6d10c071b148e68e5495dc42e019909124a53dc2d56c48b3edf4177")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -193,6 +193,7 @@ class _MarginSearch:
         self.attempts: list[dict] = []
         self.best: tuple | None = None  # (e, structure, outcome, verification, label)
         self.last: tuple | None = None
+        self._bounds: dict[Structure, tuple[np.ndarray, np.ndarray]] = {}  # lbx, ubx per mesh (built symbolically)
 
     def driver(self, structure: Structure, max_iter: int | None = None):
         from model.ocp.solve import PointOptions
@@ -247,7 +248,9 @@ class _MarginSearch:
 
         drv = self.driver(structure, max_iter)
         tr = drv.transcription
-        lbx, ubx = margin_bounds(tr, self.vehicle, self.cond, self.scales)
+        if structure not in self._bounds:
+            self._bounds[structure] = margin_bounds(tr, self.vehicle, self.cond, self.scales)
+        lbx, ubx = self._bounds[structure]
         out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
         record = {"strategy": label, "nodes": structure.nodes, "status": out.status, "iterations": out.iterations,
                   "solve_s": round(out.solve_s, 4)}

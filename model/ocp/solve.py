@@ -118,6 +118,7 @@ class _Search:
         self.build_s = 0.0
         self.deadline = _Deadline(options.solver.max_wall_time_s)
         self.out_of_time = False  # an attempt was not started because the budget was spent
+        self._bounds: dict[Structure, tuple[np.ndarray, np.ndarray]] = {}  # lbx, ubx per mesh (built symbolically)
 
     def transcription(self, struct: Structure):
         return driver_for(struct, self.options.solver, features=self.fns.features,
@@ -133,7 +134,9 @@ class _Search:
         drv.solver(warm=lam_g is not None)  # built once per process; timed apart from the solve
         prepare_verification(self.fns)
         self.build_s += time.perf_counter() - t0
-        lbx, ubx = drv.transcription.variable_bounds(self.b)
+        if struct not in self._bounds:
+            self._bounds[struct] = drv.transcription.variable_bounds(self.b)
+        lbx, ubx = (a.copy() for a in self._bounds[struct])
         if rho_fixed is not None:
             lbx[-1] = ubx[-1] = rho_fixed
         out = drv.solve(np.clip(w0, lbx, ubx), self.q, lbx, ubx, lam_x, lam_g)
