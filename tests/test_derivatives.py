@@ -33,3 +33,24 @@ def test_assembly_matches_automatic_differentiation(vehicle, compiled):
     H = ca.DM(ours["hess_lag"](w, q, 0.7, lam_g)).full()
     H0 = ca.DM(h_ref(w, q)).full()
     np.testing.assert_allclose(H, H0, rtol=1e-9, atol=1e-9 * np.max(np.abs(H0)))
+
+
+@pytest.mark.parametrize("margin", [False, True])
+def test_constraints_through_the_compiled_node_function_are_the_expressions_values_bitwise(vehicle, margin):
+    """IPOPT's g (derivatives.nlp_constraints, f_bar compiled per evaluation) is the SX expression's g to the
+    last bit: solves iterate exactly as they did on the SX virtual machine."""
+    from model.ocp.derivatives import nlp_constraints
+
+    fns = model_functions()
+    tr = HermiteSimpson(Structure(nodes=5, delay_nodes=2, grading=1.6), fns, margin)
+    rng = np.random.default_rng(1)
+    q = point_parameters(fns, vehicle, COND)
+    if margin:  # the margin problem's extra parameters: limits and scales, any positive numbers
+        q = np.concatenate([q, 0.5 + rng.random(tr.nlp["p"].numel() - q.size)])
+    w = np.abs(constant_guess(tr, fns, vehicle, COND) if not margin else
+               np.append(constant_guess(HermiteSimpson(tr.structure, fns), fns, vehicle, COND), 0.3))
+    w = w * (1 + 0.05 * rng.standard_normal(tr.n_w))
+    ours = np.asarray(nlp_constraints(tr, fns, compiled=True)(w, q)).ravel()
+    reference = np.asarray(ca.Function("g", [tr.w, tr.nlp["p"]], [tr.nlp["g"]])(w, q)).ravel()
+    assert np.all(np.isfinite(reference))
+    assert np.array_equal(ours, reference)

@@ -38,11 +38,7 @@ def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function, ca.Fu
 def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ca.Function, ca.Function]:
     """The per-evaluation functions, compiled where gcc works (else the SX virtual machine, same values)."""
     functions = node_functions(fns)
-    if not compiled:
-        return functions
-    # node_f's reverse derivative in the same library ("adj1_hv_node_f", CasADi's name for it): nlpsol builds a
-    # gradient of the Lagrangian from the NLP at init, and an external function without it has no derivatives.
-    return compiled_or_interpreted(functions + (functions[2].reverse(1),))[:3]  # type: ignore[return-value]
+    return compiled_or_interpreted(functions) if compiled else functions  # type: ignore[return-value]
 
 
 def nlp_constraints(tr, fns: ModelFunctions, compiled: bool = True) -> ca.Function:

@@ -166,9 +166,10 @@ class _NLP:
             X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
             g = nlp_constraints(tr, self.fns, kind == "compiled")
             oracle = ca.Function("hv_oracle", [X, P], [f(X, P), g(X, P)], ["x", "p"], ["f", "g"])
-            # calc_lam_p off: nothing reads the parameters' multipliers, and computing them needs reverse
-            # derivatives of g, which the compiled node function does not have.
-            self._derivatives[kind] = {"oracle": oracle, "grad_f": grad_f, "calc_lam_p": False}
+            # No Lagrangian gradient (nlp_grad, built at init by default): it serves only the parameters'
+            # multipliers, which nothing reads, and it needs reverse derivatives of g that the compiled node
+            # function does not have.
+            self._derivatives[kind] = {"oracle": oracle, "grad_f": grad_f, "calc_lam_p": False, "no_nlp_grad": True}
             self._derivatives[kind] |= nlp_derivatives(tr, self.fns, kind == "compiled")
         d = dict(self._derivatives[kind])
         return d.pop("oracle"), d
