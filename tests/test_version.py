@@ -93,7 +93,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
 # compared), so STRATEGY_VERSION stays 9; solve.py and margin.py keep each mesh's variable bounds for the attempts of
 # one search (the same numbers, built once).
-RECORDED = (9, "2c159a7129dc89ba4c8fb6f4734df3a9d76c4e3e6c4c027a1d64f1d6d29eddf0")
+RECORDED = (9, "db4b7062536593e7fe5f90f1d54f1084308e9b7f31cea673fd22a30ce20af279")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

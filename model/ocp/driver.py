@@ -146,7 +146,7 @@ class _NLP:
         self.transcription = HermiteSimpson(structure, fns, margin, earth_sink)
         self.fns = fns
         self.g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]], [self.transcription.nlp["g"]])
-        self._derivatives: dict[str, dict] = {}
+        self._oracles: dict[str, tuple[ca.Function, dict]] = {}  # derivative kind -> (NLP function, nlpsol options)
 
     def oracle(self, kind: str) -> tuple[dict | ca.Function, dict]:
         """What nlpsol is given for derivatives of `kind`: the NLP and the derivative options. With every
@@ -156,7 +156,7 @@ class _NLP:
         iteration cap or warm start builds in about a millisecond instead of 0.15-0.4 s, and iterates the same."""
         if kind == "casadi":  # nlpsol's own AD needs the expressions
             return self.transcription.nlp, {}
-        if kind not in self._derivatives:
+        if kind not in self._oracles:
             tr = self.transcription
             x, p = tr.w, tr.nlp["p"]
             # f and g as separate calls: IPOPT evaluates the objective alone, and it must not cost a g.
@@ -169,10 +169,9 @@ class _NLP:
             # No Lagrangian gradient (nlp_grad, built at init by default): it serves only the parameters'
             # multipliers, which nothing reads, and it needs reverse derivatives of g that the compiled node
             # function does not have.
-            self._derivatives[kind] = {"oracle": oracle, "grad_f": grad_f, "calc_lam_p": False, "no_nlp_grad": True}
-            self._derivatives[kind] |= nlp_derivatives(tr, self.fns, kind == "compiled")
-        d = dict(self._derivatives[kind])
-        return d.pop("oracle"), d
+            options = {"grad_f": grad_f, "calc_lam_p": False, "no_nlp_grad": True}
+            self._oracles[kind] = oracle, options | nlp_derivatives(tr, self.fns, kind == "compiled")
+        return self._oracles[kind]
 
 
 @lru_cache(maxsize=32)
