@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "2c6a5e104933"
+FINGERPRINT = "a3a356fb4da0"
 RECORDED = {
-    "certification_aei.yaml": "18742bdd8c335f5b", "certification_oei.yaml": "53e9309eaec51e19",
-    "fig4_oei.yaml": "5880471e1f8feef1", "fig7_aei.yaml": "69a0fe231b22d8da", "monte_carlo.yaml": "70b21e09db13d299",
-    "monte_carlo_1000.yaml": "4f5c52d471001fac", "quick.yaml": "03fda0e73ef6d3f5",
-    "sec8_constant_nacelle.yaml": "d43b28d3831668c2", "sec8_delay.yaml": "bb4a4b39e4bde029",
-    "sec8_omega_min.yaml": "82834b2de560d3c1", "sec8_rate_limits.yaml": "adabea5e70c5a2f2",
-    "table2_nodes.yaml": "5152eedae03c1ba1", "table3_delay.yaml": "e12513bbbce1f291",
-    "table4_parameters.yaml": "c9299dfc8fc97868", "margin_field_oei.yaml": "ccc1872b55647eeb",
-    "certification_oei_paper.yaml": "7ceb9bf166896759", "certification_aei_paper.yaml": "3d1fa2f117325232",
-    "fig4_oei_flight.yaml": "f0ffca63acc5ab71", "fig7_aei_flight.yaml": "18c07dd358a9cda6",
+    "certification_aei.yaml": "6293137537ebed5f", "certification_oei.yaml": "e2485cd6ed714421",
+    "fig4_oei.yaml": "b975e5c132990b34", "fig7_aei.yaml": "b1b302ed2eda5ea6", "monte_carlo.yaml": "655dd0b2a2227664",
+    "monte_carlo_1000.yaml": "26e2618dca8ad313", "quick.yaml": "6e333e761c27c58e",
+    "sec8_constant_nacelle.yaml": "d0752ec4fff4d80e", "sec8_delay.yaml": "2bb9d860903ffd1d",
+    "sec8_omega_min.yaml": "1ee9ab152a1e231e", "sec8_rate_limits.yaml": "1151a17e9b4ce7b4",
+    "table2_nodes.yaml": "ac4bb4bb514eabbc", "table3_delay.yaml": "d14bbc288c052ec5",
+    "table4_parameters.yaml": "e88b2191363387f6", "margin_field_oei.yaml": "7e9a19153123f379",
+    "certification_oei_paper.yaml": "662b23e5515dbbda", "certification_aei_paper.yaml": "088e5dc53554a5c6",
+    "fig4_oei_flight.yaml": "1690cae663f0eb42", "fig7_aei_flight.yaml": "5d63b989961e1df7",
 }
 
 

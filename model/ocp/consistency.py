@@ -14,6 +14,7 @@ import math
 import time
 from dataclasses import dataclass
 
+from model.ocp.driver import SolverOptions
 from model.ocp.problem import Conditions, Structure, start_on_ray
 from model.ocp.reference import Check, margin_check
 from model.ocp.result import PointResult
@@ -47,8 +48,10 @@ def _side(vehicle: Vehicle, cond: Conditions, structure: Structure, result: Poin
     # 28-40 s flights of issue 18's three cases it finds the 6-8 s landings that the cold starts find), at a
     # fifth of the cost of every cold start on every point.
     # On the mesh the point passed on: the margin then discretizes the same problem, and at rho itself it is 0.
+    # Warm-started as the ray solves are (SolverOptions.warm_mult_bound_push): a start 2 % off the landing's.
     return margin_check(vehicle, cond.case, h_ft, max(V_kn, 0.0), result.warm.structure, cond.delay_s, (near,),
-                        cold=False, clustered=False, **conditions)
+                        cold=False, clustered=False, mult_bound_push=SolverOptions().warm_mult_bound_push,
+                        **conditions)
 
 
 def check_boundary(vehicle: Vehicle, cond: Conditions, structure: Structure, result: PointResult,

@@ -46,6 +46,13 @@ class SolverOptions:
     # Adaptive barrier update: about 35% fewer cold iterations than monotone at N = 11-41, and from the
     # constant guesses it reaches the lower local minimum (the one FD SLSQP finds) more often.
     mu_strategy: str = "adaptive"
+    # The least multiplier a warm start gives a bound (IPOPT's warm_start_mult_bound_push). At 1e-9 the inactive
+    # bounds' multipliers start at ~1e-9, the adaptive barrier near 0, and a start that moved (the next kappa of a
+    # chain, the margin 2 % either side of a ray point) crawls along its bounds: at 1e-5 fig7_aei's warm ray
+    # solves took 1,272 iterations instead of 1,987 and its boundary checks' margins 1,573 instead of 4,053, every
+    # answer within 1e-5 ft and every status and flag the same (at 1e-3 answers moved by 0.03 ft). The margin
+    # searches along a line of starts keep 1e-9 (margin.SEARCH_MULT_BOUND_PUSH says why).
+    warm_mult_bound_push: float = 1e-5
 
     def ipopt(self, warm: bool) -> dict:
         opts = {
@@ -67,7 +74,7 @@ class SolverOptions:
                 "ipopt.warm_start_bound_frac": 1e-9,
                 "ipopt.warm_start_slack_bound_frac": 1e-9,
                 "ipopt.warm_start_slack_bound_push": 1e-9,
-                "ipopt.warm_start_mult_bound_push": 1e-9,
+                "ipopt.warm_start_mult_bound_push": self.warm_mult_bound_push,
                 "ipopt.mu_init": 1e-6,
             }
         return opts

@@ -49,6 +49,13 @@ MARGIN_CONFIG = CONFIG_DIR / "margin.yaml"
 MARGIN_GRADING = 1.6
 # A margin's outcome: verified (m is the verified landing's e), unverified (converged, failed the interval
 # check on every mesh tried), or the IPOPT outcome of its last attempt (no margin).
+# The warm starts' least bound multiplier (SolverOptions.warm_mult_bound_push) of the margins that search along a
+# line of starts (the reference search, the safe-VTOL weight's hover peak, the margin field) and of the reference
+# search's rays. Their verdicts rest on which local minimum a chain of warm starts follows, and the flight vehicle's
+# margins near the high hover have several (certification_oei, 160-220 ft: m = 0.50 and 0.60 at one height, both
+# verified): with the ray solves' 1e-5 here, h_high moved by up to 8 ft, either way, in 10 of 32 diagrams. Both
+# are local minima of the same problem; keeping the setting keeps those answers (docs/measurements.md, session 12).
+SEARCH_MULT_BOUND_PUSH = 1e-9
 MARGIN_STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error")
 
 
@@ -104,6 +111,7 @@ class MarginOptions:
     cluster_grading: float = 1.6
     max_nodes: int = 41
     e_guess: float = 1.0
+    warm_mult_bound_push: float = SEARCH_MULT_BOUND_PUSH  # SolverOptions.warm_mult_bound_push of these solves
 
 
 @dataclass
@@ -199,7 +207,9 @@ class _MarginSearch:
         from model.ocp.solve import PointOptions
 
         cap = self.options.max_iter if max_iter is None else max_iter
-        return driver_for(structure, dataclasses.replace(PointOptions().solver, max_iter=cap), margin=True,
+        solver = dataclasses.replace(PointOptions().solver, max_iter=cap,
+                                     warm_mult_bound_push=self.options.warm_mult_bound_push)
+        return driver_for(structure, solver, margin=True,
                           features=self.fns.features, earth_sink=earth_axis_sink(self.vehicle))
 
     def from_start(self, label: str, warm: WarmStart, structure: Structure) -> None:

@@ -11,7 +11,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from model.ocp.margin import MARGIN_BOUNDS, MarginOptions, MarginResult, margin_structure, solve_margin
+from model.ocp.margin import (
+    MARGIN_BOUNDS,
+    SEARCH_MULT_BOUND_PUSH,
+    MarginOptions,
+    MarginResult,
+    margin_structure,
+    solve_margin,
+)
 from model.ocp.problem import Conditions, Structure
 from model.ocp.result import WarmStart
 from model.ocp.solve import PointOptions, Start, solve_point
@@ -93,14 +100,16 @@ def _as_check(r: MarginResult, h_ft: float, V_kn: float) -> Check:
 
 def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
                  delay_s: float = 0.0, near: tuple[Check, ...] = (), max_iter: int = 300, cold: bool = True,
-                 clustered: bool = True, **conditions) -> Check:
+                 clustered: bool = True, mult_bound_push: float = SEARCH_MULT_BOUND_PUSH, **conditions) -> Check:
     """m(V, h), warm from the nearby checks given. An unsafe answer from a warm start may sit on a worse local
     minimum than a fresh one: then (with `cold`) the cold starts run too and the lowest verified margin wins.
     `clustered`: on the structure's nodes clustered toward the failure (margin_structure); else on the structure
-    as given (to compare with a ray solved on it)."""
+    as given (to compare with a ray solved on it). `mult_bound_push`: the warm starts' least bound multiplier
+    (SEARCH_MULT_BOUND_PUSH for a search along a line of starts)."""
     structure = margin_structure(structure) if clustered else structure
     starts = tuple((f"near{k}", c.warm) for k, c in enumerate(near) if c.warm is not None)
-    options = MarginOptions(max_iter=max_iter, multistart=not starts, until_safe=True)
+    options = MarginOptions(max_iter=max_iter, multistart=not starts, until_safe=True,
+                            warm_mult_bound_push=mult_bound_push)
     r = solve_margin(vehicle, case, V_kn, h_ft, structure, options, starts, delay_s, **conditions)
     if starts and cold and not (r.status == "verified" and r.safe) and not r.every_cold:
         cold = solve_margin(vehicle, case, V_kn, h_ft, structure, dataclasses.replace(options, multistart=True),
@@ -246,7 +255,9 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
     """
     checks: list[Check] = []
     options, search = options or PointOptions(), search or ReferenceSearch()
-    ray = dataclasses.replace(options, branch_search=True, exhaustive=True)  # a fallback end is worth every start
+    # A fallback end is worth every start; its rays warm-start as the margins do (SEARCH_MULT_BOUND_PUSH).
+    ray = dataclasses.replace(options, branch_search=True, exhaustive=True,
+                              solver=dataclasses.replace(options.solver, warm_mult_bound_push=SEARCH_MULT_BOUND_PUSH))
     heights = sorted(search.heights_ft)
     unresolved = False
     for V in (0.0, *search.speeds_kn):
