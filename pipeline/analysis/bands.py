@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 import zarr
-from scipy import stats
 
 from pipeline.analysis.boundary import RAY, Rays, point_reasons, ray_scale
 from pipeline.analysis.derived import stamped
@@ -151,6 +150,8 @@ def moments(d: dict) -> tuple[float, float]:
     mean, std = d["mean"], d["std"]
     a = -np.inf if lo is None else (lo - mean) / std
     b = np.inf if hi is None else (hi - mean) / std
+    from scipy import stats  # imported where used: about 0.6 s, and every hv process imports this module
+
     dist = stats.truncnorm(a, b, loc=mean, scale=std)
     return float(dist.mean()), float(dist.var())
 
@@ -185,6 +186,8 @@ def linearized_band(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) ->
             raise AnalysisError(f"the store's sensitivities have no parameter '{missing[0]}'")
         p_nom = np.array([float(ds[f"sample_{n}"].values[nom]) for n in names])
         mean_p, var_p = np.array([moments(dists[n]) for n in names]).T
+        from scipy import stats  # imported where used (moments)
+
         z = stats.norm.ppf(np.asarray(quantiles, float))
         one = ds.isel(sample=[nom]).transpose(*heads, "sample", RAY, ...)
         reasons, _ = point_reasons(one)

@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from model.atmosphere import at_ambient, power_available_aeo_hp
 from model.ocp.driver import SolverOptions
@@ -203,6 +202,8 @@ def _draw(d, n: int, rng: np.random.Generator) -> np.ndarray:
         return rng.triangular(d.low, d.mode, d.high, n)
     lo = -np.inf if d.low is None else (d.low - d.mean) / d.std
     hi = np.inf if d.high is None else (d.high - d.mean) / d.std
+    from scipy import stats  # imported where used: about 0.6 s, and every worker imports this module
+
     return stats.truncnorm.rvs(lo, hi, loc=d.mean, scale=d.std, size=n, random_state=rng)
 
 
