@@ -192,3 +192,18 @@ def test_minimum_time_double_integrator_through_the_projects_collocation_and_ipo
             np.testing.assert_allclose(x[:2], u.X[:2, i + 1], atol=1e-7)
         assert x[0] == pytest.approx(1.0, abs=1e-7) and x[1] == pytest.approx(0.0, abs=1e-7)
     assert T[21] < T[11]  # the finer mesh gets closer to the bang-bang answer
+
+
+@pytest.mark.parametrize(("structure", "margin", "earth_sink"), [
+    (Structure(nodes=3), False, False), (Structure(nodes=11), False, False), (Structure(nodes=11), False, True),
+    (Structure(nodes=11), True, False), (Structure(nodes=11), True, True),
+    (Structure(nodes=41, grading=1.6), True, False),
+    (Structure(nodes=11, delay_nodes=2), False, True), (Structure(nodes=21, delay_nodes=4), True, False),
+    (Structure(nodes=11, constant_nacelle=True), False, False),
+    (Structure(nodes=5, delay_nodes=3, constant_nacelle=True), True, True)])
+def test_the_counted_nlp_dimensions_are_the_built_ones(structure, margin, earth_sink):
+    """nlp_dimensions counts the layout instead of building it: it must match the transcription's own sizes."""
+    from model.ocp.transcription import nlp_dimensions
+
+    tr = HermiteSimpson(structure, model_functions(), margin, earth_sink)
+    assert nlp_dimensions(structure, margin, earth_sink) == (tr.M, tr.n_w, len(tr.lbg))

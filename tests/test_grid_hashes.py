@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "a3a356fb4da0"
+FINGERPRINT = "c6572311bf6a"
 RECORDED = {
-    "certification_aei.yaml": "6293137537ebed5f", "certification_oei.yaml": "e2485cd6ed714421",
-    "fig4_oei.yaml": "b975e5c132990b34", "fig7_aei.yaml": "b1b302ed2eda5ea6", "monte_carlo.yaml": "655dd0b2a2227664",
-    "monte_carlo_1000.yaml": "26e2618dca8ad313", "quick.yaml": "6e333e761c27c58e",
-    "sec8_constant_nacelle.yaml": "d0752ec4fff4d80e", "sec8_delay.yaml": "2bb9d860903ffd1d",
-    "sec8_omega_min.yaml": "1ee9ab152a1e231e", "sec8_rate_limits.yaml": "1151a17e9b4ce7b4",
-    "table2_nodes.yaml": "ac4bb4bb514eabbc", "table3_delay.yaml": "d14bbc288c052ec5",
-    "table4_parameters.yaml": "e88b2191363387f6", "margin_field_oei.yaml": "7e9a19153123f379",
-    "certification_oei_paper.yaml": "662b23e5515dbbda", "certification_aei_paper.yaml": "088e5dc53554a5c6",
-    "fig4_oei_flight.yaml": "1690cae663f0eb42", "fig7_aei_flight.yaml": "5d63b989961e1df7",
+    "certification_aei.yaml": "b5f0f8493e080f68", "certification_oei.yaml": "18b95f5a55e8f57a",
+    "fig4_oei.yaml": "a74102d0c314002c", "fig7_aei.yaml": "fef72aa7c5273199", "monte_carlo.yaml": "b03a68c59ac63fed",
+    "monte_carlo_1000.yaml": "d395ce079e671490", "quick.yaml": "6d02ec9281a698f4",
+    "sec8_constant_nacelle.yaml": "9086601effae06e9", "sec8_delay.yaml": "a887a75b170f5aed",
+    "sec8_omega_min.yaml": "ffa307af004e52c9", "sec8_rate_limits.yaml": "252dabace9ddaffb",
+    "table2_nodes.yaml": "ad2630300e14006a", "table3_delay.yaml": "6874a6a196b4821c",
+    "table4_parameters.yaml": "6bcaf7451b3ba0dd", "margin_field_oei.yaml": "185be3c66a61509b",
+    "certification_oei_paper.yaml": "f5c93b4e66c9f518", "certification_aei_paper.yaml": "b2a811673113b138",
+    "fig4_oei_flight.yaml": "4225309e6ca47304", "fig7_aei_flight.yaml": "e2d040173cc47725",
 }
 
 

@@ -112,3 +112,20 @@ def test_a_hover_peak_at_the_edge_of_its_window_is_looked_for_beyond_it(v14):
     windowed = hover_peak(v14, "oei", N11, around_ft=4.0)[-1]  # the window is 1-16 ft
     assert windowed.safe is False and abs(windowed.h_ft - whole.h_ft) < 0.05 * whole.h_ft
     assert abs(windowed.margin - whole.margin) < 1e-3
+
+
+def test_the_reference_search_does_not_take_the_ray_solves_warm_start_setting():
+    """The search's margins and fallback rays warm-start with SEARCH_MULT_BOUND_PUSH whatever the ray solves use
+    (SolverOptions.warm_mult_bound_push): on the flight vehicle a larger floor there moved high ends by up to 8 ft
+    (docs/margin.md), so a ray setting must not reach the reference point."""
+    import dataclasses
+
+    from model.ocp.driver import SolverOptions
+    from model.ocp.solve import PointOptions
+
+    v = load_vehicle().with_weight(12000)
+    usual = find_reference(v, "oei", N11)
+    other = find_reference(v, "oei", N11, PointOptions(solver=dataclasses.replace(SolverOptions(),
+                                                                                   warm_mult_bound_push=1e-3)))
+    assert (other.h_low_ft, other.h_high_ft, other.h_c_ft) == (usual.h_low_ft, usual.h_high_ft, usual.h_c_ft)
+    assert [(c.h_ft, c.margin) for c in other.checks] == [(c.h_ft, c.margin) for c in usual.checks]

@@ -16,7 +16,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from model.dynamics import ModelFunctions, model_functions
+from model.dynamics import ModelFunctions
 from model.normalization import NU, NX, seconds_per_tau
 from model.ocp.problem import (
     MARGIN_BOUNDS,
@@ -211,9 +211,24 @@ class HermiteSimpson:
         return np.asarray(self.times_s(w, q)).ravel()
 
 
+# Rows of the start's conditions: level flight at the failure (trim.level_flight_residual: wdot, udot, qdot, hdot) and
+# the ray (problem.ray_constraint: V0, h0); of the margin's touchdown limits (problem.margin_constraints).
+TRIM_ROWS, RAY_ROWS, MARGIN_TOUCHDOWN_ROWS = 4, 2, 6
+
+
 @lru_cache(maxsize=64)
 def nlp_dimensions(structure: Structure, margin: bool = False, earth_sink: bool = False) -> tuple[int, int, int]:
-    """(nodes in all phases, NLP variables, NLP constraints) of a structure, for sizing stored solutions."""
-    tr = HermiteSimpson(structure, model_functions(), margin, earth_sink)
-    return tr.M, tr.n_w, len(tr.lbg)
-
+    """(nodes in all phases, NLP variables, NLP constraints) of a structure, for sizing stored solutions: counted
+    from the layout above, not built (a client sizing a store builds no model functions: about 1 s a process).
+    tests/test_collocation.py checks them against HermiteSimpson's own on every kind of structure."""
+    na, nb = structure.delay_nodes, structure.nodes
+    M = na + nb - (1 if na else 0)
+    n_w = NX * M + NU * M + M + (M - 1) + NX * (M - 1) + 2 + (1 if margin else 0)
+    n_g = (2 * NX * (M - 1) + M + (M - 1) + TRIM_ROWS + RAY_ROWS + (M - 2) + (M - 1)  # dynamics, start, ground
+           + (NU * (na - 1) if na > 1 else 0) + ((M - 1) if structure.constant_nacelle else 0)
+           + 2 * NU * (nb - 1))  # the control rates, low and high
+    if margin:
+        n_g += MARGIN_TOUCHDOWN_ROWS + (M - 1)  # and the rotor speed at every node after the first
+    elif earth_sink:
+        n_g += 1
+    return M, n_w, n_g
