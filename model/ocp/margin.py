@@ -47,8 +47,6 @@ MARGIN_CONFIG = CONFIG_DIR / "margin.yaml"
 # the failure, far faster than a uniform 11-node mesh resolves; clustered there, a hover landing verifies on
 # 11 nodes where a uniform mesh needs a refinement (and its root moves by less than the tolerance, 1 ft).
 MARGIN_GRADING = 1.6
-# A margin's outcome: verified (m is the verified landing's e), unverified (converged, failed the interval
-# check on every mesh tried), or the IPOPT outcome of its last attempt (no margin).
 # The warm starts' least bound multiplier (SolverOptions.warm_mult_bound_push) of the margins that search along a
 # line of starts (the reference search, the safe-VTOL weight's hover peak, the margin field) and of the reference
 # search's rays. Their verdicts rest on which local minimum a chain of warm starts follows, and the flight vehicle's
@@ -56,6 +54,8 @@ MARGIN_GRADING = 1.6
 # verified): with the ray solves' 1e-5 here, h_high moved by up to 8 ft, either way, in 10 of 32 diagrams. Both
 # are local minima of the same problem; keeping the setting keeps those answers (docs/measurements.md, session 12).
 SEARCH_MULT_BOUND_PUSH = 1e-9
+# A margin's outcome: verified (m is the verified landing's e), unverified (converged, failed the interval
+# check on every mesh tried), or the IPOPT outcome of its last attempt (no margin).
 MARGIN_STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error")
 
 

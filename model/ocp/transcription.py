@@ -219,8 +219,8 @@ TRIM_ROWS, RAY_ROWS, MARGIN_TOUCHDOWN_ROWS = 4, 2, 6
 @lru_cache(maxsize=64)
 def nlp_dimensions(structure: Structure, margin: bool = False, earth_sink: bool = False) -> tuple[int, int, int]:
     """(nodes in all phases, NLP variables, NLP constraints) of a structure, for sizing stored solutions: counted
-    from the layout above, not built (a client sizing a store builds no model functions: about 1 s a process).
-    tests/test_collocation.py checks them against HermiteSimpson's own on every kind of structure."""
+    from the layout above, not built (a client sizing a store then builds no model functions: 0.2-0.3 s of a
+    sweep's setup). tests/test_collocation.py checks them against HermiteSimpson's own on ten kinds of structure."""
     na, nb = structure.delay_nodes, structure.nodes
     M = na + nb - (1 if na else 0)
     n_w = NX * M + NU * M + M + (M - 1) + NX * (M - 1) + 2 + (1 if margin else 0)
