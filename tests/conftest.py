@@ -16,13 +16,21 @@ from model.paths import VEHICLE_CONFIG
 FIXTURE_MARKERS = {"cluster": ("shared_cluster", "cluster", "scheduler_address", "small_store", "store_copy",
                                "main_job_out"),
                    "solver": ("small_store", "store_copy", "main_job_out")}
+# Costly fixtures built once per test process: their tests share one xdist group (--dist loadgroup), so that the
+# fixture is built once per run and not once on each worker (about 10 s for the main job's store, 25 s for the
+# resume tests' uninterrupted store, measured on 2 cores). A test already in a group keeps its own.
+FIXTURE_GROUPS = {"main_job_out": "main_job", "uninterrupted": "resume_equivalence"}
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
+        names = set(getattr(item, "fixturenames", ()))
         for marker, fixtures in FIXTURE_MARKERS.items():
-            if set(fixtures) & set(getattr(item, "fixturenames", ())):
+            if set(fixtures) & names:
                 item.add_marker(marker)
+        groups = [group for fixture, group in FIXTURE_GROUPS.items() if fixture in names]
+        if groups and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(groups[0]))
 
 
 @pytest.fixture(scope="session")
