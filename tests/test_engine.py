@@ -64,3 +64,35 @@ def test_cli_refuses_a_bare_port_in_one_line_before_anything_starts(command, tmp
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and "--dashboard-address ':8787': name the host" in err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.cluster
+def test_an_on_demand_cluster_starts_at_its_first_use_and_tells_its_callbacks_first():
+    """hv sweep's, hv run's and hv reproduce's embedded cluster (connect(on_demand=True)): no process and no
+    socket until a task is submitted, then the same loopback cluster as ever, its callbacks run once before."""
+    before, seen = listening(), []
+    with connect(workers=1, dashboard_address="127.0.0.1:0", on_demand=True,
+                 on_start=lambda c: seen.append(sorted(c.nthreads().values()))) as client:
+        assert not client.started and listening() == before
+        assert client.submit(sum, [1, 2], pure=False).result() == 3
+        assert client.started and seen == [[1]]
+        opened = listening() - before
+        assert len(opened) >= 4 and {ip for ip, _ in opened} <= LOOPBACK, opened
+        assert client.submit(sum, [3], pure=False).result() == 3 and len(seen) == 1
+    assert listening() == before  # closed with the block
+
+
+@pytest.mark.cluster
+@pytest.mark.solver
+def test_a_rerun_on_a_current_store_starts_no_cluster(store_copy):
+    """A scheduled regeneration that finds every point current solves nothing and starts nothing (about 5 s of
+    a 2-core machine: the workers' start, imports and close); the store still gets the run's record."""
+    from pipeline.sweep.run import run_sweep
+
+    spec, store = store_copy
+    before = listening()
+    with connect(workers=2, dashboard_address="127.0.0.1:0", on_demand=True) as client:
+        summary = run_sweep(spec, store, client, progress=False)
+        assert not client.started and listening() == before
+    assert (summary.computed, summary.reused, summary.workers, summary.dashboard) == (0, 3, 2, "")
+    assert summary.counts["verified"] == 3

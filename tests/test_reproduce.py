@@ -46,6 +46,7 @@ def test_reproduce_cold_then_warm(tmp_path):
     plan = _plan(tmp_path)
     cold = _hv("reproduce", "--out", str(out), "--plan", str(plan), "--workers", "2", "--no-progress", "--json")
     assert cold.returncode == 0, cold.stderr
+    assert "dashboard: http://127.0.0.1" in cold.stderr  # the embedded cluster, started for the solves
     done = json.loads(cold.stdout)
     assert done["sweeps"]["report_small"]["computed"] == 4
     assert done["safe_weight"][0]["status"] == "unsafe_throughout"
@@ -75,6 +76,7 @@ def test_reproduce_cold_then_warm(tmp_path):
 
     warm = _hv("reproduce", "--out", str(out), "--plan", str(plan), "--workers", "2", "--no-progress", "--json")
     assert warm.returncode == 0, warm.stderr
+    assert "dashboard:" not in warm.stderr  # nothing to solve: no cluster started (pipeline/sweep/cluster.py)
     again = json.loads(warm.stdout)
     assert again["sweeps"]["report_small"]["computed"] == 0
     assert again["sweeps"]["report_small"]["reused"] == 4

@@ -35,8 +35,9 @@ def cmd_run(args) -> int:
     (out / "trim.txt").write_text(text + "\n")
     print(text)
     figure = plot_fits(out / "aero_fits.png")
-    with connect(None, args.workers, dashboard) as client:
-        print(f"\nsweep {spec.name} on {client.dashboard_link}", file=sys.stderr)
+    # On demand: a rerun on a current store starts no cluster.
+    with connect(None, args.workers, dashboard, on_demand=True,
+                 on_start=lambda c: print(f"\nsweep {spec.name} on {c.dashboard_link}", file=sys.stderr)) as client:
         summary = run_sweep(spec, store, client, grid=grid)
     (out / "sweep_summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
     print()
@@ -87,9 +88,9 @@ def cmd_sweep(args) -> int:
         return 0
     started = time.perf_counter()
     try:
-        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout, slurm=slurm) as client:
-            if not args.one_line:  # a log gets one line per run
-                print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+        # The embedded cluster on demand: a rerun on a current store (a scheduled regeneration) starts none.
+        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout, slurm=slurm, on_demand=True,
+                     on_start=None if args.one_line else _print_dashboard) as client:  # a log: one line per run
             summary = run_sweep(args.spec, args.store, client, force=args.force, progress=not args.no_progress,
                                 grid=grid, retry_failed=args.retry_failed)
             summary.startup_s = time.perf_counter() - started - summary.wall_s
@@ -105,6 +106,10 @@ def cmd_sweep(args) -> int:
               f" (exit {EXIT_FAIL_ON})", file=sys.stderr)
         return EXIT_FAIL_ON
     return EXIT_CRASHED if summary.counts.get("crashed") else EXIT_OK
+
+
+def _print_dashboard(client) -> None:
+    print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
 
 
 SLURM_ONLY = ("jobs", "adapt", "slurm_option", "slurm_listen", "slurm_wait")
@@ -172,8 +177,9 @@ def cmd_reproduce(args) -> int:
     grids = plan_all(plan, plan_path, out)  # every spec and store checked before the cluster starts
     vehicle = load_vehicle()
     try:
-        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout) as client:
-            print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+        # The embedded cluster on demand: a warm rerun that solves nothing starts none.
+        with connect(args.scheduler, args.workers, dashboard, args.connect_timeout, on_demand=True,
+                     on_start=_print_dashboard) as client:
             result = reproduce(plan, out, client, vehicle, plan_path, progress=not args.no_progress, grids=grids)
     except KeyboardInterrupt:
         print(f"hv: interrupted; the points already written stay in {out / 'stores'}: run again to resume",

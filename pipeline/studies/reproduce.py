@@ -210,7 +210,8 @@ def reproduce(plan: Plan, out: Path | str, client: Client, vehicle, plan_path: P
         cache[k] = fut.result()
     _write_cache(cache_path, cache)
     result.safe_weight = [cache[k] for k in keys]
-    wait(list(landing_futures.values()))
+    if landing_futures:  # none: an on-demand cluster that nothing needed stays unstarted
+        wait(list(landing_futures.values()))
     for k, fut in landing_futures.items():
         if fut.status == "finished":  # one that raised is solved again by the report, which then says why
             landings.put(k, fut.result())

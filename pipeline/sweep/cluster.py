@@ -11,9 +11,9 @@ import os
 import re
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Self
 
 import dask
 from distributed import Client, LocalCluster
@@ -77,17 +77,77 @@ _HOSTNAME = re.compile(r"[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?(\.[A-Za-z0-
 CONNECT_TIMEOUT_S = 5.0
 
 
+class OnDemand:
+    """A client whose embedded LocalCluster starts at its first use: a run with nothing to solve (a rerun on a
+    current store, a warm `hv reproduce`) starts no worker processes, whose start, imports and close cost a
+    2-core machine about 5 s. Any attribute of a Client starts it and is the started client's; `callbacks` run
+    on the started client before its first use (the dashboard's address, the workers' code check)."""
+
+    def __init__(self, start: Callable[[], contextlib.AbstractContextManager[Client]], threads: int,
+                 callbacks: list[Callable[[Client], None]] | None = None):
+        self._start, self._stack, self._client = start, contextlib.ExitStack(), None
+        self.planned_threads = threads  # what worker_threads says before the start
+        self.callbacks = list(callbacks or ())
+
+    @property
+    def started(self) -> bool:
+        return self._client is not None
+
+    def client(self) -> Client:
+        if self._client is None:
+            client = self._stack.enter_context(self._start())
+            self._client = client
+            for callback in self.callbacks:
+                callback(client)
+        return self._client
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name in ("_start", "_stack", "_client"):  # copy, pickle, half-built
+            raise AttributeError(name)
+        return getattr(self.client(), name)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc) -> bool | None:
+        return self._stack.__exit__(*exc)
+
+
+def is_started(client) -> bool:
+    """Whether the client's cluster runs (always, but for an OnDemand client not yet used)."""
+    return not isinstance(client, OnDemand) or client.started
+
+
+def when_started(client, callback: Callable[[Client], None]) -> None:
+    """callback(client) now, or for an OnDemand client not started yet, once it starts (before its first use)."""
+    if is_started(client):
+        callback(client)
+    else:
+        client.callbacks.append(callback)
+
+
+def dashboard_link(client) -> str:
+    """The dashboard's address ('' where there is none, or the cluster never started)."""
+    return str(getattr(client, "dashboard_link", "") or "") if is_started(client) else ""
+
+
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
             dashboard_address: str | None = DEFAULT_DASHBOARD,
-            timeout_s: float = CONNECT_TIMEOUT_S, slurm: SlurmOptions | None = None) -> Iterator[Client]:
+            timeout_s: float = CONNECT_TIMEOUT_S, slurm: SlurmOptions | None = None, on_demand: bool = False,
+            on_start: Callable[[Client], None] | None = None) -> Iterator[Client]:
     """A client on an existing scheduler (`scheduler`: 'tcp://host:8786'; SchedulerUnreachable if none answers
     within timeout_s), on Slurm jobs (`slurm`: pipeline/sweep/slurm.py) or on a fresh LocalCluster whose
-    scheduler and workers listen on loopback only, and its dashboard at `dashboard_address` (None: none)."""
+    scheduler and workers listen on loopback only, and its dashboard at `dashboard_address` (None: none).
+    `on_demand`: the LocalCluster starts at the client's first use (OnDemand), not here. `on_start`: called
+    with the client once it is up."""
+    callbacks = [on_start] if on_start is not None else []
     if slurm is not None:
         from pipeline.sweep.slurm import slurm_client  # dask-jobqueue is loaded only for a Slurm run
 
         with slurm_client(slurm, dashboard_address) as client:
+            for callback in callbacks:
+                callback(client)
             yield client
         return
     if scheduler:
@@ -105,9 +165,18 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             except TimeoutError:
                 raise SchedulerUnreachable(f"--scheduler {scheduler}: the scheduler has no workers (none joined"
                                            f" within {timeout_s:g} s, --connect-timeout)") from None
+            for callback in callbacks:
+                callback(client)
             yield client
         return
     n = workers or os.cpu_count() or 1
+    with OnDemand(lambda: _embedded(n, dashboard_address), n, callbacks) as client:
+        yield client if on_demand else client.client()
+
+
+@contextmanager
+def _embedded(n: int, dashboard_address: str | None) -> Iterator[Client]:
+    """A LocalCluster of n single-threaded worker processes on loopback, and a client on it."""
     # host: explicit, not left to distributed's default, so that no version of it can open the scheduler.
     with dask.config.set(QUIET):
         with _sigint_ignored():  # only while the worker processes are spawned
@@ -154,5 +223,8 @@ def _sigint_ignored() -> Iterator[None]:
 
 
 def worker_threads(client: Client) -> int:
-    """Total threads of the connected workers (the parallelism a sweep can use)."""
+    """Total threads of the connected workers (the parallelism a sweep can use; an OnDemand client not started
+    yet: those it would start)."""
+    if not is_started(client):
+        return client.planned_threads
     return sum(client.nthreads().values()) or 1

@@ -15,7 +15,7 @@ from pipeline.store.field import FieldPoint, check_field_store, create_field_sto
 from pipeline.store.layout import versions
 from pipeline.store.lock import StoreLock
 from pipeline.store.schema import FAILED, FLAGS
-from pipeline.sweep.cluster import worker_threads
+from pipeline.sweep.cluster import dashboard_link, worker_threads
 from pipeline.sweep.field import FieldGrid, build_field_grid, field_sweep_hash, reusable, solve_column
 from pipeline.sweep.progress import Progress
 from pipeline.sweep.spec import SweepSpec
@@ -88,7 +88,7 @@ def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bo
         computed: Counter = Counter()
         solve_s = 0.0
         try:
-            for fut in as_completed(list(futures), loop=client.loop):
+            for fut in as_completed(list(futures), loop=client.loop) if futures else ():
                 try:
                     points = fut.result()
                 except Exception:  # noqa: BLE001 - a lost worker: its column is recorded crashed (solved again)
@@ -112,7 +112,7 @@ def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bo
             store=str(store_path), points=len(grid.jobs), reused=len(keep), computed=sum(computed.values()),
             counts=counts, computed_counts=dict(computed), trims=0, wall_s=wall, solve_s=solve_s, build_s=0.0,
             workers=threads, parallel_efficiency=solve_s / (wall * threads) if wall > 0 and solve_s > 0 else 0.0,
-            dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
+            dashboard=dashboard_link(client), created_store=created,
             failures=failures[:200], stale=stale, finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
         record = {"id": f"{time.time_ns():x}"[-8:], "finished": summary.finished, "force": force,
                   "points": summary.points, "stale": stale, "reused": summary.reused, "computed": summary.computed,

@@ -355,9 +355,11 @@ class ChainGraph:
 
     # Collection ---------------------------------------------------------------------------------------------
     def collect(self) -> None:
+        futures = list(self.ref_futures) + list(self.segments) + list(self.trims) + list(self.backs)
+        if not futures:  # nothing to solve: an on-demand cluster stays unstarted (pipeline/sweep/cluster.py)
+            return
         # The client's own loop: as_completed would otherwise look for a default client (there may be none).
-        self.queue = as_completed(list(self.ref_futures) + list(self.segments) + list(self.trims) + list(self.backs),
-                                  loop=self.client.loop)
+        self.queue = as_completed(futures, loop=self.client.loop)
         for fut in self.queue:
             if fut in self.trims:
                 if fut.status == "finished":
@@ -447,6 +449,8 @@ class ChainGraph:
             self.writer.flush()  # every source is read back from the store (weight_neighbour)
             failed = [i for i in sorted(self.computed_points)
                       if self.latest[i].result.status not in ANSWERED]
+            if not failed:
+                return
             futures = {}
             for idx in failed:
                 source = self.weight_neighbour(idx, w_axis, n_w)

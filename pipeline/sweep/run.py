@@ -32,7 +32,7 @@ from pipeline.store.lock import StoreLock
 from pipeline.store.schema import CODE, FLAGS
 from pipeline.store.state import read_state
 from pipeline.store.writer import StoreWriter
-from pipeline.sweep.cluster import worker_threads
+from pipeline.sweep.cluster import dashboard_link, when_started, worker_threads
 from pipeline.sweep.graph import ChainGraph, complete_chains
 from pipeline.sweep.grid import Grid, build_grid
 from pipeline.sweep.progress import Progress
@@ -130,6 +130,16 @@ def wall_phases(start: float, collecting: float, busy_before: float, references_
             "writing_s": (busy_collected - busy_before) + (end - collected)}
 
 
+def _same_code(client: Client) -> None:
+    """Points are hashed with the client's model code; workers running other code would store mislabelled
+    results."""
+    fingerprint = code_fingerprint()
+    stray = {w for w, fp in client.run(code_fingerprint).items() if fp != fingerprint}
+    if stray:
+        raise SpecError(f"--scheduler: {len(stray)} worker(s) run different model code than this client "
+                        f"(e.g. {min(stray)}); install the same tiltrotor-hv version on every worker")
+
+
 def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, force: bool = False,
               overrides: dict[str, float] | None = None, progress: bool = True, stream=None,
               grid: Grid | None = None, retry_failed: bool = False) -> SweepSummary:
@@ -148,11 +158,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
 def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed: bool, progress: bool, stream,
          start: float) -> SweepSummary:
     fingerprint = code_fingerprint()
-    # Points are hashed with the client's model code; workers running other code would store mislabelled results.
-    stray = {w for w, fp in client.run(code_fingerprint).items() if fp != fingerprint}
-    if stray:
-        raise SpecError(f"--scheduler: {len(stray)} worker(s) run different model code than this client "
-                        f"(e.g. {min(stray)}); install the same tiltrotor-hv version on every worker")
+    when_started(client, _same_code)  # an on-demand cluster that never starts (nothing to solve) runs no code
     attrs = store_attrs(grid, fingerprint, sweep_hash(grid))
     created = not store_path.exists()
     writer = state = None
@@ -197,7 +203,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         build_s=tally.build_s, workers=threads,
         parallel_efficiency=work / (wall * threads) if wall > 0 and work > 0 else 0.0, reference_s=tally.reference_s,
         check_s=tally.check_s,
-        dashboard=str(getattr(client, "dashboard_link", "") or ""), created_store=created,
+        dashboard=dashboard_link(client), created_store=created,
         failures=run.failure_list(), quality=quality, improved=tally.improved, rescued=tally.rescued,
         references=tally.references, stale=len(stale_points(grid, state)),
         finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), stopped_early=run.early.stopped,
