@@ -31,8 +31,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import shapely
 import xarray as xr
-from scipy.interpolate import CubicSpline
-from scipy.optimize import minimize_scalar
 
 from pipeline.errors import AnalysisError
 from pipeline.store.schema import BOUNDARY
@@ -191,6 +189,8 @@ def diagram_boundary(rays: Rays, options: BoundaryOptions = DEFAULT_OPTIONS,
     lo, hi = max(ray_lo, grid[k] - options.step_deg), min(ray_hi, grid[k] + options.step_deg)
     p_knee = float(grid[k])
     if hi > lo:
+        from scipy.optimize import minimize_scalar  # here, not at the top: a sweep's client never needs it
+
         res = minimize_scalar(lambda p: -speed(p), bounds=(lo, hi), method="bounded", options={"xatol": 1e-4})
         if -res.fun >= speed(p_knee):
             p_knee = float(res.x)
@@ -232,6 +232,8 @@ def _radius_function(phi: np.ndarray, r: np.ndarray, ground: np.ndarray, h_c: fl
     """r(phi): the spline through the points, never below the ground, on the ground between ground points and
     below the lowest one when it is on the ground."""
     if phi.size >= 3:
+        from scipy.interpolate import CubicSpline
+
         spline = CubicSpline(phi, r, bc_type="natural", extrapolate=True)
     else:
         slope = (r[1] - r[0]) / (phi[1] - phi[0])

@@ -16,7 +16,6 @@ import contourpy
 import numpy as np
 import shapely
 import xarray as xr
-from scipy.interpolate import RegularGridInterpolator
 
 from pipeline.analysis.boundary import BOUNDARY_STATUSES, Boundary, _flags, boundary_arrays
 from pipeline.errors import AnalysisError
@@ -149,5 +148,7 @@ def margin_at(ds: xr.Dataset, sel: dict, speed_kn: float, height_ft: float) -> f
     values = np.asarray(m.values, float).reshape(V.size, h.size)
     if V.size < 2 or h.size < 2:
         return float("nan")
+    from scipy.interpolate import RegularGridInterpolator  # here, not at the top: a sweep's client never needs it
+
     f = RegularGridInterpolator((V, h), values, method="linear", bounds_error=False, fill_value=np.nan)
     return float(f([[float(speed_kn), float(height_ft)]])[0])
