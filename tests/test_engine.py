@@ -75,7 +75,7 @@ def test_an_on_demand_cluster_starts_at_its_first_use_and_tells_its_callbacks_fi
                  on_start=lambda c: seen.append(sorted(c.nthreads().values()))) as client:
         assert not client.started and listening() == before
         assert client.submit(sum, [1, 2], pure=False).result() == 3
-        assert client.started and seen == [[1]]
+        assert client.started and seen == [[1]] and client.start_s > 0  # the summary's 'starting the cluster'
         opened = listening() - before
         assert len(opened) >= 4 and {ip for ip, _ in opened} <= LOOPBACK, opened
         assert client.submit(sum, [3], pure=False).result() == 3 and len(seen) == 1

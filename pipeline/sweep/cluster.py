@@ -11,6 +11,7 @@ import os
 import re
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Self
@@ -88,6 +89,7 @@ class OnDemand:
         self._start, self._stack, self._client = start, contextlib.ExitStack(), None
         self.planned_threads = threads  # what worker_threads says before the start
         self.callbacks = list(callbacks or ())
+        self.start_s = 0.0  # how long the start took (its workers up, the callbacks run)
 
     @property
     def started(self) -> bool:
@@ -95,10 +97,12 @@ class OnDemand:
 
     def client(self) -> Client:
         if self._client is None:
+            t0 = time.perf_counter()
             client = self._stack.enter_context(self._start())
             self._client = client
             for callback in self.callbacks:
                 callback(client)
+            self.start_s = time.perf_counter() - t0
         return self._client
 
     def __getattr__(self, name: str):
@@ -124,6 +128,11 @@ def when_started(client, callback: Callable[[Client], None]) -> None:
         callback(client)
     else:
         client.callbacks.append(callback)
+
+
+def start_seconds(client, started_before: bool) -> float:
+    """The seconds an OnDemand client's start took, where it started after `started_before` was taken (0 else)."""
+    return client.start_s if isinstance(client, OnDemand) and not started_before and client.started else 0.0
 
 
 def dashboard_link(client) -> str:

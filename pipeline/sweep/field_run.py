@@ -15,7 +15,7 @@ from pipeline.store.field import FieldPoint, check_field_store, create_field_sto
 from pipeline.store.layout import versions
 from pipeline.store.lock import StoreLock
 from pipeline.store.schema import FAILED, FLAGS
-from pipeline.sweep.cluster import dashboard_link, worker_threads
+from pipeline.sweep.cluster import dashboard_link, is_started, start_seconds, worker_threads
 from pipeline.sweep.field import FieldGrid, build_field_grid, field_sweep_hash, reusable, solve_column
 from pipeline.sweep.progress import Progress
 from pipeline.sweep.spec import SweepSpec
@@ -60,7 +60,7 @@ def crashed(job) -> FieldPoint:
 def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bool = False, progress: bool = True,
               stream=None, retry_failed: bool = False) -> SweepSummary:
     """Create or reopen the field store and solve every start it does not hold current."""
-    start = time.perf_counter()
+    start, started_before = time.perf_counter(), is_started(client)
     store_path = Path(store_path)
     with StoreLock(store_path):
         attrs = field_attrs(grid)
@@ -106,7 +106,7 @@ def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bo
         for p in final.values():
             counts[p.status] += 1
         failures = [{"index": list(i), "status": p.status} for i, p in sorted(final.items()) if p.status in FAILED]
-        wall = time.perf_counter() - start
+        wall = time.perf_counter() - start - start_seconds(client, started_before)  # the cluster's start: hv sweep's
         threads = worker_threads(client)
         summary = SweepSummary(
             store=str(store_path), points=len(grid.jobs), reused=len(keep), computed=sum(computed.values()),

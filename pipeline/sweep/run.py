@@ -32,7 +32,7 @@ from pipeline.store.lock import StoreLock
 from pipeline.store.schema import CODE, FLAGS
 from pipeline.store.state import read_state
 from pipeline.store.writer import StoreWriter
-from pipeline.sweep.cluster import dashboard_link, when_started, worker_threads
+from pipeline.sweep.cluster import dashboard_link, is_started, start_seconds, when_started, worker_threads
 from pipeline.sweep.graph import ChainGraph, complete_chains
 from pipeline.sweep.grid import Grid, build_grid
 from pipeline.sweep.progress import Progress
@@ -158,6 +158,7 @@ def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, for
 def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed: bool, progress: bool, stream,
          start: float) -> SweepSummary:
     fingerprint = code_fingerprint()
+    started_before = is_started(client)
     when_started(client, _same_code)  # an on-demand cluster that never starts (nothing to solve) runs no code
     attrs = store_attrs(grid, fingerprint, sweep_hash(grid))
     created = not store_path.exists()
@@ -189,7 +190,10 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
         run.bar.close()
 
     collected, busy_collected = time.perf_counter(), writer.busy_s
-    wall = collected - start
+    # An on-demand cluster started by this run's first task is not the run's work: `hv sweep` reports it as the
+    # cluster's start, as it did when the cluster started before the run.
+    cluster_s = start_seconds(client, started_before)
+    wall = collected - start - cluster_s
     threads = worker_threads(client)
     tally = run.tally
     quality = writer.write_quality(quality_flags(writer.results()))
@@ -218,6 +222,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     writer.finish(record, attrs)
     summary.phases = wall_phases(start, collecting, busy_before, tally.references_done, collected, busy_collected,
                                  time.perf_counter())
+    summary.phases["setup_s"] -= cluster_s
     summary.wall_s = sum(summary.phases.values())
     summary.parallel_efficiency = work / (summary.wall_s * threads) if summary.wall_s > 0 and work > 0 else 0.0
     if grid.variant_dim == "sample":  # the bands, their convergence and comparison, as the store's `band` group
