@@ -107,3 +107,40 @@ def test_the_characteristic_points_landings_are_solved_at_those_points(main_job_
         assert d["u_ft_s"][0] == pytest.approx(d["V0"] * 1.6878, rel=0.05, abs=0.5), role  # level flight at V0
     paths = landing_figures(ds, bds, sel, tmp_path / "path", tmp_path / "states", data)
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_a_landing_figure_from_the_stored_rays_is_kept_until_their_trajectories_change(main_job_out, tmp_path):
+    """Where the characteristic-point landings cannot be solved, the report draws the stored rays' landings; the
+    store's key leaves the per-node arrays out, so the figure is keyed by the trajectories it draws: kept on a
+    report over the same store, drawn again when one of them changes."""
+    import xarray as xr
+
+    from pipeline.report.drawn import DrawnFigures
+    from pipeline.report.figures import landing_rays
+    from pipeline.report.sections import _stored_landings_inputs
+
+    store = main_job_out / "quick.zarr"
+    ds, bds = xr.open_zarr(store).load(), xr.open_zarr(store, group="boundary").load()
+    sel = {d: bds[d].values[0] for d in bds["boundary_status"].dims}
+    sel = {d: (str(v) if d == "case" else v.item()) for d, v in sel.items()}
+    inputs = _stored_landings_inputs(ds, bds, sel)
+    assert inputs is not None and inputs["rays"] == landing_rays(ds, bds, sel) and len(inputs["rays"]) == 3
+    calls = []
+
+    def draw():
+        calls.append(1)
+        (tmp_path / "l.png").write_bytes(b"png")
+        return [tmp_path / "l.png"]
+
+    first = DrawnFigures(tmp_path)
+    first.figure("l", inputs, draw)
+    first.save()
+    again = DrawnFigures(tmp_path)
+    again.figure("l", _stored_landings_inputs(ds, bds, sel), draw)
+    assert len(calls) == 1 and again.kept == 1
+    moved = ds.copy(deep=True)
+    k = list(inputs["rays"].values())[1]
+    at = {d: sel[d] for d in sel if d in moved["h_ft"].dims}
+    moved["h_ft"].loc[{**at, "kappa_deg": moved["kappa_deg"].values[k]}] += 1.0  # one drawn trajectory moved
+    DrawnFigures(tmp_path).figure("l", _stored_landings_inputs(moved, bds, sel), draw)
+    assert len(calls) == 2

@@ -447,11 +447,9 @@ def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str, cache
             return figures.landing_figures(info.ds, bds, sel, stem5, stem6, solved)
 
         try:
-            if solved and drawn is not None:  # the stored rays' landings are drawn every time (not keyed)
-                paths = _figure(drawn, stem5.name, info, {"sel": sel, "landings": [d["key"] for d in solved.values()]},
-                                draw)
-            else:
-                paths = draw()
+            inputs = (None if drawn is None else {"sel": sel, "landings": [d["key"] for d in solved.values()]}
+                      if solved else _stored_landings_inputs(info.ds, bds, sel))
+            paths = draw() if inputs is None else _figure(drawn, stem5.name, info, inputs, draw)
         except AnalysisError:
             continue
         how = ("solved at those points" if solved else
@@ -460,6 +458,17 @@ def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str, cache
                        f"![landings: height vs distance]({paths[0].name}) ([PDF]({paths[1].name}))",
                        f"![landings: states and controls]({paths[2].name}) ([PDF]({paths[3].name}))"]
     return [], []
+
+
+def _stored_landings_inputs(ds: xr.Dataset, bds: xr.Dataset, sel: Mapping) -> dict | None:
+    """What a landing figure drawn from the stored rays shows: the rays and their trajectories (the store's key
+    leaves the per-node arrays out), so that a report on an unchanged store keeps the figure (about 2 s of a warm
+    `hv reproduce`). None where no ray qualifies (the figure then says why, drawn as before)."""
+    rays = figures.landing_rays(ds, bds, sel)
+    if not rays:
+        return None
+    picked = ds[[*LANDING_VARS, "V0_kn", "h0_ft"]].sel(dict(sel)).isel({RAY: list(rays.values())})
+    return {"sel": sel, "rays": rays, "stored": content_digest(picked)}
 
 
 def diagram_products(info: StoreInfo, out: Path, cache: LandingCache | None = None,
