@@ -447,8 +447,11 @@ def landing_products(info: StoreInfo, out: Path, fixed: Mapping, tag: str, cache
             return figures.landing_figures(info.ds, bds, sel, stem5, stem6, solved)
 
         try:
-            inputs = (None if drawn is None else {"sel": sel, "landings": [d["key"] for d in solved.values()]}
-                      if solved else _stored_landings_inputs(info.ds, bds, sel))
+            inputs = None  # what the figure is keyed by (None: drawn every time)
+            if drawn is not None and solved:
+                inputs = {"sel": sel, "landings": [d["key"] for d in solved.values()]}
+            elif drawn is not None:
+                inputs = _stored_landings_inputs(info.ds, bds, sel)
             paths = draw() if inputs is None else _figure(drawn, stem5.name, info, inputs, draw)
         except AnalysisError:
             continue
