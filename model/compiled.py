@@ -1,15 +1,19 @@
-"""SX functions as C in a shared library, compiled once per machine and cached on disk by source hash."""
+"""SX functions as C in a shared library, compiled once per machine (in line, or in the background: Deferred) and
+cached on disk by source hash."""
 
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import subprocess
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 
 def cache_dir() -> Path:
@@ -51,3 +55,122 @@ def compiled_or_interpreted(functions: tuple[ca.Function, ...]) -> tuple[ca.Func
         except (OSError, subprocess.CalledProcessError, RuntimeError):
             pass  # no compiler, or it failed: slower, not wrong
     return functions
+
+
+class Deferred:
+    """SX functions compiled in the background: until their library is built, a caller keeps evaluating them on the
+    SX virtual machine; then `ready()` gives the compiled ones. Both compute the same operations in the same
+    order, so the values are the same to the last bit (checked on a probe before a library is used: one that
+    differs is never used), and so a solve iterates the same whichever it runs on: nothing a solve returns depends
+    on when the compiler finished. The compiler runs at the lowest CPU priority, detached (it finishes after the
+    process that started it if need be), once per machine and library (a lock file keeps a second process from
+    compiling it again). Made for functions whose C takes too long to compile in line (the per-structure
+    derivative assembly: 5-60 s with gcc -O1, by mesh)."""
+
+    def __init__(self, functions: tuple[ca.Function, ...], flags: tuple[str, ...] = ("-O1",)):
+        self.functions = functions
+        self.flags = flags
+        self._compiled: tuple[ca.Function, ...] | None = None
+        self._given_up = os.environ.get("HV_COMPILE", "1") == "0"
+        self._started = False
+        self.lib: Path | None = None
+        self._source = b""
+        if not self._given_up:
+            self._source = _source(functions)
+            key = hashlib.sha256(self._source + " ".join(flags).encode()).hexdigest()[:16]
+            self.lib = cache_dir() / f"hv_asm_{key}.so"
+
+    def ready(self) -> tuple[ca.Function, ...] | None:
+        """The compiled functions once their library exists and agrees with the SX functions; else None (and the
+        library's build is started, if nobody has started it)."""
+        if self._compiled is not None or self._given_up:
+            return self._compiled
+        if not self.lib.exists():
+            if not self._started:
+                self._started = True
+                self._start()
+            return None
+        try:
+            loaded = tuple(ca.external(f.name(), str(self.lib)) for f in self.functions)
+        except RuntimeError:  # unreadable or foreign library: the SX functions stay
+            self._given_up = True
+            return None
+        if not agree(self.functions, loaded):
+            self._given_up = True
+            return None
+        self._compiled = loaded
+        return loaded
+
+    def _start(self) -> None:
+        lib = self.lib
+        lock = lib.with_suffix(".lock")
+        try:
+            lib.parent.mkdir(parents=True, exist_ok=True)
+            if lock.exists() and time.time() - lock.stat().st_mtime < 3600:
+                return  # another process is compiling it
+            fd = os.open(lock, os.O_CREAT | os.O_WRONLY | os.O_TRUNC)
+            os.close(fd)
+            c_file = lib.with_suffix(f".{os.getpid()}.c")
+            c_file.write_bytes(self._source)
+        except OSError:
+            self._given_up = True  # no writable cache: the SX functions, as before
+            return
+        partial = lib.with_suffix(f".{os.getpid()}.tmp")
+        nice = ["nice", "-n", "19"] if shutil.which("nice") else []
+        # A session of its own (the compiler outlives a Ctrl-C of the sweep) is, on Linux, a scheduling group of its
+        # own, where nice alone does not lower its share against the workers: its group is niced too.
+        script = '(echo 19 > /proc/$$/autogroup) 2>/dev/null; c="$1"; p="$2"; l="$3"; k="$4"; shift 4; ' \
+                 'gcc -shared -fPIC "$@" "$c" -o "$p" && mv -f "$p" "$l"; rm -f "$c" "$p" "$k"'
+        try:
+            subprocess.Popen([*nice, "sh", "-c", script, "sh", str(c_file), str(partial), str(lib), str(lock),
+                              *self.flags], start_new_session=True, stdin=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        except OSError:  # no shell or compiler: the SX functions stay
+            self._given_up = True
+            for f in (c_file, lock):
+                f.unlink(missing_ok=True)
+
+    def wait(self, timeout_s: float = 600.0) -> tuple[ca.Function, ...] | None:
+        """ready(), polled until the background build is done or `timeout_s` passes (tests and tools)."""
+        end = time.monotonic() + timeout_s
+        while (out := self.ready()) is None and not self._given_up and time.monotonic() < end:
+            time.sleep(0.2)
+        return out
+
+    def build(self) -> tuple[ca.Function, ...] | None:
+        """The library built now, in this process and at its priority, unless it exists; then ready()."""
+        if self._given_up or self.lib.exists():
+            return self.ready()
+        with tempfile.TemporaryDirectory() as tmp:
+            c_file = Path(tmp, "hv_asm.c")
+            c_file.write_bytes(self._source)
+            self.lib.parent.mkdir(parents=True, exist_ok=True)
+            partial = self.lib.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
+            subprocess.run(["gcc", "-shared", "-fPIC", *self.flags, str(c_file), "-o", str(partial)], check=True,
+                           capture_output=True)
+            os.replace(partial, self.lib)
+        return self.ready()
+
+
+def _source(functions: tuple[ca.Function, ...]) -> bytes:
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator("hv_asm.c", {"with_header": False})
+        for f in functions:
+            cg.add(f)
+        cg.generate(tmp + os.sep)
+        return Path(tmp, "hv_asm.c").read_bytes()
+
+
+def agree(functions: tuple[ca.Function, ...], others: tuple[ca.Function, ...]) -> bool:
+    """Whether two sets of functions give the same outputs to the last bit on a fixed pseudo-random probe."""
+    rng = np.random.default_rng(20261218)
+    for f, g in zip(functions, others, strict=True):
+        if f.n_in() != g.n_in() or f.n_out() != g.n_out():
+            return False
+        args = [ca.DM(f.sparsity_in(k), rng.uniform(0.1, 1.1, f.sparsity_in(k).nnz())) for k in range(f.n_in())]
+        a, b = f.call(args), g.call(args)
+        for x, y in zip(a, b, strict=True):
+            if not x.sparsity().is_equal(y.sparsity()) or not np.array_equal(np.asarray(x.nonzeros()),
+                                                                  np.asarray(y.nonzeros()), equal_nan=True):
+                return False
+    return True

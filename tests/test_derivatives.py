@@ -1,5 +1,7 @@
 """The assembled (compiled and interpreted) Jacobian and Hessian equal CasADi's own AD of the whole NLP."""
 
+import shutil
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -54,3 +56,102 @@ def test_constraints_through_the_compiled_node_function_are_the_expressions_valu
     reference = np.asarray(ca.Function("g", [tr.w, tr.nlp["p"]], [tr.nlp["g"]])(w, q)).ravel()
     assert np.all(np.isfinite(reference))
     assert np.array_equal(ours, reference)
+
+
+ASSEMBLY_STRUCTURE = Structure(nodes=4, delay_nodes=2)
+
+
+def _assembly(margin: bool = False):
+    from model.ocp.derivatives import constraint_parts, derivative_parts
+
+    fns = model_functions()
+    tr = HermiteSimpson(ASSEMBLY_STRUCTURE, fns, margin)
+    return fns, tr, constraint_parts(tr, fns) + derivative_parts(tr, fns)
+
+
+def test_compiled_assembly_is_the_sx_assembly_bitwise(vehicle):
+    """The per-structure assembly compiled to C (compiled.Deferred) gives IPOPT the SX virtual machine's g,
+    Jacobian and Hessian to the last bit: a solve iterates the same whether or not its library was ready."""
+    from model.compiled import Deferred
+    from model.ocp.derivatives import nlp_constraints
+
+    fns, tr, sx = _assembly()
+    compiled = Deferred(sx).build()
+    assert compiled is not None and all(f.class_name() != "SXFunction" for f in compiled)
+    q = point_parameters(fns, vehicle, COND)
+    rng = np.random.default_rng(2)
+    w = constant_guess(tr, fns, vehicle, COND) * (1 + 0.05 * rng.standard_normal(tr.n_w))
+    lam_g = rng.standard_normal(tr.lbg.size)
+    vm, c = nlp_derivatives(tr, fns, True, sx[2:]), nlp_derivatives(tr, fns, True, compiled[2:])
+    g_vm, g_c = nlp_constraints(tr, fns, True, sx[:2]), nlp_constraints(tr, fns, True, compiled[:2])
+    for a, b in ((vm["jac_g"](w, q), c["jac_g"](w, q)),
+                 ((vm["hess_lag"](w, q, 0.7, lam_g),), (c["hess_lag"](w, q, 0.7, lam_g),)),
+                 ((g_vm(w, q),), (g_c(w, q),))):
+        for x, y in zip(a, b, strict=True):
+            assert x.sparsity().is_equal(y.sparsity())
+            assert np.array_equal(np.asarray(x.nonzeros()), np.asarray(y.nonzeros()))
+
+
+def test_a_solve_moves_to_the_compiled_assembly_when_its_library_appears_and_answers_the_same(
+        vehicle, tmp_path, monkeypatch):
+    """A process starts on the SX assembly when the library is not built yet, and its drivers move to the library
+    at their next solve once it appears: the same IPOPT iterates, bitwise."""
+    from model.compiled import Deferred
+    from model.ocp.driver import _NLP, Driver, SolverOptions
+    from model.ocp.problem import bounds
+
+    fns, _, sx = _assembly()
+    built = Deferred(sx)
+    built.build()  # in the shared cache (a no-op once built there)
+    monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
+    pending = Deferred(sx)
+    pending.lib.parent.mkdir(parents=True, exist_ok=True)
+    pending.lib.with_suffix(".lock").touch()  # "another process compiles it": this test starts no compiler
+    nlp = _NLP(ASSEMBLY_STRUCTURE, fns, False)
+    monkeypatch.setattr("model.ocp.driver.nlp_for", lambda *a, **k: nlp)
+    driver = Driver(ASSEMBLY_STRUCTURE, fns, SolverOptions())
+    tr = driver.transcription
+    q = point_parameters(fns, vehicle, COND)
+    lbx, ubx = tr.variable_bounds(bounds(vehicle, COND))
+    w0 = np.clip(constant_guess(tr, fns, vehicle, COND), lbx, ubx)
+    first = driver.solve(w0, q, lbx, ubx)
+    assert not nlp.compiled_assembly and nlp.generation == 0
+    shutil.copy(built.lib, pending.lib)  # the library appears
+    second = driver.solve(w0, q, lbx, ubx)
+    assert nlp.compiled_assembly and nlp.generation == 1
+    assert first.iterations == second.iterations > 0
+    assert np.array_equal(first.w, second.w) and np.array_equal(first.lam_g, second.lam_g)
+
+
+def test_a_library_that_disagrees_with_the_sx_functions_is_never_used(tmp_path, monkeypatch):
+    from model.compiled import Deferred, compile_functions
+
+    monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("hv_probe", [x], [ca.sin(x) * x[0]])
+    other = ca.Function("hv_probe", [x], [ca.sin(x) * x[1]])  # the same name and signature, other values
+    d = Deferred((f,))
+    wrong = compile_functions((other,))[0]
+    assert wrong is not None
+    shutil.copy(next(tmp_path.glob("hv_lib_*.so")), d.lib)
+    assert d.ready() is None  # probed, found different: the SX function stays
+    d2 = Deferred((f,))
+    d2.lib.write_bytes(b"not a library")
+    assert d2.ready() is None
+
+
+def test_a_deferred_library_is_built_in_the_background_and_then_used(tmp_path, monkeypatch):
+    from model.compiled import Deferred
+
+    monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 3)
+    f = ca.Function("hv_probe_bg", [x], [ca.exp(x) * ca.sum1(x)])
+    d = Deferred((f,))
+    assert d.ready() is None  # not built yet: started
+    assert d.lib.with_suffix(".lock").exists() or d.lib.exists()
+    (g,) = d.wait(300)
+    assert g.class_name() != "SXFunction"
+    v = np.array([0.3, -1.2, 2.5])
+    assert np.array_equal(np.asarray(g(v)), np.asarray(f(v)))
+    assert not d.lib.with_suffix(".lock").exists()
+    assert not list(tmp_path.glob("*.c")) and not list(tmp_path.glob("*.tmp"))

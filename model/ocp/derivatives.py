@@ -41,22 +41,31 @@ def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Fun
     return compiled_or_interpreted(functions) if compiled else functions  # type: ignore[return-value]
 
 
-def nlp_constraints(tr, fns: ModelFunctions, compiled: bool = True) -> ca.Function:
-    """g(x, p) of a HermiteSimpson transcription with f_bar evaluated per evaluation by node_f (compiled where
-    gcc works): the same arithmetic as the SX expression of g, without the virtual machine's cost."""
-    f = node_derivatives(fns, compiled)[2]
+def constraint_parts(tr, fns: ModelFunctions) -> tuple[ca.Function, ca.Function]:
+    """The SX parts of g around the per-evaluation f_bar: (w, q) -> the evaluations' inputs U, and (w, q, F) -> g."""
     w, q = ca.SX.sym("w", tr.n_w), ca.SX.sym("q", tr.nlp["p"].numel())
     U = tr.node_inputs(w, q)
     F0 = ca.SX.sym("F0", NF, U.size2())
-    inputs = ca.Function("hv_inputs_g", [w, q], [U])
-    parts = ca.Function("hv_g_parts", [w, q, F0], [tr.g_split(w, q, F0)])
-    W, Q = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", q.numel())
-    return ca.Function("hv_g", [W, Q], [parts(W, Q, f.map(U.size2())(inputs(W, Q), Q[:f.size1_in(1)]))])
+    return (ca.Function("hv_inputs_g", [w, q], [U]), ca.Function("hv_g_parts", [w, q, F0], [tr.g_split(w, q, F0)]))
 
 
-def nlp_derivatives(tr, fns: ModelFunctions, compiled: bool = True) -> dict[str, ca.Function]:
-    """nlpsol options jac_g and hess_lag for a HermiteSimpson transcription (its node_inputs and g_split)."""
-    fj, fjh, _ = node_derivatives(fns, compiled)
+def nlp_constraints(tr, fns: ModelFunctions, compiled: bool = True,
+                    parts: tuple[ca.Function, ca.Function] | None = None) -> ca.Function:
+    """g(x, p) of a HermiteSimpson transcription with f_bar evaluated per evaluation by node_f (compiled where
+    gcc works): the same arithmetic as the SX expression of g, without the virtual machine's cost. parts:
+    constraint_parts(tr, fns), or the same compiled (bitwise the same values)."""
+    f = node_derivatives(fns, compiled)[2]
+    inputs, parts_ = parts or constraint_parts(tr, fns)
+    W, Q = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", tr.nlp["p"].numel())
+    n = inputs.size2_out(0)
+    return ca.Function("hv_g", [W, Q], [parts_(W, Q, f.map(n)(inputs(W, Q), Q[:f.size1_in(1)]))])
+
+
+def derivative_parts(tr, fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ...]:
+    """The SX parts of the Jacobian and Hessian around the per-evaluation functions: (inner_h, inner_j, inputs,
+    inputs_j). They hold the start's trim equations and their second derivatives (about 39,000 of inner_h's
+    48,000 instructions at N = 11), which is why they are worth compiling (compiled.Deferred)."""
+    fj, fjh, _ = node_derivatives(fns, compiled)  # their output sparsity, the same compiled or not
     w = ca.SX.sym("w", tr.n_w)
     q = ca.SX.sym("q", tr.nlp["p"].numel())
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", tr.lbg.size)
@@ -85,9 +94,18 @@ def nlp_derivatives(tr, fns: ModelFunctions, compiled: bool = True) -> dict[str,
     inner_j = ca.Function("hv_jac_parts", [w, q, F0, J0], [tr.g_split(w, q, F0), jac])
     inputs = ca.Function("hv_inputs", [w, q, lam_g], [U, m])
     inputs_j = ca.Function("hv_inputs_j", [w, q], [U])
+    return inner_h, inner_j, inputs, inputs_j
 
+
+def nlp_derivatives(tr, fns: ModelFunctions, compiled: bool = True,
+                    parts: tuple[ca.Function, ...] | None = None) -> dict[str, ca.Function]:
+    """nlpsol options jac_g and hess_lag for a HermiteSimpson transcription (its node_inputs and g_split).
+    parts: derivative_parts(tr, fns), or the same compiled (bitwise the same values)."""
+    fj, fjh, _ = node_derivatives(fns, compiled)
+    inner_h, inner_j, inputs, inputs_j = parts or derivative_parts(tr, fns, compiled)
+    K = inputs_j.size2_out(0)
     n_p = fj.size1_in(1)
-    W, Q = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", q.numel())
+    W, Q = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", tr.nlp["p"].numel())
     LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.lbg.size)
     Um, mm = inputs(W, Q, LG)
     Fh, Jh, Hh = fjh.map(K)(Um, Q[:n_p], mm)

@@ -13,8 +13,9 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from model.compiled import Deferred
 from model.dynamics import ModelFunctions, model_functions
-from model.ocp.derivatives import nlp_constraints, nlp_derivatives
+from model.ocp.derivatives import constraint_parts, derivative_parts, nlp_constraints, nlp_derivatives
 from model.ocp.problem import Structure
 from model.ocp.transcription import HermiteSimpson
 from model.params import PAPER_MODEL, ModelFeatures
@@ -104,9 +105,15 @@ class Driver:
         self.transcription = self._nlp.transcription
         self.options = options
         self._solvers: dict[bool, ca.Function] = {}
+        self._generation = self._nlp.generation  # of the NLP's oracle the solvers were built on
         self._g = self._nlp.g
 
     def solver(self, warm: bool) -> ca.Function:
+        # The compiled assembly, once built, replaces the SX one (the same values to the last bit): the solvers
+        # are rebuilt on it, in about a millisecond each.
+        if self._nlp.upgrade() or self._generation != self._nlp.generation:
+            self._solvers.clear()
+            self._generation = self._nlp.generation
         if warm not in self._solvers:
             oracle, derivatives = self._nlp.oracle(self.options.derivatives)
             kind = ("margin_" if self.transcription.margin else "") + ("warm" if warm else "cold")
@@ -154,31 +161,61 @@ class _NLP:
         self.fns = fns
         self.g = ca.Function("g", [self.transcription.w, self.transcription.nlp["p"]], [self.transcription.nlp["g"]])
         self._oracles: dict[str, tuple[ca.Function, dict]] = {}  # derivative kind -> (NLP function, nlpsol options)
+        self._assembly: Deferred | None = None  # the compiled kind's SX assembly, compiled in the background
+        self.generation = 0  # bumped when the oracle is rebuilt on the compiled assembly
+        self.compiled_assembly = False  # whether the compiled kind's oracle runs the assembly as C
 
     def oracle(self, kind: str) -> tuple[dict | ca.Function, dict]:
         """What nlpsol is given for derivatives of `kind`: the NLP and the derivative options. With every
         derivative supplied (objective gradient, constraint Jacobian, Lagrangian Hessian), the NLP is an MX
         function calling f and g (g with f_bar compiled per evaluation: derivatives.nlp_constraints, bitwise the SX
         expression's values at a third of its cost), so nlpsol differentiates nothing: a solver for another
-        iteration cap or warm start builds in about a millisecond instead of 0.15-0.4 s, and iterates the same."""
+        iteration cap or warm start builds in about a millisecond instead of 0.15-0.4 s, and iterates the same.
+        The compiled kind's assembly around the per-evaluation functions starts on the SX virtual machine and
+        moves to C once its library is built (upgrade(); compiled.Deferred): the same values to the last bit."""
         if kind == "casadi":  # nlpsol's own AD needs the expressions
             return self.transcription.nlp, {}
         if kind not in self._oracles:
-            tr = self.transcription
-            x, p = tr.w, tr.nlp["p"]
-            # f and g as separate calls: IPOPT evaluates the objective alone, and it must not cost a g.
-            f = ca.Function("hv_f", [x, p], [tr.nlp["f"]])
-            grad_f = ca.Function("hv_grad_f", [x, p], [tr.nlp["f"], ca.gradient(tr.nlp["f"], x)], ["x", "p"],
-                                 ["f", "grad_f_x"])
-            X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
-            g = nlp_constraints(tr, self.fns, kind == "compiled")
-            oracle = ca.Function("hv_oracle", [X, P], [f(X, P), g(X, P)], ["x", "p"], ["f", "g"])
-            # No Lagrangian gradient (nlp_grad, built at init by default): it serves only the parameters'
-            # multipliers, which nothing reads, and it needs reverse derivatives of g that the compiled node
-            # function does not have.
-            options = {"grad_f": grad_f, "calc_lam_p": False, "no_nlp_grad": True}
-            self._oracles[kind] = oracle, options | nlp_derivatives(tr, self.fns, kind == "compiled")
+            parts = None
+            if kind == "compiled":
+                sx = constraint_parts(self.transcription, self.fns) + derivative_parts(self.transcription, self.fns)
+                assembly = Deferred(sx)
+                parts = assembly.ready()
+                self._assembly = None if parts is not None else assembly  # None: nothing to wait for
+                self.compiled_assembly = parts is not None
+                parts = parts or sx
+            self._oracles[kind] = self._build(kind, parts)
         return self._oracles[kind]
+
+    def upgrade(self) -> bool:
+        """Rebuild the compiled kind's oracle on the compiled assembly once it is ready; True when it was."""
+        if self._assembly is None or "compiled" not in self._oracles:
+            return False
+        parts = self._assembly.ready()
+        if parts is None:
+            return False
+        self._oracles["compiled"] = self._build("compiled", parts)
+        self._assembly = None  # done: nothing more to check
+        self.compiled_assembly = True
+        self.generation += 1
+        return True
+
+    def _build(self, kind: str, parts: tuple[ca.Function, ...] | None) -> tuple[ca.Function, dict]:
+        tr = self.transcription
+        x, p = tr.w, tr.nlp["p"]
+        # f and g as separate calls: IPOPT evaluates the objective alone, and it must not cost a g.
+        f = ca.Function("hv_f", [x, p], [tr.nlp["f"]])
+        grad_f = ca.Function("hv_grad_f", [x, p], [tr.nlp["f"], ca.gradient(tr.nlp["f"], x)], ["x", "p"],
+                             ["f", "grad_f_x"])
+        X, P = ca.MX.sym("x", x.numel()), ca.MX.sym("p", p.numel())
+        compiled = kind == "compiled"
+        g = nlp_constraints(tr, self.fns, compiled, parts[:2] if parts else None)
+        oracle = ca.Function("hv_oracle", [X, P], [f(X, P), g(X, P)], ["x", "p"], ["f", "g"])
+        # No Lagrangian gradient (nlp_grad, built at init by default): it serves only the parameters'
+        # multipliers, which nothing reads, and it needs reverse derivatives of g that the compiled node
+        # function does not have.
+        options = {"grad_f": grad_f, "calc_lam_p": False, "no_nlp_grad": True}
+        return oracle, options | nlp_derivatives(tr, self.fns, compiled, parts[2:] if parts else None)
 
 
 @lru_cache(maxsize=32)
