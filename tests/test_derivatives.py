@@ -107,6 +107,7 @@ def test_a_solve_moves_to_the_compiled_assembly_when_its_library_appears_and_ans
     pending = Deferred(sx)
     pending.lib.parent.mkdir(parents=True, exist_ok=True)
     pending.lib.with_suffix(".lock").touch()  # "another process compiles it": this test starts no compiler
+    monkeypatch.setattr(_NLP, "assembly_min_nodes", 1)  # the small mesh deferred like a paper one
     nlp = _NLP(ASSEMBLY_STRUCTURE, fns, False)
     monkeypatch.setattr("model.ocp.driver.nlp_for", lambda *a, **k: nlp)
     driver = Driver(ASSEMBLY_STRUCTURE, fns, SolverOptions())

@@ -156,6 +156,11 @@ class Driver:
 class _NLP:
     """One structure's transcription, its constraint function and its derivative functions (built on demand)."""
 
+    # Meshes from this many nodes (the paper's N = 11 up) get their assembly compiled: each library takes 5-60 s
+    # of a core to build, once per machine, and the small meshes of tests and coarse first tries would each need
+    # their own. (Not a module constant: it decides no answer, so it stays out of the code fingerprint.)
+    assembly_min_nodes = 11
+
     def __init__(self, structure: Structure, fns: ModelFunctions, margin: bool, earth_sink: bool = False):
         self.transcription = HermiteSimpson(structure, fns, margin, earth_sink)
         self.fns = fns
@@ -177,7 +182,7 @@ class _NLP:
             return self.transcription.nlp, {}
         if kind not in self._oracles:
             parts = None
-            if kind == "compiled":
+            if kind == "compiled" and self.transcription.M >= self.assembly_min_nodes:
                 sx = constraint_parts(self.transcription, self.fns) + derivative_parts(self.transcription, self.fns)
                 assembly = Deferred(sx)
                 parts = assembly.ready()
