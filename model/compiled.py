@@ -63,9 +63,9 @@ class Deferred:
     order, so the values are the same to the last bit (checked on a probe before a library is used: one that
     differs is never used), and so a solve iterates the same whichever it runs on: nothing a solve returns depends
     on when the compiler finished. The compiler runs at the lowest CPU priority, detached (it finishes after the
-    process that started it if need be), once per machine and library (a lock file keeps a second process from
-    compiling it again). Made for functions whose C takes too long to compile in line (the per-structure
-    derivative assembly: 5-60 s with gcc -O1, by mesh)."""
+    process that started it if need be), once per machine and library, one library at a time on a machine (a
+    lock file holds the builder's PID). Made for functions whose C takes too long to compile in line (the
+    per-structure derivative assembly: gcc -O1 takes 8-110 s and up to 1.3 GB, by mesh)."""
 
     def __init__(self, functions: tuple[ca.Function, ...], flags: tuple[str, ...] = ("-O1",)):
         self.functions = functions
@@ -73,6 +73,7 @@ class Deferred:
         self._compiled: tuple[ca.Function, ...] | None = None
         self._given_up = os.environ.get("HV_COMPILE", "1") == "0"
         self._started = False
+        self._next_try = 0.0  # monotonic seconds
         self.lib: Path | None = None
         self._source = b""
         if not self._given_up:
@@ -86,9 +87,10 @@ class Deferred:
         if self._compiled is not None or self._given_up:
             return self._compiled
         if not self.lib.exists():
-            if not self._started:
-                self._started = True
-                self._start()
+            now = time.monotonic()
+            if not self._started and now >= self._next_try:  # another build running: look again in a while
+                self._started = self._start()
+                self._next_try = now + 30.0
             return None
         try:
             loaded = tuple(ca.external(f.name(), str(self.lib)) for f in self.functions)
@@ -101,27 +103,28 @@ class Deferred:
         self._compiled = loaded
         return loaded
 
-    def _start(self) -> None:
+    def _start(self) -> bool:
+        """Start the library's build unless another build is running on this machine (one at a time: the largest
+        takes 1.3 GB and two minutes of a core). True when it was started."""
         lib = self.lib
-        lock = lib.with_suffix(".lock")
+        lock = cache_dir() / "hv_asm.building"  # holds the building shell's PID; it removes the file when done
         try:
             lib.parent.mkdir(parents=True, exist_ok=True)
-            if lock.exists() and time.time() - lock.stat().st_mtime < 3600:
-                return  # another process is compiling it
-            fd = os.open(lock, os.O_CREAT | os.O_WRONLY | os.O_TRUNC)
-            os.close(fd)
-            c_file = lib.with_suffix(f".{os.getpid()}.c")
-            c_file.write_bytes(self._source)
-        except OSError:
-            self._given_up = True  # no writable cache: the SX functions, as before
-            return
+            if _held(lock):
+                return False
+            lock.unlink(missing_ok=True)  # a dead builder's
+            os.close(os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except OSError:  # another process took it first, or no writable cache
+            return False
+        c_file = lib.with_suffix(f".{os.getpid()}.c")
         partial = lib.with_suffix(f".{os.getpid()}.tmp")
         nice = ["nice", "-n", "19"] if shutil.which("nice") else []
         # A session of its own (the compiler outlives a Ctrl-C of the sweep) is, on Linux, a scheduling group of its
         # own, where nice alone does not lower its share against the workers: its group is niced too.
-        script = '(echo 19 > /proc/$$/autogroup) 2>/dev/null; c="$1"; p="$2"; l="$3"; k="$4"; shift 4; ' \
-                 'gcc -shared -fPIC "$@" "$c" -o "$p" && mv -f "$p" "$l"; rm -f "$c" "$p" "$k"'
+        script = '(echo 19 > /proc/$$/autogroup) 2>/dev/null; echo $$ > "$4"; c="$1"; p="$2"; l="$3"; k="$4"; ' \
+                 'shift 4; gcc -shared -fPIC "$@" "$c" -o "$p" && mv -f "$p" "$l"; rm -f "$c" "$p" "$k"'
         try:
+            c_file.write_bytes(self._source)
             subprocess.Popen([*nice, "sh", "-c", script, "sh", str(c_file), str(partial), str(lib), str(lock),
                               *self.flags], start_new_session=True, stdin=subprocess.DEVNULL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -129,6 +132,8 @@ class Deferred:
             self._given_up = True
             for f in (c_file, lock):
                 f.unlink(missing_ok=True)
+            return False
+        return True
 
     def wait(self, timeout_s: float = 600.0) -> tuple[ca.Function, ...] | None:
         """ready(), polled until the background build is done or `timeout_s` passes (tests and tools)."""
@@ -150,6 +155,27 @@ class Deferred:
                            capture_output=True)
             os.replace(partial, self.lib)
         return self.ready()
+
+
+def _held(lock: Path) -> bool:
+    """Whether a build holds the lock: its PID (written by the builder) is alive, or it was taken a moment ago and
+    its PID is not written yet; a lock older than two hours is stale either way."""
+    try:
+        age = time.time() - lock.stat().st_mtime
+        text = lock.read_text().strip()
+    except OSError:
+        return False
+    if age > 7200:
+        return False
+    if not text:
+        return age < 60
+    try:
+        os.kill(int(text), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _source(functions: tuple[ca.Function, ...]) -> bytes:

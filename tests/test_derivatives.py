@@ -1,5 +1,6 @@
 """The assembled (compiled and interpreted) Jacobian and Hessian equal CasADi's own AD of the whole NLP."""
 
+import os
 import shutil
 
 import casadi as ca
@@ -105,8 +106,7 @@ def test_a_solve_moves_to_the_compiled_assembly_when_its_library_appears_and_ans
     built.build()  # in the shared cache (a no-op once built there)
     monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
     pending = Deferred(sx)
-    pending.lib.parent.mkdir(parents=True, exist_ok=True)
-    pending.lib.with_suffix(".lock").touch()  # "another process compiles it": this test starts no compiler
+    (tmp_path / "hv_asm.building").write_text(str(os.getpid()))  # "a build is running": this test starts none
     monkeypatch.setattr(_NLP, "assembly_min_nodes", 1)  # the small mesh deferred like a paper one
     nlp = _NLP(ASSEMBLY_STRUCTURE, fns, False)
     monkeypatch.setattr("model.ocp.driver.nlp_for", lambda *a, **k: nlp)
@@ -149,10 +149,30 @@ def test_a_deferred_library_is_built_in_the_background_and_then_used(tmp_path, m
     f = ca.Function("hv_probe_bg", [x], [ca.exp(x) * ca.sum1(x)])
     d = Deferred((f,))
     assert d.ready() is None  # not built yet: started
-    assert d.lib.with_suffix(".lock").exists() or d.lib.exists()
+    assert (tmp_path / "hv_asm.building").exists() or d.lib.exists()
     (g,) = d.wait(300)
     assert g.class_name() != "SXFunction"
     v = np.array([0.3, -1.2, 2.5])
     assert np.array_equal(np.asarray(g(v)), np.asarray(f(v)))
-    assert not d.lib.with_suffix(".lock").exists()
+    assert not (tmp_path / "hv_asm.building").exists()
     assert not list(tmp_path.glob("*.c")) and not list(tmp_path.glob("*.tmp"))
+
+
+def test_one_library_is_built_at_a_time_and_a_dead_builders_lock_is_taken_over(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    from model.compiled import Deferred
+
+    monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    lock = tmp_path / "hv_asm.building"
+    lock.write_text(str(os.getpid()))  # a live builder
+    d = Deferred((ca.Function("hv_probe_lock", [x], [ca.cos(x) + x[1]]),))
+    assert d.ready() is None and not list(tmp_path.glob("*.c"))  # none started beside it
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], check=True, capture_output=True,
+                          text=True)
+    lock.write_text(dead.stdout.strip())  # its builder is gone
+    d2 = Deferred((ca.Function("hv_probe_lock2", [x], [ca.cos(x) * x[0]]),))
+    assert d2.wait(300) is not None
+    assert not lock.exists()

@@ -156,7 +156,7 @@ class Driver:
 class _NLP:
     """One structure's transcription, its constraint function and its derivative functions (built on demand)."""
 
-    # Meshes from this many nodes (the paper's N = 11 up) get their assembly compiled: each library takes 5-60 s
+    # Meshes from this many nodes (the paper's N = 11 up) get their assembly compiled: each library takes 8-110 s
     # of a core to build, once per machine, and the small meshes of tests and coarse first tries would each need
     # their own. (Not a module constant: it decides no answer, so it stays out of the code fingerprint.)
     assembly_min_nodes = 11
