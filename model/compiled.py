@@ -10,6 +10,7 @@ import subprocess
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -58,32 +59,41 @@ def compiled_or_interpreted(functions: tuple[ca.Function, ...]) -> tuple[ca.Func
 
 
 class Deferred:
-    """SX functions compiled in the background: until their library is built, a caller keeps evaluating them on the
-    SX virtual machine; then `ready()` gives the compiled ones. Both compute the same operations in the same
-    order, so the values are the same to the last bit (checked on a probe before a library is used: one that
-    differs is never used), and so a solve iterates the same whichever it runs on: nothing a solve returns depends
-    on when the compiler finished. The compiler runs at the lowest CPU priority, detached (it finishes after the
-    process that started it if need be), once per machine and library, one library at a time on a machine (a
-    lock file holds the builder's PID). Made for functions whose C takes too long to compile in line (the
-    per-structure derivative assembly: gcc -O1 takes 8-110 s and up to 1.3 GB, by mesh)."""
+    """SX functions compiled in the background: until their library is built, a caller evaluates them on the SX
+    virtual machine; then `ready()` gives the compiled ones. Both compute the same operations in the same order,
+    so the values are the same to the last bit (the caller probes a library before it uses it: one that differs is
+    rejected), and so a solve iterates the same whichever it runs on: nothing a solve returns depends on when the
+    compiler finished. The compiler runs at the lowest CPU priority, detached (it finishes after the process that
+    started it if need be), once per machine and library, one library at a time on a machine (a lock file holds
+    the builder's PID). Made for functions whose C takes too long to compile in line (the per-structure derivative
+    assembly: gcc -O1 takes 8-110 s and up to 1.3 GB, by mesh).
 
-    def __init__(self, functions: tuple[ca.Function, ...], flags: tuple[str, ...] = ("-O1",)):
-        self.functions = functions
+    The library is named by `key`, which must determine the functions (the model's exact source text and the
+    structure, for the assembly), so that a process finds it without building them: `build` makes the SX
+    functions, called only when they are needed (to evaluate them, or to write the C source), at most once."""
+
+    def __init__(self, key: str, build: Callable[[], tuple[ca.Function, ...]], names: tuple[str, ...],
+                 flags: tuple[str, ...] = ("-O1",)):
+        self.names = names
         self.flags = flags
+        self._build = build
+        self._sx: tuple[ca.Function, ...] | None = None
         self._compiled: tuple[ca.Function, ...] | None = None
         self._given_up = os.environ.get("HV_COMPILE", "1") == "0"
         self._started = False
         self._next_try = 0.0  # monotonic seconds
-        self.lib: Path | None = None
-        self._source = b""
-        if not self._given_up:
-            self._source = _source(functions)
-            key = hashlib.sha256(self._source + " ".join(flags).encode()).hexdigest()[:16]
-            self.lib = cache_dir() / f"hv_asm_{key}.so"
+        digest = hashlib.sha256(f"{key} {' '.join(flags)}".encode()).hexdigest()[:16]
+        self.lib = cache_dir() / f"hv_asm_{digest}.so"
+
+    def sx(self) -> tuple[ca.Function, ...]:
+        """The SX functions (built on first use)."""
+        if self._sx is None:
+            self._sx = self._build()
+        return self._sx
 
     def ready(self) -> tuple[ca.Function, ...] | None:
-        """The compiled functions once their library exists and agrees with the SX functions; else None (and the
-        library's build is started, if nobody has started it)."""
+        """The compiled functions once their library exists; else None (and the library's build is started, if
+        no other build is running)."""
         if self._compiled is not None or self._given_up:
             return self._compiled
         if not self.lib.exists():
@@ -93,15 +103,15 @@ class Deferred:
                 self._next_try = now + 30.0
             return None
         try:
-            loaded = tuple(ca.external(f.name(), str(self.lib)) for f in self.functions)
+            self._compiled = tuple(ca.external(name, str(self.lib)) for name in self.names)
         except RuntimeError:  # unreadable or foreign library: the SX functions stay
-            self._given_up = True
-            return None
-        if not agree(self.functions, loaded):
-            self._given_up = True
-            return None
-        self._compiled = loaded
-        return loaded
+            self.reject()
+        return self._compiled
+
+    def reject(self) -> None:
+        """The library disagrees with the SX functions (found by the caller's probe): never use it."""
+        self._compiled = None
+        self._given_up = True
 
     def _start(self) -> bool:
         """Start the library's build unless another build is running on this machine (one at a time: the largest
@@ -124,7 +134,7 @@ class Deferred:
         script = '(echo 19 > /proc/$$/autogroup) 2>/dev/null; echo $$ > "$4"; c="$1"; p="$2"; l="$3"; k="$4"; ' \
                  'shift 4; gcc -shared -fPIC "$@" "$c" -o "$p" && mv -f "$p" "$l"; rm -f "$c" "$p" "$k"'
         try:
-            c_file.write_bytes(self._source)
+            c_file.write_bytes(_source(self.sx()))
             subprocess.Popen([*nice, "sh", "-c", script, "sh", str(c_file), str(partial), str(lib), str(lock),
                               *self.flags], start_new_session=True, stdin=subprocess.DEVNULL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -142,13 +152,13 @@ class Deferred:
             time.sleep(0.2)
         return out
 
-    def build(self) -> tuple[ca.Function, ...] | None:
+    def build_now(self) -> tuple[ca.Function, ...] | None:
         """The library built now, in this process and at its priority, unless it exists; then ready()."""
         if self._given_up or self.lib.exists():
             return self.ready()
         with tempfile.TemporaryDirectory() as tmp:
             c_file = Path(tmp, "hv_asm.c")
-            c_file.write_bytes(self._source)
+            c_file.write_bytes(_source(self.sx()))
             self.lib.parent.mkdir(parents=True, exist_ok=True)
             partial = self.lib.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
             subprocess.run(["gcc", "-shared", "-fPIC", *self.flags, str(c_file), "-o", str(partial)], check=True,

@@ -62,22 +62,23 @@ def test_constraints_through_the_compiled_node_function_are_the_expressions_valu
 ASSEMBLY_STRUCTURE = Structure(nodes=4, delay_nodes=2)
 
 
-def _assembly(margin: bool = False):
-    from model.ocp.derivatives import constraint_parts, derivative_parts
+def _assembly_nlp(monkeypatch):
+    """An NLP of a small mesh whose assembly is deferred as a paper mesh's is, and its Deferred."""
+    from model.ocp.driver import _NLP
 
-    fns = model_functions()
-    tr = HermiteSimpson(ASSEMBLY_STRUCTURE, fns, margin)
-    return fns, tr, constraint_parts(tr, fns) + derivative_parts(tr, fns)
+    monkeypatch.setattr(_NLP, "assembly_min_nodes", 1)
+    nlp = _NLP(ASSEMBLY_STRUCTURE, model_functions(), False)
+    return nlp, nlp._deferred_assembly()
 
 
-def test_compiled_assembly_is_the_sx_assembly_bitwise(vehicle):
+def test_compiled_assembly_is_the_sx_assembly_bitwise(vehicle, monkeypatch):
     """The per-structure assembly compiled to C (compiled.Deferred) gives IPOPT the SX virtual machine's g,
     Jacobian and Hessian to the last bit: a solve iterates the same whether or not its library was ready."""
-    from model.compiled import Deferred
     from model.ocp.derivatives import nlp_constraints
 
-    fns, tr, sx = _assembly()
-    compiled = Deferred(sx).build()
+    nlp, deferred = _assembly_nlp(monkeypatch)
+    fns, tr, sx = nlp.fns, nlp.transcription, deferred.sx()
+    compiled = deferred.build_now()
     assert compiled is not None and all(f.class_name() != "SXFunction" for f in compiled)
     q = point_parameters(fns, vehicle, COND)
     rng = np.random.default_rng(2)
@@ -91,23 +92,22 @@ def test_compiled_assembly_is_the_sx_assembly_bitwise(vehicle):
         for x, y in zip(a, b, strict=True):
             assert x.sparsity().is_equal(y.sparsity())
             assert np.array_equal(np.asarray(x.nonzeros()), np.asarray(y.nonzeros()))
+    assert nlp._accepted(compiled) is compiled  # and the probe a driver runs before using it agrees
 
 
 def test_a_solve_moves_to_the_compiled_assembly_when_its_library_appears_and_answers_the_same(
         vehicle, tmp_path, monkeypatch):
     """A process starts on the SX assembly when the library is not built yet, and its drivers move to the library
-    at their next solve once it appears: the same IPOPT iterates, bitwise."""
-    from model.compiled import Deferred
+    at their next solve once it appears: the same IPOPT iterates, bitwise. Where the library is there from the
+    start, the SX assembly is never built."""
     from model.ocp.driver import _NLP, Driver, SolverOptions
     from model.ocp.problem import bounds
 
-    fns, _, sx = _assembly()
-    built = Deferred(sx)
-    built.build()  # in the shared cache (a no-op once built there)
+    _, built = _assembly_nlp(monkeypatch)
+    built.build_now()  # in the shared cache (a no-op once built there)
     monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
-    pending = Deferred(sx)
     (tmp_path / "hv_asm.building").write_text(str(os.getpid()))  # "a build is running": this test starts none
-    monkeypatch.setattr(_NLP, "assembly_min_nodes", 1)  # the small mesh deferred like a paper one
+    fns = model_functions()
     nlp = _NLP(ASSEMBLY_STRUCTURE, fns, False)
     monkeypatch.setattr("model.ocp.driver.nlp_for", lambda *a, **k: nlp)
     driver = Driver(ASSEMBLY_STRUCTURE, fns, SolverOptions())
@@ -117,37 +117,47 @@ def test_a_solve_moves_to_the_compiled_assembly_when_its_library_appears_and_ans
     w0 = np.clip(constant_guess(tr, fns, vehicle, COND), lbx, ubx)
     first = driver.solve(w0, q, lbx, ubx)
     assert not nlp.compiled_assembly and nlp.generation == 0
-    shutil.copy(built.lib, pending.lib)  # the library appears
+    shutil.copy(built.lib, tmp_path / built.lib.name)  # the library appears
     second = driver.solve(w0, q, lbx, ubx)
     assert nlp.compiled_assembly and nlp.generation == 1
     assert first.iterations == second.iterations > 0
     assert np.array_equal(first.w, second.w) and np.array_equal(first.lam_g, second.lam_g)
+    fresh = _NLP(ASSEMBLY_STRUCTURE, fns, False)
+    fresh.oracle("compiled")
+    assert fresh.compiled_assembly and fresh._assembly is None  # found at once: no SX assembly built
 
 
-def test_a_library_that_disagrees_with_the_sx_functions_is_never_used(tmp_path, monkeypatch):
-    from model.compiled import Deferred, compile_functions
+def test_a_library_that_disagrees_with_the_sx_assembly_is_never_used(tmp_path, monkeypatch):
+    from model.compiled import compile_functions
+    from model.ocp.driver import _NLP
 
+    nlp, deferred = _assembly_nlp(monkeypatch)
     monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
     x = ca.SX.sym("x", 2)
-    f = ca.Function("hv_probe", [x], [ca.sin(x) * x[0]])
-    other = ca.Function("hv_probe", [x], [ca.sin(x) * x[1]])  # the same name and signature, other values
-    d = Deferred((f,))
-    wrong = compile_functions((other,))[0]
-    assert wrong is not None
-    shutil.copy(next(tmp_path.glob("hv_lib_*.so")), d.lib)
-    assert d.ready() is None  # probed, found different: the SX function stays
-    d2 = Deferred((f,))
-    d2.lib.write_bytes(b"not a library")
-    assert d2.ready() is None
+    # The right names, other functions (what a stale or foreign library would hold).
+    compile_functions(tuple(ca.Function(name, [x], [ca.sin(x)]) for name in _NLP.assembly_names))
+    (planted,) = tmp_path.glob("hv_lib_*.so")
+    target = tmp_path / deferred.lib.name
+    shutil.copy(planted, target)
+    nlp.oracle("compiled")
+    assert not nlp.compiled_assembly and nlp._assembly is not None and nlp._assembly.ready() is None
+    target.write_bytes(b"not a library")
+    nlp2, _ = _assembly_nlp(monkeypatch)
+    nlp2.oracle("compiled")
+    assert not nlp2.compiled_assembly
+
+
+def _probe_deferred(name: str):
+    from model.compiled import Deferred
+
+    x = ca.SX.sym("x", 3)
+    f = ca.Function(name, [x], [ca.exp(x) * ca.sum1(x)])
+    return f, Deferred(f"test {name}", lambda: (f,), (name,))
 
 
 def test_a_deferred_library_is_built_in_the_background_and_then_used(tmp_path, monkeypatch):
-    from model.compiled import Deferred
-
     monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
-    x = ca.SX.sym("x", 3)
-    f = ca.Function("hv_probe_bg", [x], [ca.exp(x) * ca.sum1(x)])
-    d = Deferred((f,))
+    f, d = _probe_deferred("hv_probe_bg")
     assert d.ready() is None  # not built yet: started
     assert (tmp_path / "hv_asm.building").exists() or d.lib.exists()
     (g,) = d.wait(300)
@@ -162,17 +172,14 @@ def test_one_library_is_built_at_a_time_and_a_dead_builders_lock_is_taken_over(t
     import subprocess
     import sys
 
-    from model.compiled import Deferred
-
     monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
-    x = ca.SX.sym("x", 2)
     lock = tmp_path / "hv_asm.building"
     lock.write_text(str(os.getpid()))  # a live builder
-    d = Deferred((ca.Function("hv_probe_lock", [x], [ca.cos(x) + x[1]]),))
+    _, d = _probe_deferred("hv_probe_lock")
     assert d.ready() is None and not list(tmp_path.glob("*.c"))  # none started beside it
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], check=True, capture_output=True,
                           text=True)
     lock.write_text(dead.stdout.strip())  # its builder is gone
-    d2 = Deferred((ca.Function("hv_probe_lock2", [x], [ca.cos(x) * x[0]]),))
+    _, d2 = _probe_deferred("hv_probe_lock2")
     assert d2.wait(300) is not None
     assert not lock.exists()

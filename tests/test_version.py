@@ -93,7 +93,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
 # compared), so STRATEGY_VERSION stays 9; solve.py and margin.py keep each mesh's variable bounds for the attempts of
 # one search (the same numbers, built once).
-RECORDED = (10, "9c36a01fbac995d9354c3095ae52446d61ad744e5335ef7b72e8ad74f10c2fa8")
+RECORDED = (10, "5b64dd35bf79697d79a6c28bc1e6cfd83d7b0eb18d05cd13747ec863b949bc39")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -160,6 +160,8 @@ class _NLP:
     # of a core to build, once per machine, and the small meshes of tests and coarse first tries would each need
     # their own. (Not a module constant: it decides no answer, so it stays out of the code fingerprint.)
     assembly_min_nodes = 11
+    # The compiled assembly's functions (derivatives.constraint_parts, then derivative_parts), by name in its library.
+    assembly_names = ("hv_inputs_g", "hv_g_parts", "hv_hess_parts", "hv_jac_parts", "hv_inputs", "hv_inputs_j")
 
     def __init__(self, structure: Structure, fns: ModelFunctions, margin: bool, earth_sink: bool = False):
         self.transcription = HermiteSimpson(structure, fns, margin, earth_sink)
@@ -183,12 +185,13 @@ class _NLP:
         if kind not in self._oracles:
             parts = None
             if kind == "compiled" and self.transcription.M >= self.assembly_min_nodes:
-                sx = constraint_parts(self.transcription, self.fns) + derivative_parts(self.transcription, self.fns)
-                assembly = Deferred(sx)
-                parts = assembly.ready()
-                self._assembly = None if parts is not None else assembly  # None: nothing to wait for
-                self.compiled_assembly = parts is not None
-                parts = parts or sx
+                self._assembly = self._deferred_assembly()
+                parts = self._accepted(self._assembly.ready())
+                if parts is not None:
+                    self._assembly = None  # nothing to wait for
+                    self.compiled_assembly = True
+                else:
+                    parts = self._assembly.sx()
             self._oracles[kind] = self._build(kind, parts)
         return self._oracles[kind]
 
@@ -196,7 +199,7 @@ class _NLP:
         """Rebuild the compiled kind's oracle on the compiled assembly once it is ready; True when it was."""
         if self._assembly is None or "compiled" not in self._oracles:
             return False
-        parts = self._assembly.ready()
+        parts = self._accepted(self._assembly.ready())
         if parts is None:
             return False
         self._oracles["compiled"] = self._build("compiled", parts)
@@ -204,6 +207,33 @@ class _NLP:
         self.compiled_assembly = True
         self.generation += 1
         return True
+
+    def _deferred_assembly(self) -> Deferred:
+        from model.version import source_key  # the model's exact source text: it determines the assembly
+
+        tr, fns = self.transcription, self.fns
+        key = f"{source_key()} {tr.structure!r} margin={tr.margin} earth_sink={tr.earth_sink} {fns.features!r}"
+        return Deferred(key, lambda: constraint_parts(tr, fns) + derivative_parts(tr, fns), self.assembly_names)
+
+    def _accepted(self, parts: tuple[ca.Function, ...] | None) -> tuple[ca.Function, ...] | None:
+        """The compiled assembly if it gives g bitwise as the SX expression does on a probe (through both the
+        constraint parts and the Jacobian's); else None, and the library is never used."""
+        if parts is None:
+            return None
+        rng = np.random.default_rng(20261218)
+        w = rng.uniform(0.1, 1.1, self.transcription.n_w)
+        q = rng.uniform(0.1, 1.1, self.transcription.nlp["p"].numel())
+        tr, fns = self.transcription, self.fns
+        reference = np.asarray(self.g(w, q)).ravel()
+        try:
+            via = [np.asarray(nlp_constraints(tr, fns, True, parts[:2])(w, q)).ravel(),
+                   np.asarray(nlp_derivatives(tr, fns, True, parts[2:])["jac_g"](w, q)[0]).ravel()]
+        except RuntimeError:  # a library of other shapes
+            via = [np.array([np.inf])]
+        if not all(np.array_equal(reference, v, equal_nan=True) for v in via):
+            self._assembly.reject()
+            return None
+        return parts
 
     def _build(self, kind: str, parts: tuple[ca.Function, ...] | None) -> tuple[ca.Function, dict]:
         tr = self.transcription
