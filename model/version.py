@@ -57,7 +57,7 @@ _CONSTANT = re.compile(r"^_?[A-Z][A-Z0-9_]*$")
 @lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """sha256 (hex) of everything that determines a solve apart from the point's own inputs (module docstring)."""
-    key = source_key()
+    key = _source_key()
     cached = _cache_file(key)
     try:
         return json.loads(cached.read_text())["fingerprint"]
@@ -210,10 +210,8 @@ def _sha(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-@lru_cache(maxsize=1)
-def source_key() -> str:
-    """What the fingerprint is a function of: the model's source text, the fits and the libraries' versions (also
-    the name of the compiled assemblies, model/ocp/driver.py)."""
+def _source_key() -> str:
+    """What the fingerprint is a function of: the model's source text, the fits and the libraries' versions."""
     digest = hashlib.sha256(f"{SCHEME} {ca.__version__} {np.__version__} {sys.version}".encode())
     for path in sorted((ROOT / "model").rglob("*.py")) + [AERO_FITS_JSON, MARGIN_CONFIG]:
         digest.update(str(path.relative_to(ROOT)).encode() + b"\0" + path.read_bytes() + b"\0")

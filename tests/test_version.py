@@ -93,7 +93,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
 # compared), so STRATEGY_VERSION stays 9; solve.py and margin.py keep each mesh's variable bounds for the attempts of
 # one search (the same numbers, built once).
-RECORDED = (10, "5b64dd35bf79697d79a6c28bc1e6cfd83d7b0eb18d05cd13747ec863b949bc39")
+RECORDED = (10, "83441536cc92a95c74bfcf9fdf7f3beb0c3d87c60e3cd18f28e9bc122bf2d8fd")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -11,6 +11,7 @@ evaluated the same way (nlp_constraints), with the compiled f_bar alone.
 
 from __future__ import annotations
 
+import hashlib
 from functools import lru_cache
 
 import casadi as ca
@@ -32,6 +33,19 @@ def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function, ca.Fu
     H = ca.triu(ca.hessian(ca.dot(m, F), z)[0])
     return (ca.Function("hv_node_fj", [z, p], [F, J]), ca.Function("hv_node_fjh", [z, p, m], [F, J, H]),
             ca.Function("hv_node_f", [z, p], [F]))
+
+
+@lru_cache(maxsize=8)
+def model_key(fns: ModelFunctions) -> str:
+    """What the functions built from a model for a mesh are a function of, to name their compiled library without
+    generating its C: the code fingerprint (model.version: the graphs the code builds, so a comment edit keeps it)
+    and this model's own graphs (its fits and optional terms)."""
+    from model.version import code_fingerprint
+
+    digest = hashlib.sha256(code_fingerprint().encode())
+    for f in (fns.f, fns.f_bar, fns.f_sim, fns.outputs):
+        digest.update(f.serialize().encode())
+    return digest.hexdigest()
 
 
 @lru_cache(maxsize=4)

@@ -15,7 +15,13 @@ import numpy as np
 
 from model.compiled import Deferred
 from model.dynamics import ModelFunctions, model_functions
-from model.ocp.derivatives import constraint_parts, derivative_parts, nlp_constraints, nlp_derivatives
+from model.ocp.derivatives import (
+    constraint_parts,
+    derivative_parts,
+    model_key,
+    nlp_constraints,
+    nlp_derivatives,
+)
 from model.ocp.problem import Structure
 from model.ocp.transcription import HermiteSimpson
 from model.params import PAPER_MODEL, ModelFeatures
@@ -209,10 +215,8 @@ class _NLP:
         return True
 
     def _deferred_assembly(self) -> Deferred:
-        from model.version import source_key  # the model's exact source text: it determines the assembly
-
-        tr, fns = self.transcription, self.fns
-        key = f"{source_key()} {tr.structure!r} margin={tr.margin} earth_sink={tr.earth_sink} {fns.features!r}"
+        tr, fns = self.transcription, self.fns  # the model's code and graphs, and the mesh, determine the assembly
+        key = f"assembly {model_key(fns)} {tr.structure!r} margin={tr.margin} earth_sink={tr.earth_sink}"
         return Deferred(key, lambda: constraint_parts(tr, fns) + derivative_parts(tr, fns), self.assembly_names)
 
     def _accepted(self, parts: tuple[ca.Function, ...] | None) -> tuple[ca.Function, ...] | None:
