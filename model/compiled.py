@@ -14,7 +14,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 
 def cache_dir() -> Path:
@@ -27,24 +26,24 @@ def compile_functions(functions: tuple[ca.Function, ...],
     """The functions as C in one shared library, built at most once per machine: the library's name is the
     hash of its source and flags, so any change to the model makes a new one and a process reuses an old one.
     -O1: compiles in seconds and runs within a few percent of -O2 here."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator("hv_lib.c", {"with_header": False})
-        for f in functions:
-            cg.add(f)
-        cg.generate(tmp + os.sep)
-        source = Path(tmp, "hv_lib.c").read_bytes()
-        key = hashlib.sha256(source + " ".join(flags).encode()).hexdigest()[:16]
-        lib = cache_dir() / f"hv_lib_{key}.so"
-        if not lib.exists():
-            lib.parent.mkdir(parents=True, exist_ok=True)
+    source = _source(functions)
+    lib = cache_dir() / f"hv_lib_{hashlib.sha256(source + ' '.join(flags).encode()).hexdigest()[:16]}.so"
+    if not lib.exists():
+        with tempfile.TemporaryDirectory() as tmp:
             c_file = Path(tmp, "hv_lib.c")
-            # Workers (processes or threads) compiling at once each write their own file, then rename it:
-            # nobody loads half a library.
-            partial = lib.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
-            subprocess.run(["gcc", "-shared", "-fPIC", *flags, str(c_file), "-o", str(partial)], check=True,
-                           capture_output=True)
-            os.replace(partial, lib)
+            c_file.write_bytes(source)
+            _gcc(c_file, lib, flags)
     return tuple(ca.external(f.name(), str(lib)) for f in functions)
+
+
+def _gcc(c_file: Path, lib: Path, flags: tuple[str, ...]) -> None:
+    """Compile in line. Workers (processes or threads) compiling at once each write their own file, then rename
+    it: nobody loads half a library."""
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    partial = lib.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
+    subprocess.run(["gcc", "-shared", "-fPIC", *flags, str(c_file), "-o", str(partial)], check=True,
+                   capture_output=True)
+    os.replace(partial, lib)
 
 
 def compiled_or_interpreted(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...]:
@@ -68,8 +67,9 @@ class Deferred:
     the builder's PID). Made for functions whose C takes too long to compile in line (the per-structure derivative
     assembly: gcc -O1 takes 8-110 s and up to 1.3 GB, by mesh).
 
-    The library is named by `key`, which must determine the functions (the model's exact source text and the
-    structure, for the assembly), so that a process finds it without building them: `build` makes the SX
+    The library is named by `key`, which must determine the functions (for the assembly: the code fingerprint,
+    the model's graphs and the mesh, model.ocp.derivatives.model_key), so that a process finds it without building
+    them: `build` makes the SX
     functions, called only when they are needed (to evaluate them, or to write the C source), at most once."""
 
     def __init__(self, key: str, build: Callable[[], tuple[ca.Function, ...]], names: tuple[str, ...],
@@ -157,13 +157,9 @@ class Deferred:
         if self._given_up or self.lib.exists():
             return self.ready()
         with tempfile.TemporaryDirectory() as tmp:
-            c_file = Path(tmp, "hv_asm.c")
+            c_file = Path(tmp, "hv_lib.c")
             c_file.write_bytes(_source(self.sx()))
-            self.lib.parent.mkdir(parents=True, exist_ok=True)
-            partial = self.lib.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
-            subprocess.run(["gcc", "-shared", "-fPIC", *self.flags, str(c_file), "-o", str(partial)], check=True,
-                           capture_output=True)
-            os.replace(partial, self.lib)
+            _gcc(c_file, self.lib, self.flags)
         return self.ready()
 
 
@@ -189,24 +185,10 @@ def _held(lock: Path) -> bool:
 
 
 def _source(functions: tuple[ca.Function, ...]) -> bytes:
+    """The functions' C, as CasADi generates it."""
     with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator("hv_asm.c", {"with_header": False})
+        cg = ca.CodeGenerator("hv_lib.c", {"with_header": False})
         for f in functions:
             cg.add(f)
         cg.generate(tmp + os.sep)
-        return Path(tmp, "hv_asm.c").read_bytes()
-
-
-def agree(functions: tuple[ca.Function, ...], others: tuple[ca.Function, ...]) -> bool:
-    """Whether two sets of functions give the same outputs to the last bit on a fixed pseudo-random probe."""
-    rng = np.random.default_rng(20261218)
-    for f, g in zip(functions, others, strict=True):
-        if f.n_in() != g.n_in() or f.n_out() != g.n_out():
-            return False
-        args = [ca.DM(f.sparsity_in(k), rng.uniform(0.1, 1.1, f.sparsity_in(k).nnz())) for k in range(f.n_in())]
-        a, b = f.call(args), g.call(args)
-        for x, y in zip(a, b, strict=True):
-            if not x.sparsity().is_equal(y.sparsity()) or not np.array_equal(np.asarray(x.nonzeros()),
-                                                                  np.asarray(y.nonzeros()), equal_nan=True):
-                return False
-    return True
+        return Path(tmp, "hv_lib.c").read_bytes()
