@@ -79,7 +79,8 @@ class Deferred:
         self._build = build
         self._sx: tuple[ca.Function, ...] | None = None
         self._compiled: tuple[ca.Function, ...] | None = None
-        self._given_up = os.environ.get("HV_COMPILE", "1") == "0"
+        # HV_COMPILE=0, or no compiler: the SX functions, as before.
+        self._given_up = os.environ.get("HV_COMPILE", "1") == "0" or shutil.which("gcc") is None
         self._started = False
         self._next_try = 0.0  # monotonic seconds
         digest = hashlib.sha256(f"{key} {' '.join(flags)}".encode()).hexdigest()[:16]
