@@ -147,6 +147,16 @@ def test_a_library_that_disagrees_with_the_sx_assembly_is_never_used(tmp_path, m
     assert not nlp2.compiled_assembly
 
 
+def _released(lock, timeout_s: float = 30.0) -> bool:
+    """Whether the builder removed its lock within the timeout (it does so just after renaming the library)."""
+    import time
+
+    end = time.monotonic() + timeout_s
+    while lock.exists() and time.monotonic() < end:
+        time.sleep(0.05)
+    return not lock.exists()
+
+
 def _probe_deferred(name: str):
     from model.compiled import Deferred
 
@@ -164,7 +174,7 @@ def test_a_deferred_library_is_built_in_the_background_and_then_used(tmp_path, m
     assert g.class_name() != "SXFunction"
     v = np.array([0.3, -1.2, 2.5])
     assert np.array_equal(np.asarray(g(v)), np.asarray(f(v)))
-    assert not (tmp_path / "hv_asm.building").exists()
+    assert _released(tmp_path / "hv_asm.building")  # the builder cleans up after the library appears
     assert not list(tmp_path.glob("*.c")) and not list(tmp_path.glob("*.tmp"))
 
 
@@ -182,4 +192,4 @@ def test_one_library_is_built_at_a_time_and_a_dead_builders_lock_is_taken_over(t
     lock.write_text(dead.stdout.strip())  # its builder is gone
     _, d2 = _probe_deferred("hv_probe_lock2")
     assert d2.wait(300) is not None
-    assert not lock.exists()
+    assert _released(lock)
