@@ -69,8 +69,8 @@ class Deferred:
 
     The library is named by `key`, which must determine the functions (for the assembly: the code fingerprint,
     the model's graphs and the mesh, model.ocp.derivatives.model_key), so that a process finds it without building
-    them: `build` makes the SX
-    functions, called only when they are needed (to evaluate them, or to write the C source), at most once."""
+    them: `build` makes the SX functions, called only when they are needed (to evaluate them, or to write the C
+    source), at most once."""
 
     def __init__(self, key: str, build: Callable[[], tuple[ca.Function, ...]], names: tuple[str, ...],
                  flags: tuple[str, ...] = ("-O1",)):
