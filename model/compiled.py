@@ -165,8 +165,11 @@ class Deferred:
 
 
 def _held(lock: Path) -> bool:
-    """Whether a build holds the lock: its PID (written by the builder) is alive, or it was taken a moment ago and
-    its PID is not written yet; a lock older than two hours is stale either way."""
+    """Whether a build holds the lock: its PID (written by the builder) is alive and running, or it was taken a
+    moment ago and its PID is not written yet; a lock older than two hours is stale either way. A builder that is
+    stopped (SIGSTOP: a suspended sweep's children are) or a zombie (killed, not yet reaped) builds nothing, so it
+    holds nothing: another process builds the library meanwhile (a second build of the same library only
+    replaces it, atomically, with the same file)."""
     try:
         age = time.time() - lock.stat().st_mtime
         text = lock.read_text().strip()
@@ -177,12 +180,22 @@ def _held(lock: Path) -> bool:
     if not text:
         return age < 60
     try:
-        os.kill(int(text), 0)
+        pid = int(text)
+        os.kill(pid, 0)
     except (ValueError, ProcessLookupError):
         return False
     except PermissionError:
         return True
-    return True
+    return _process_state(pid) not in ("T", "t", "Z", "X")
+
+
+def _process_state(pid: int) -> str:
+    """The process's state letter from /proc (R, S, D, T, Z, ...); '' where /proc does not say (not Linux)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return ""
+    return stat[stat.rfind(")") + 2:][:1]  # the command name, in parentheses, may itself hold spaces
 
 
 def _source(functions: tuple[ca.Function, ...]) -> bytes:

@@ -193,3 +193,39 @@ def test_one_library_is_built_at_a_time_and_a_dead_builders_lock_is_taken_over(t
     _, d2 = _probe_deferred("hv_probe_lock2")
     assert d2.wait(300) is not None
     assert _released(lock)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="process states from /proc (Linux)")
+def test_a_stopped_or_zombie_builder_holds_no_lock(tmp_path):
+    """A builder suspended with its sweep (SIGSTOP) used to keep every other library from being built on the
+    machine for two hours; a killed one not yet reaped (a zombie) too."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from model.compiled import _held, _process_state
+
+    lock = tmp_path / "hv_asm.building"
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        lock.write_text(str(child.pid))
+        assert _held(lock)  # running (or sleeping): it holds the lock
+        os.kill(child.pid, signal.SIGSTOP)
+        end = time.monotonic() + 10
+        while _process_state(child.pid) != "T" and time.monotonic() < end:
+            time.sleep(0.01)
+        assert not _held(lock)
+        os.kill(child.pid, signal.SIGCONT)
+        end = time.monotonic() + 10
+        while _process_state(child.pid) == "T" and time.monotonic() < end:
+            time.sleep(0.01)
+        assert _held(lock)
+        child.kill()  # not waited for yet: a zombie
+        end = time.monotonic() + 10
+        while _process_state(child.pid) != "Z" and time.monotonic() < end:
+            time.sleep(0.01)
+        assert _process_state(child.pid) == "Z" and not _held(lock)
+    finally:
+        child.kill()
+        child.wait()
