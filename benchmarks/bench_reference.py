@@ -1,0 +1,101 @@
+"""Where a spec's reference searches spend their IPOPT iterations: each margin solve and ray of each search, in one
+process (one thread), by kind.
+
+Kinds: `cold` (no start offered: every cold start, the scan's first height and the confirmations), `warm` (a
+neighbouring margin's solution offered, and it was enough), `fell back` (offered, it did not verify, then the cold
+starts ran), `ray` (the rays of an open top). `capped` counts the offered warm starts that ran to their iteration
+cap (MarginOptions.warm_max_iter) and were discarded. The solvers are built on the first solve of each mesh, inside
+the first search's time.
+
+Run: .venv/bin/python benchmarks/bench_reference.py configs/sweeps/fig4_oei.yaml [--diagrams 0,2] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Self
+
+from model.ocp import reference
+from pipeline.sweep.grid import build_grid
+from pipeline.sweep.spec import load_spec
+
+KINDS = ("cold", "warm", "fell back", "ray")
+
+
+class Log:
+    """The solves of one search, recorded around the reference module's own calls."""
+
+    def __init__(self) -> None:
+        self.solves: list[dict] = []
+        self._margin, self._ray = reference.solve_margin, reference.solve_point
+
+    def __enter__(self) -> Self:
+        def margin(*args, **kwargs):
+            r = self._margin(*args, **kwargs)
+            starts = args[6] if len(args) > 6 else kwargs.get("starts", ())
+            cold = any(a["strategy"].startswith("cold") for a in r.attempts)
+            kind = "cold" if not starts else "fell back" if cold else "warm"
+            capped = sum(a["strategy"].startswith("warm:") and a["status"] == "iteration_limit" for a in r.attempts)
+            self.solves.append({"kind": kind, "iterations": r.iterations, "seconds": r.solve_s, "capped": capped})
+            return r
+
+        def ray(*args, **kwargs):
+            start = time.perf_counter()
+            r = self._ray(*args, **kwargs)
+            self.solves.append({"kind": "ray", "iterations": r.iterations, "seconds": time.perf_counter() - start,
+                                "capped": 0})
+            return r
+
+        reference.solve_margin, reference.solve_point = margin, ray
+        return self
+
+    def __exit__(self, *exc) -> None:
+        reference.solve_margin, reference.solve_point = self._margin, self._ray
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("spec", help="a sweep spec with `h_c_ft: auto`")
+    ap.add_argument("--diagrams", help="which of the spec's reference searches, by position (default: all)")
+    ap.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = ap.parse_args()
+    spec_path = Path(args.spec)
+    grid = build_grid(load_spec(spec_path), spec_path)
+    jobs = sorted({c.reference.index: c.reference for c in grid.chains if c.reference is not None}.items())
+    if not jobs:
+        raise SystemExit(f"{spec_path}: no reference search (reference.h_c_ft is not 'auto')")
+    chosen = range(len(jobs)) if not args.diagrams else [int(k) for k in args.diagrams.split(",")]
+    rows, total = [], {k: Counter() for k in KINDS}
+    for k in chosen:
+        index, job = jobs[k]
+        with Log() as log:
+            start = time.perf_counter()
+            ref = reference.find_reference(job.vehicle, job.case, job.structure, job.options, job.search,
+                                           job.delay_s, job.upper, **job.conditions)
+            seconds = time.perf_counter() - start
+        for s in log.solves:
+            total[s["kind"]].update({"solves": 1, "iterations": s["iterations"], "capped": s["capped"]})
+            total[s["kind"]]["seconds"] += s["seconds"]
+        rows.append({"diagram": list(index), "status": ref.status, "h_low_ft": ref.h_low_ft,
+                     "h_high_ft": ref.h_high_ft, "solves": len(log.solves),
+                     "iterations": sum(s["iterations"] for s in log.solves), "seconds": round(seconds, 2)})
+    iterations = sum(t["iterations"] for t in total.values()) or 1
+    kinds = {k: {"solves": t["solves"], "iterations": t["iterations"], "share": round(t["iterations"] / iterations, 3),
+                 "capped_warm_starts": t["capped"], "seconds": round(t["seconds"], 2)} for k, t in total.items()}
+    if args.json:
+        print(json.dumps({"spec": str(spec_path), "diagrams": rows, "kinds": kinds}, indent=2, default=float))
+        return
+    for r in rows:
+        print(f"{tuple(r['diagram'])!s:24s} {r['status']:10s} h_low {r['h_low_ft']:8.2f}"
+              f" h_high {r['h_high_ft']:8.2f}  {r['solves']:3d} solves {r['iterations']:5d} it {r['seconds']:6.2f} s")
+    for k, t in kinds.items():
+        print(f"{k:10s} {t['solves']:4d} solves {t['iterations']:6d} it ({100 * t['share']:4.1f} %) "
+              f"{t['seconds']:7.2f} s, {t['capped_warm_starts']} warm starts capped")
+
+
+if __name__ == "__main__":
+    main()
