@@ -168,8 +168,9 @@ def _held(lock: Path) -> bool:
     """Whether a build holds the lock: its PID (written by the builder) is alive and running, or it was taken a
     moment ago and its PID is not written yet; a lock older than two hours is stale either way. A builder that is
     stopped (SIGSTOP: a suspended sweep's children are) or a zombie (killed, not yet reaped) builds nothing, so it
-    holds nothing: another process builds the library meanwhile (a second build of the same library only
-    replaces it, atomically, with the same file)."""
+    holds nothing, and another process starts the next build. If the stopped one resumes, two builds run at once
+    for a while (its end also removes the newer lock). That only costs CPU: each build writes its own files and
+    renames the library into place, so nothing half-built is ever loaded."""
     try:
         age = time.time() - lock.stat().st_mtime
         text = lock.read_text().strip()
