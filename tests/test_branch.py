@@ -56,30 +56,6 @@ def test_the_sweep_back_lowers_a_point_left_on_a_worse_branch(chain):
     assert after.start.split(":")[0] == "warm" and "@pass" in after.start
 
 
-def test_mesh_checks_done_in_the_segments_are_those_the_sweep_back_would_do(chain):
-    """The segments check each verified point on 2N-1 nodes as it is solved; the sweep back then checks only the
-    points it changed, and every value is the one a check of the chain's final answers gives."""
-    from pipeline.sweep.tasks import _fine_mesh_change, _neighbours_only
-
-    grid, ch = chain
-    order = ch.in_kappa_order()
-    jobs = [grid.jobs[i] for i in order]
-    good = [_with(j, tf_guesses_s=(8.0,), multistart=False, branch_search=False) for j in (jobs[0], jobs[1])]
-    bad = _with(jobs[2], tf_guesses_s=(4.0,), multistart=False, branch_search=False)
-    outs = solve_segment(tuple(good), mesh_check=True) + solve_segment((bad,), mesh_check=True)
-    assert all(o.mesh_checked and np.isfinite(o.result.fine_mesh_change) for o in outs)
-    segment_values = {o.index: o.result.fine_mesh_change for o in outs}
-    back = {o.index: o for o in sweep_back(tuple(jobs), outs, None, None, mesh_check=True)}
-    assert set(back) == set(order)  # every point solved in this run comes back, checked, as before
-    assert back[order[2]].result.improved  # the point on the worse branch, changed: checked again
-    for i, job in zip(order, jobs):
-        direct = _fine_mesh_change(_neighbours_only(job), back[i], None)
-        assert back[i].result.fine_mesh_change == direct
-        if not back[i].result.improved:
-            assert back[i].result.fine_mesh_change == segment_values[i]
-    assert back[order[2]].result.fine_mesh_change != segment_values[order[2]]
-
-
 def test_infeasible_only_after_the_whole_ladder(vehicle):
     options = PointOptions(rescue_rho=(2.0, 16.0), tf_guesses_s=(4.0,), max_nodes=11, coarse_first=False)
     r = solve_point(vehicle.with_weight(30000), Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0), N11, options)

@@ -116,9 +116,6 @@ class ChainGraph:
         self.writer = None
         self.tally = Tally()
         self.per_task = grid.spec.continuation.points_per_task
-        # The mesh checks run in the segments, beside the other chains' solves; the sweep back (which only then
-        # returns them) checks the points it changed. Without a sweep back there are none, as before.
-        self.mesh_in_segments = grid.spec.solver.mesh_check and grid.spec.continuation.sweep_back
         self.constant_nacelle = grid.spec.problem.constant_nacelle
         self.segments: dict[Future, Segment] = {}
         self.handles: dict[Index, Handle] = {}
@@ -207,7 +204,7 @@ class ChainGraph:
         if isinstance(upstream, Future) and upstream in self.dead:  # its upstream died: start cold
             upstream = None
         fut = self.client.submit(solve_segment, tuple(self.grid.jobs[i] for i in indices), upstream,
-                                 self.reference_of(chain), label, self.mesh_in_segments, pure=False,
+                                 self.reference_of(chain), label, pure=False,
                                  key=f"hv-points-{self.run_id}{tag}-{'-'.join(map(str, indices[0]))}-{len(indices)}")
         self.segments[fut] = Segment(indices, prev, upstream if isinstance(upstream, Future) else None, label, chain)
         self.in_flight += len(indices)

@@ -43,7 +43,6 @@ class PointOutput:
     # The sweep back's wall time, shared among the outputs it returns (the run's work); a sweep back that returns
     # nothing (no mesh check, no point improved) goes uncounted.
     back_s: float = 0.0
-    mesh_checked: bool = False  # result.fine_mesh_change is this result's (its segment or its sweep back did it)
 
 
 @dataclass
@@ -157,36 +156,15 @@ def _sensitivity(job: PointJob, result: PointResult) -> Sensitivity | None:
     return point_sensitivities(job.vehicle, job.conditions, result.warm)
 
 
-def solve_segment(jobs: tuple[PointJob, ...], upstream=None, reference=None, label: str = "prev",
-                  mesh_check: bool = False) -> list[PointOutput]:
+def solve_segment(jobs: tuple[PointJob, ...], upstream=None, reference=None, label: str = "prev"
+                  ) -> list[PointOutput]:
     """Consecutive points of one branch, each warm from the one before; the first from `upstream` (`label`
-    names it: 'prev' for the chain's neighbour, 'nominal' for the nominal chain's start). `mesh_check`: each
-    verified point's fine_mesh_change as soon as it is solved, here, where the chains' segments run side by side,
-    rather than all of a chain's at the end of its sweep back, one task that the run would wait for."""
+    names it: 'prev' for the chain's neighbour, 'nominal' for the nominal chain's start)."""
     outputs: list[PointOutput] = []
     for job in jobs:
-        out = solve_task(job, outputs[-1] if outputs else upstream, label if not outputs else "prev",
-                         reference=reference)
-        if mesh_check:
-            _mesh_check(job, out, reference)
-        outputs.append(out)
+        outputs.append(solve_task(job, outputs[-1] if outputs else upstream, label if not outputs else "prev",
+                                  reference=reference))
     return outputs
-
-
-def _mesh_check(job: PointJob, out: PointOutput, reference) -> None:
-    """A verified point's fine_mesh_change, filled in (once per result), its time counted as a check."""
-    if out.mesh_checked or out.result.status != "verified":
-        return
-    start = time.perf_counter()
-    out.result.fine_mesh_change = _fine_mesh_change(_neighbours_only(job), out, reference)
-    out.result.check_s += time.perf_counter() - start
-    out.mesh_checked = True
-
-
-def _neighbours_only(job: PointJob) -> PointJob:
-    """The job as a sweep back solves it: from the offered starts only, not checked against the margin."""
-    return dataclasses.replace(job, options=dataclasses.replace(job.options, neighbours_only=True,
-                                                                margin_check=False))
 
 
 def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: tuple | None = None,
@@ -211,7 +189,9 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
         tried |= {(order[k], order[k - 1], 0) for k in range(k0 + 1, len(order))}
         tried |= {(order[k], order[k + 1], 0) for k in range(k0)}
     # A trial from a neighbour is checked against the margin only when it wins (below): most trials do not.
-    only = {j.index: _neighbours_only(j) for j in jobs}
+    only = {j.index: dataclasses.replace(j, options=dataclasses.replace(j.options, neighbours_only=True,
+                                                                        margin_check=False))
+            for j in jobs}
     checked = {j.index: j.options.margin_check for j in jobs}
     improved: dict[tuple, PointOutput] = {}
     for n_pass in range(1, max_passes + 1):
@@ -238,13 +218,11 @@ def sweep_back(jobs: tuple[PointJob, ...], parts: list, reference=None, start: t
                     changed = True
         if not changed:
             break
-    if mesh_check:  # the points whose segment did not check them (improved here, rescued in weight) now
+    if mesh_check:
         for i in order:
             out = state.get(i)
             if isinstance(out, PointOutput) and out.result.status == "verified":
-                if not out.mesh_checked:
-                    out.result.fine_mesh_change = _fine_mesh_change(only[i], out, reference)
-                    out.mesh_checked = True
+                out.result.fine_mesh_change = _fine_mesh_change(only[i], out, reference)
                 improved[i] = out
     share = (time.perf_counter() - began) / max(len(improved), 1)
     for out in improved.values():
