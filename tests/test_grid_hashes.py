@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "c6572311bf6a"
+FINGERPRINT = "f9828824bb6d"
 RECORDED = {
-    "certification_aei.yaml": "b5f0f8493e080f68", "certification_oei.yaml": "18b95f5a55e8f57a",
-    "fig4_oei.yaml": "a74102d0c314002c", "fig7_aei.yaml": "fef72aa7c5273199", "monte_carlo.yaml": "b03a68c59ac63fed",
-    "monte_carlo_1000.yaml": "d395ce079e671490", "quick.yaml": "6d02ec9281a698f4",
-    "sec8_constant_nacelle.yaml": "9086601effae06e9", "sec8_delay.yaml": "a887a75b170f5aed",
-    "sec8_omega_min.yaml": "ffa307af004e52c9", "sec8_rate_limits.yaml": "252dabace9ddaffb",
-    "table2_nodes.yaml": "ad2630300e14006a", "table3_delay.yaml": "6874a6a196b4821c",
-    "table4_parameters.yaml": "6bcaf7451b3ba0dd", "margin_field_oei.yaml": "185be3c66a61509b",
-    "certification_oei_paper.yaml": "f5c93b4e66c9f518", "certification_aei_paper.yaml": "b2a811673113b138",
-    "fig4_oei_flight.yaml": "4225309e6ca47304", "fig7_aei_flight.yaml": "e2d040173cc47725",
+    "certification_aei.yaml": "270a7979f0253ffb", "certification_oei.yaml": "71dade49e4c6001d",
+    "fig4_oei.yaml": "1b70cb1e9514ff6e", "fig7_aei.yaml": "af40e425649b14a8", "monte_carlo.yaml": "ed78ab658177ffa4",
+    "monte_carlo_1000.yaml": "575450d266e54ee3", "quick.yaml": "52ef65c9b52a9a54",
+    "sec8_constant_nacelle.yaml": "361f07ef40d7a1c4", "sec8_delay.yaml": "7db9583d3241d1e9",
+    "sec8_omega_min.yaml": "acaf160b0fb0aa48", "sec8_rate_limits.yaml": "88f34b2411cd5e4a",
+    "table2_nodes.yaml": "7dd6126d4db4ac22", "table3_delay.yaml": "1ef6ad70adee7700",
+    "table4_parameters.yaml": "c1c89c642fcd1f9d", "margin_field_oei.yaml": "8c90411ff4af8d55",
+    "certification_oei_paper.yaml": "6f6ecdddc7a9437d", "certification_aei_paper.yaml": "766e8c8599864d3c",
+    "fig4_oei_flight.yaml": "e48b2b9bf58fad1c", "fig7_aei_flight.yaml": "62fa818a1e104892",
 }
 
 

@@ -51,3 +51,23 @@ def test_a_deeply_safe_diagram_ends_its_lines_before_the_top_of_the_scan():
     assert all(c.status == "verified" and c.safe for c in r.checks)
     top = ReferenceSearch().heights_ft[-1]
     assert max(c.h_ft for c in r.checks) < top / 2  # no line climbed to the long descents at 512 and 1,024 ft
+
+
+@pytest.mark.solver
+def test_a_margin_attempt_lost_in_restoration_stops_at_its_restoration_cap():
+    """certification_aei, 11,000 lb, 4,000 ft, ISA: the hover at 1,024 ft. Its first cold start converges on 11
+    nodes (on e's floor) but fails the interval check; the refinement to 21 nodes meets NaN at its first step and
+    then sat in IPOPT's restoration phase (regularization 1e17, steps of 1e-15) until its 150-iteration cap, 4 s.
+    It now stops after MARGIN_MAX_RESTO_ITER restoration iterations, and the next cold start gives the verdict."""
+    from model.ocp.margin import MARGIN_MAX_RESTO_ITER
+
+    spec = ROOT / "configs" / "sweeps" / "certification_aei.yaml"
+    grid = build_grid(load_spec(spec), spec)
+    job = next(c.reference for c in grid.chains if c.reference is not None
+               and c.reference.vehicle["weight_lb"] == 11000 and c.reference.index[-2:] == (2, 0))
+    r = solve_margin(job.vehicle, job.case, 0.0, 1024.0, margin_structure(job.structure),
+                     MarginOptions(multistart=True, until_safe=True), (), job.delay_s, **job.conditions)
+    assert r.status == "verified" and r.safe
+    lost = [a for a in r.attempts if a["strategy"] == "cold:tf=2+refine"]
+    assert lost and lost[0]["status"] == "iteration_limit"
+    assert lost[0]["iterations"] <= MARGIN_MAX_RESTO_ITER + 5 < MarginOptions().refine_max_iter

@@ -92,8 +92,10 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # Session 11: driver.py gives nlpsol an MX oracle with every derivative supplied and g evaluated through the
 # compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
 # compared), so STRATEGY_VERSION stays 9; solve.py and margin.py keep each mesh's variable bounds for the attempts of
-# one search (the same numbers, built once).
-RECORDED = (10, "83441536cc92a95c74bfcf9fdf7f3beb0c3d87c60e3cd18f28e9bc122bf2d8fd")
+# one search (the same numbers, built once). Session 16: driver.py passes SolverOptions.max_resto_iter to IPOPT and
+# margin.py sets it (MARGIN_MAX_RESTO_ITER); the option and the constant are in the code fingerprint (every store
+# goes stale with it), so STRATEGY_VERSION stays 10.
+RECORDED = (10, "8b78420a31772118cbf4a2fb8e4780985e7282ea59bc73a1e74678408800b580")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -60,6 +60,9 @@ class SolverOptions:
     # answer within 1e-5 ft and every status and flag the same (at 1e-3 answers moved by 0.03 ft). The margin
     # searches along a line of starts keep 1e-9 (margin.SEARCH_MULT_BOUND_PUSH says why).
     warm_mult_bound_push: float = 1e-5
+    # IPOPT's max_resto_iter: successive iterations in the restoration phase before a solve stops (at its
+    # iteration limit). None: IPOPT's own (3,000,000). The margin problem sets one (margin.MARGIN_MAX_RESTO_ITER).
+    max_resto_iter: int | None = None
 
     def ipopt(self, warm: bool) -> dict:
         opts = {
@@ -74,6 +77,8 @@ class SolverOptions:
             "print_time": False,
             "error_on_fail": False,
         }
+        if self.max_resto_iter is not None:
+            opts["ipopt.max_resto_iter"] = self.max_resto_iter
         if warm:  # start from the given primal and dual point, barely pushed off the bounds
             opts |= {
                 "ipopt.warm_start_init_point": "yes",

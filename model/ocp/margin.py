@@ -54,6 +54,14 @@ MARGIN_GRADING = 1.6
 # verified): with the ray solves' 1e-5 here, h_high moved by up to 8 ft, either way, in 10 of 32 diagrams. Both
 # are local minima of the same problem; keeping the setting keeps those answers (docs/measurements.md, session 12).
 SEARCH_MULT_BOUND_PUSH = 1e-9
+# Successive iterations in IPOPT's restoration phase after which a margin attempt stops (an iteration cap). The
+# margin problem is feasible for every start, so an attempt that stays this long in the phase that seeks
+# feasibility has lost its way: measured on certification_aei, such attempts (refinements to 21 nodes from an
+# interpolated answer whose first step meets NaN, warm starts across a doubling of the height) sit at a
+# regularization of 1e17 with steps of 1e-15 until their cap, 150 iterations at about 30 ms each. Cut at 20, every
+# stored answer of fig4_oei, fig7_aei and the certification specs stayed bitwise the same (docs/measurements.md,
+# session 16).
+MARGIN_MAX_RESTO_ITER = 20
 # A margin's outcome: verified (m is the verified landing's e), unverified (converged, failed the interval
 # check on every mesh tried), or the IPOPT outcome of its last attempt (no margin).
 MARGIN_STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error")
@@ -208,7 +216,8 @@ class _MarginSearch:
 
         cap = self.options.max_iter if max_iter is None else max_iter
         solver = dataclasses.replace(PointOptions().solver, max_iter=cap,
-                                     warm_mult_bound_push=self.options.warm_mult_bound_push)
+                                     warm_mult_bound_push=self.options.warm_mult_bound_push,
+                                     max_resto_iter=MARGIN_MAX_RESTO_ITER)
         return driver_for(structure, solver, margin=True,
                           features=self.fns.features, earth_sink=earth_axis_sink(self.vehicle))
 
