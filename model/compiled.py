@@ -67,7 +67,7 @@ class Deferred:
     the builder's PID). Made for functions whose C takes too long to compile in line (the per-structure derivative
     assembly: gcc -O1 takes 8-110 s and up to 1.3 GB, by mesh).
 
-    The library is named by `key`, which must determine the functions (for the assembly: the code fingerprint,
+    The library is named by `key`, which must determine the functions (for the assembly: the library fingerprint,
     the model's graphs and the mesh, model.ocp.derivatives.model_key), so that a process finds it without building
     them: `build` makes the SX functions, called only when they are needed (to evaluate them, or to write the C
     source), at most once."""

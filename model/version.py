@@ -21,6 +21,10 @@ a constant. A changed CasADi may serialize differently and so marks everything s
 it builds the model and a few small NLPs (3-7 s on 2 cores, by load); the result is cached in memory and on disk
 beside the compiled libraries, keyed by the exact text of model/**/*.py, the fits and the library versions (it is
 a function of those), so a process usually reads it in milliseconds. `python -m model.version` prints the parts.
+
+The library fingerprint is the graph parts alone: the compiled derivative libraries are named by it
+(model.ocp.derivatives.model_key), so a changed IPOPT option, constant or strategy marks every store stale but
+builds no library again (16-110 s of a core each, about 30 of them for the paper's and certification specs).
 """
 
 from __future__ import annotations
@@ -57,21 +61,44 @@ _CONSTANT = re.compile(r"^_?[A-Z][A-Z0-9_]*$")
 @lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """sha256 (hex) of everything that determines a solve apart from the point's own inputs (module docstring)."""
+    return _cached()["fingerprint"]
+
+
+@lru_cache(maxsize=1)
+def library_fingerprint() -> str:
+    """sha256 (hex) of the graph parts alone: what the compiled derivative libraries are a function of
+    (model.ocp.derivatives.model_key). IPOPT's options, the search's strategy, the module constants and the probe
+    change which solves run and with which numbers, never the C of a graph, so a change to them builds no library
+    again; a constant that does reach a graph moves its graph part. (A library is also probed against its SX
+    functions before it is used: model/ocp/driver.py.)"""
+    return _cached()["library"]
+
+
+def _cached() -> dict[str, str]:
+    """Both fingerprints, from the cache file of this exact source (computed and written when it lacks one)."""
     key = _source_key()
     cached = _cache_file(key)
     try:
-        return json.loads(cached.read_text())["fingerprint"]
-    except (OSError, ValueError, KeyError):
+        data = json.loads(cached.read_text())
+        if isinstance(data.get("fingerprint"), str) and isinstance(data.get("library"), str):
+            return data
+    except (OSError, ValueError, AttributeError):
         pass
-    fingerprint = combine(fingerprint_parts())
+    parts = fingerprint_parts()
+    data = {"fingerprint": combine(parts), "library": combine(library_parts(parts))}
     try:  # another process may write the same file: each writes its own, then renames it
         cached.parent.mkdir(parents=True, exist_ok=True)
         partial = cached.with_suffix(f".{os.getpid()}.tmp")
-        partial.write_text(json.dumps({"fingerprint": fingerprint}))
+        partial.write_text(json.dumps(data))
         os.replace(partial, cached)
     except OSError:
         pass  # an unwritable cache costs a few seconds per process, nothing else
-    return fingerprint
+    return data
+
+
+def library_parts(parts: dict[str, str]) -> dict[str, str]:
+    """The parts the compiled libraries depend on: the graphs (library_fingerprint)."""
+    return {name: digest for name, digest in parts.items() if name.startswith("graph:")}
 
 
 def combine(parts: dict[str, str]) -> str:
@@ -232,6 +259,7 @@ def main() -> None:
     for name, digest in sorted(parts.items()):
         print(f"{digest[:16]}  {name}")
     print(f"{combine(parts)}  fingerprint ({elapsed:.2f} s, {len(parts)} parts)")
+    print(f"{combine(library_parts(parts))}  library fingerprint (the graph parts: compiled libraries' names)")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from model.ocp.solve import STRATEGY_VERSION
-from model.version import code_fingerprint, combine, fingerprint_parts
+from model.version import code_fingerprint, combine, fingerprint_parts, library_fingerprint, library_parts
 
 pytestmark = pytest.mark.reliability
 
@@ -52,7 +52,7 @@ def _result(proc: subprocess.Popen, tree: Path) -> dict:
 
 
 def test_comments_docstrings_names_and_the_vehicle_file_keep_the_fingerprint_a_coefficient_moves_it(tmp_path):
-    cosmetic, changed = _tree(tmp_path, "cosmetic"), _tree(tmp_path, "changed")
+    cosmetic, changed, options = _tree(tmp_path, "cosmetic"), _tree(tmp_path, "changed"), _tree(tmp_path, "options")
     # (a) what does not determine a solve: a comment, a docstring, the names of a function's inputs, a vehicle
     # parameter in the configuration (vehicle values are hashed per point, pipeline/sweep/grid.py)
     _edit(cosmetic / "model" / "dynamics.py", "    P = SymParams(p)\n    w, u, theta, q, Omega",
@@ -64,9 +64,14 @@ def test_comments_docstrings_names_and_the_vehicle_file_keep_the_fingerprint_a_c
     # (b) what does: one coefficient of a model formula, and one tolerance of the verification
     _edit(changed / "model" / "dynamics.py", "mu = U_t * ca.sqrt(C_T / 2.0)", "mu = U_t * ca.sqrt(C_T / 2.01)")
     _edit(changed / "model" / "ocp" / "verify.py", "INFLOW_TOLERANCE = 0.05", "INFLOW_TOLERANCE = 0.06")
-    procs = {tree: _start(tree, tmp_path) for tree in (cosmetic, changed)}
+    # (c) what decides which solves run, never a graph: an IPOPT option, a constant of the search, the strategy
+    _edit(options / "model" / "ocp" / "driver.py", "tol: float = 1e-8", "tol: float = 1e-9")
+    _edit(options / "model" / "ocp" / "margin.py", "MARGIN_MAX_RESTO_ITER = 20", "MARGIN_MAX_RESTO_ITER = 21")
+    _edit(options / "model" / "ocp" / "solve.py", f"STRATEGY_VERSION = {STRATEGY_VERSION}",
+          f"STRATEGY_VERSION = {STRATEGY_VERSION + 1}")
+    procs = {tree: _start(tree, tmp_path) for tree in (cosmetic, changed, options)}
     here = fingerprint_parts()  # the real tree, meanwhile
-    a, b = (_result(procs[t], t) for t in (cosmetic, changed))
+    a, b, c = (_result(procs[t], t) for t in (cosmetic, changed, options))
 
     assert combine(here) == code_fingerprint()  # the cached value is the computed one
     assert a["parts"] == here and a["fingerprint"] == code_fingerprint()  # same in another place and process
@@ -74,6 +79,13 @@ def test_comments_docstrings_names_and_the_vehicle_file_keep_the_fingerprint_a_c
     assert b["fingerprint"] != code_fingerprint()
     assert {"graph:f", "graph:f_bar", "graph:f_sim", "graph:nlp_plain", "constants"} <= moved
     assert not moved & {"fits", "solver", "strategy", "probe"}
+    # The compiled libraries' names follow the graphs alone: a changed coefficient builds them again, a changed
+    # option, constant or strategy does not (model.ocp.derivatives.model_key).
+    assert combine(library_parts(here)) == library_fingerprint()
+    assert combine(library_parts(b["parts"])) != library_fingerprint()
+    assert c["fingerprint"] != code_fingerprint()
+    assert {name for name in here if c["parts"][name] != here[name]} == {"solver", "constants", "strategy"}
+    assert combine(library_parts(c["parts"])) == library_fingerprint()
 
 
 def test_the_vehicle_file_is_not_read():
@@ -94,8 +106,9 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # compared), so STRATEGY_VERSION stays 9; solve.py and margin.py keep each mesh's variable bounds for the attempts of
 # one search (the same numbers, built once). Session 16: driver.py passes SolverOptions.max_resto_iter to IPOPT and
 # margin.py sets it (MARGIN_MAX_RESTO_ITER); the option and the constant are in the code fingerprint (every store
-# goes stale with it), so STRATEGY_VERSION stays 10.
-RECORDED = (10, "8b78420a31772118cbf4a2fb8e4780985e7282ea59bc73a1e74678408800b580")
+# goes stale with it), so STRATEGY_VERSION stays 10. Session 17: driver.py passes SolverOptions.max_hessian_perturbation
+# and margin.py sets it (MARGIN_MAX_HESSIAN_PERTURBATION): in the fingerprint, every stored answer the same; 10 stays.
+RECORDED = (10, "987cc1999232dbcb1da0da6b6dfd8cca2bcca581f701c2a2e1b1380af588c86c")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

@@ -38,11 +38,12 @@ def node_functions(fns: ModelFunctions) -> tuple[ca.Function, ca.Function, ca.Fu
 @lru_cache(maxsize=8)
 def model_key(fns: ModelFunctions) -> str:
     """What the functions built from a model for a mesh are a function of, to name their compiled library without
-    generating its C: the code fingerprint (model.version: the graphs the code builds, so a comment edit keeps it)
-    and this model's own graphs (its fits and optional terms)."""
-    from model.version import code_fingerprint
+    generating its C: the library fingerprint (model.version: the graphs the code builds, so neither a comment
+    edit nor a changed IPOPT option, search strategy or bound builds a library again) and this model's own graphs
+    (its fits and optional terms)."""
+    from model.version import library_fingerprint
 
-    digest = hashlib.sha256(code_fingerprint().encode())
+    digest = hashlib.sha256(library_fingerprint().encode())
     for f in (fns.f, fns.f_bar, fns.f_sim, fns.outputs):
         digest.update(f.serialize().encode())
     return digest.hexdigest()
