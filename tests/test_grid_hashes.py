@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "f9828824bb6d"
+FINGERPRINT = "68327ce55f44"
 RECORDED = {
-    "certification_aei.yaml": "270a7979f0253ffb", "certification_oei.yaml": "71dade49e4c6001d",
-    "fig4_oei.yaml": "1b70cb1e9514ff6e", "fig7_aei.yaml": "af40e425649b14a8", "monte_carlo.yaml": "ed78ab658177ffa4",
-    "monte_carlo_1000.yaml": "575450d266e54ee3", "quick.yaml": "52ef65c9b52a9a54",
-    "sec8_constant_nacelle.yaml": "361f07ef40d7a1c4", "sec8_delay.yaml": "7db9583d3241d1e9",
-    "sec8_omega_min.yaml": "acaf160b0fb0aa48", "sec8_rate_limits.yaml": "88f34b2411cd5e4a",
-    "table2_nodes.yaml": "7dd6126d4db4ac22", "table3_delay.yaml": "1ef6ad70adee7700",
-    "table4_parameters.yaml": "c1c89c642fcd1f9d", "margin_field_oei.yaml": "8c90411ff4af8d55",
-    "certification_oei_paper.yaml": "6f6ecdddc7a9437d", "certification_aei_paper.yaml": "766e8c8599864d3c",
-    "fig4_oei_flight.yaml": "e48b2b9bf58fad1c", "fig7_aei_flight.yaml": "62fa818a1e104892",
+    "certification_aei.yaml": "a1d86a486ba9f3f4", "certification_oei.yaml": "2307382997be5d6d",
+    "fig4_oei.yaml": "9a33e1dd7521dea3", "fig7_aei.yaml": "96dd4445b9697023", "monte_carlo.yaml": "9ab85dcdbfe6247e",
+    "monte_carlo_1000.yaml": "5a3c4f825c5d2473", "quick.yaml": "ef778a24a8f48715",
+    "sec8_constant_nacelle.yaml": "7f7b2be55b8d732e", "sec8_delay.yaml": "c43da3b22d8b5a4b",
+    "sec8_omega_min.yaml": "3b0108f084721140", "sec8_rate_limits.yaml": "3f500f75cbbba34f",
+    "table2_nodes.yaml": "9d2361f70181c638", "table3_delay.yaml": "498056581b5a4325",
+    "table4_parameters.yaml": "5e6875083b1fdb05", "margin_field_oei.yaml": "93f6b301d30e606b",
+    "certification_oei_paper.yaml": "947f4961434227ca", "certification_aei_paper.yaml": "0656b7e4d621165d",
+    "fig4_oei_flight.yaml": "44463939575ca7fe", "fig7_aei_flight.yaml": "d14865a876f41e6b",
 }
 
 

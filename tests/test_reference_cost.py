@@ -54,20 +54,31 @@ def test_a_deeply_safe_diagram_ends_its_lines_before_the_top_of_the_scan():
 
 
 @pytest.mark.solver
-def test_a_margin_attempt_lost_in_restoration_stops_at_its_restoration_cap():
+def test_a_margin_attempt_lost_from_its_first_step_ends_there(monkeypatch):
     """certification_aei, 11,000 lb, 4,000 ft, ISA: the hover at 1,024 ft. Its first cold start converges on 11
-    nodes (on e's floor) but fails the interval check; the refinement to 21 nodes meets NaN at its first step and
-    then sat in IPOPT's restoration phase (regularization 1e17, steps of 1e-15) until its 150-iteration cap, 4 s.
-    It now stops after MARGIN_MAX_RESTO_ITER restoration iterations, and the next cold start gives the verdict."""
-    from model.ocp.margin import MARGIN_MAX_RESTO_ITER
+    nodes (on e's floor) but fails the interval check; the refinement to 21 nodes meets NaN at every trial point of
+    its first step, and its restoration phase needs a regularization of 1e17-1e18 at every iteration. It sat there
+    until its 150-iteration cap (4 s); MARGIN_MAX_RESTO_ITER ended it after 20 such iterations (0.6 s), and
+    MARGIN_MAX_HESSIAN_PERTURBATION ends it at its first. The next cold start gives the verified safe verdict."""
+    from model.ocp import margin
 
     spec = ROOT / "configs" / "sweeps" / "certification_aei.yaml"
     grid = build_grid(load_spec(spec), spec)
     job = next(c.reference for c in grid.chains if c.reference is not None
                and c.reference.vehicle["weight_lb"] == 11000 and c.reference.index[-2:] == (2, 0))
-    r = solve_margin(job.vehicle, job.case, 0.0, 1024.0, margin_structure(job.structure),
-                     MarginOptions(multistart=True, until_safe=True), (), job.delay_s, **job.conditions)
-    assert r.status == "verified" and r.safe
-    lost = [a for a in r.attempts if a["strategy"] == "cold:tf=2+refine"]
-    assert lost and lost[0]["status"] == "iteration_limit"
-    assert lost[0]["iterations"] <= MARGIN_MAX_RESTO_ITER + 5 < MarginOptions().refine_max_iter
+
+    def lost_refinement() -> dict:
+        r = solve_margin(job.vehicle, job.case, 0.0, 1024.0, margin_structure(job.structure),
+                         MarginOptions(multistart=True, until_safe=True), (), job.delay_s, **job.conditions)
+        assert r.status == "verified" and r.safe
+        lost = [a for a in r.attempts if a["strategy"] == "cold:tf=2+refine"]
+        assert lost
+        return lost[0]
+
+    first = lost_refinement()
+    assert first["status"] == "infeasible" and first["iterations"] <= 2
+    monkeypatch.setattr(margin, "MARGIN_MAX_HESSIAN_PERTURBATION", None)  # IPOPT's own: the restoration cap ends it
+    capped = lost_refinement()
+    assert capped["status"] == "iteration_limit"
+    assert margin.MARGIN_MAX_RESTO_ITER < capped["iterations"] <= margin.MARGIN_MAX_RESTO_ITER + 5
+    assert capped["iterations"] < MarginOptions().refine_max_iter

@@ -63,6 +63,11 @@ class SolverOptions:
     # IPOPT's max_resto_iter: successive iterations in the restoration phase before a solve stops (at its
     # iteration limit). None: IPOPT's own (3,000,000). The margin problem sets one (margin.MARGIN_MAX_RESTO_ITER).
     max_resto_iter: int | None = None
+    # IPOPT's max_hessian_perturbation: the largest multiple of the identity added to the Lagrangian's Hessian to
+    # correct the KKT matrix's inertia; an iteration that needs more goes to the restoration phase, and one there
+    # ends the solve as infeasible. None: IPOPT's own (1e20). The margin problem sets one
+    # (margin.MARGIN_MAX_HESSIAN_PERTURBATION).
+    max_hessian_perturbation: float | None = None
 
     def ipopt(self, warm: bool) -> dict:
         opts = {
@@ -79,6 +84,8 @@ class SolverOptions:
         }
         if self.max_resto_iter is not None:
             opts["ipopt.max_resto_iter"] = self.max_resto_iter
+        if self.max_hessian_perturbation is not None:
+            opts["ipopt.max_hessian_perturbation"] = self.max_hessian_perturbation
         if warm:  # start from the given primal and dual point, barely pushed off the bounds
             opts |= {
                 "ipopt.warm_start_init_point": "yes",

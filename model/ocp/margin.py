@@ -62,8 +62,19 @@ SEARCH_MULT_BOUND_PUSH = 1e-9
 # stored answer of fig4_oei, fig7_aei and the certification specs stayed bitwise the same (docs/measurements.md,
 # session 16).
 MARGIN_MAX_RESTO_ITER = 20
+# The largest regularization of the Lagrangian's Hessian a margin attempt may use (IPOPT's max_hessian_perturbation,
+# default 1e20): an iteration that needs more goes to the restoration phase, and there it ends the attempt (as
+# infeasible; the margin problem never is, so it is a lost attempt like any other). The attempts MARGIN_MAX_RESTO_ITER
+# ends are lost from their first step: a refinement started from an interpolated answer takes a step whose every trial
+# point evaluates to NaN, and the restoration phase then needs a regularization of 1e17-1e18 at every iteration, each
+# found by about 25 factorizations (38-78 ms an iteration at 21 nodes, 0.6-1.8 s an attempt). Attempts that converge
+# may pass through 1e14-1e16: capped at 1e10 or 1e14, one certification_oei diagram's chain of warm starts followed
+# another local minimum (h_c moved by 2.5 ft). At 1e16 every stored answer stays the same (docs/measurements.md,
+# session 17).
+MARGIN_MAX_HESSIAN_PERTURBATION = 1e16
 # A margin's outcome: verified (m is the verified landing's e), unverified (converged, failed the interval
-# check on every mesh tried), or the IPOPT outcome of its last attempt (no margin).
+# check on every mesh tried), or the IPOPT outcome of its last attempt (no margin). Its `infeasible` is IPOPT's
+# restoration failing, never a start without a landing: the margin problem is feasible for every start.
 MARGIN_STATUSES = ("verified", "unverified", "infeasible", "iteration_limit", "time_limit", "solver_error")
 
 
@@ -217,7 +228,8 @@ class _MarginSearch:
         cap = self.options.max_iter if max_iter is None else max_iter
         solver = dataclasses.replace(PointOptions().solver, max_iter=cap,
                                      warm_mult_bound_push=self.options.warm_mult_bound_push,
-                                     max_resto_iter=MARGIN_MAX_RESTO_ITER)
+                                     max_resto_iter=MARGIN_MAX_RESTO_ITER,
+                                     max_hessian_perturbation=MARGIN_MAX_HESSIAN_PERTURBATION)
         return driver_for(structure, solver, margin=True,
                           features=self.fns.features, earth_sink=earth_axis_sink(self.vehicle))
 
