@@ -4,7 +4,7 @@ of a run, so that a test can show a resume equals an uninterrupted run whatever 
 
 Inert unless HV_TEST_KILL_AT is set, to `STAGE` or `STAGE:N` (the N-th time the stage is reached, 1 if not
 given). The stages: `reference` (a reference search's result written), `point` (a chain's point journalled),
-`back` (a sweep back's results journalled, its chain not yet marked complete), `mark` (a chain's points being
+`back` (a sweep back's results journalled, its chain not yet marked complete), `mark` (a chunk of a chain's points
 marked complete), `flush` (journalled results half moved into the arrays). Imports nothing but the standard
 library: the store and the sweep both call it.
 """

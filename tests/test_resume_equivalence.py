@@ -38,7 +38,8 @@ KILLS = {
     "after the first point of the chain": "point:1",
     "mid-chain": "point:5",
     "during the sweep back (its results journalled, the chain not flagged)": "back:1",
-    "while the chain's points are being flagged complete": "mark:3",
+    # A chain lies in one chunk, and its flags are one write of it: the kill comes right after.
+    "once the chain's points are flagged complete": "mark:1",
     "during a flush (the arrays half written)": "flush:1",
 }
 

@@ -1,10 +1,11 @@
 """The store's layout: the empty results and warm-start datasets (variables, coordinates, attributes, chunks).
 
 One store per sweep. A chunk holds whole chains (every kappa of some combinations of the other axes), as many
-as fit in about 4 MB. Plain `xarray.open_zarr(path)` reads the results; the solver state the sweep keeps for
-warm starts (the NLP solutions, most of a store's bytes) is a group of its own, `warm`. What the layout needs
-from the solver and the vehicle model (NLP sizes, parameter names, the all-engines power) comes as plain data,
-`StoreInputs`, built by the sweep layer (pipeline/sweep/grid.py): the store imports nothing of model/.
+as fit in about 4 MB (in the warm group, 256 kB). Plain `xarray.open_zarr(path)` reads the results; the solver
+state the sweep keeps for warm starts (the NLP solutions, most of a store's bytes) is a group of its own, `warm`.
+What the layout needs from the solver and the vehicle model (NLP sizes, parameter names, the all-engines power)
+comes as plain data, `StoreInputs`, built by the sweep layer (pipeline/sweep/grid.py): the store imports nothing
+of model/.
 """
 
 from __future__ import annotations
@@ -58,6 +59,11 @@ if TYPE_CHECKING:
 # could not read or write.
 LAYOUT_VERSION = 4
 CHUNK_BYTES = 4 << 20
+# The warm group's chunks hold fewer chains (at least one): a point's NLP solution is ~800-1,000 numbers a row,
+# so at CHUNK_BYTES a certification store's warm rows were one 4-5 MB chunk per array, read, decompressed and
+# written again at every flush (each chain's completion flushes): 0.13 s of the client's time a flush, 6 s of a
+# 640-point sweep, on a core the workers share. A chain's own chunk is a few hundred kB.
+WARM_CHUNK_BYTES = 256 << 10
 # Along a Monte Carlo store's `sample` dimension at most this many samples a chunk: samples are solved in
 # order, so a batch of writes touches a chunk or two per variable instead of rewriting one chunk that holds
 # every sample, and the chunks of finished samples are final while the store grows.
@@ -304,7 +310,7 @@ def warm_skeleton(grid: Grid) -> tuple[xr.Dataset, dict]:
     data, enc = {}, {}
     for name, dim in WARM.items():
         n = inputs.n_w if dim == "nlp_w" else inputs.n_g
-        rows = _chunks(shape, 8 * n, _caps(grid)) + (n,)
+        rows = _chunks(shape, 8 * n, _caps(grid), WARM_CHUNK_BYTES) + (n,)
         data[name] = (dims + (dim,), _empty(shape + (n,), np.nan, "f8", rows),
                       {"long_name": f"solution of the chosen NLP for warm starts ({name[5:]})"})
         enc[name] = {"chunks": rows}
@@ -313,12 +319,13 @@ def warm_skeleton(grid: Grid) -> tuple[xr.Dataset, dict]:
     return xr.Dataset(data, coords=coords, attrs=attrs), enc
 
 
-def _chunks(shape: tuple[int, ...], bytes_per_point: int, caps: dict[int, int] | None = None) -> tuple[int, ...]:
-    """Chunk shape over the point dimensions: the whole kappa axis, then as many chains as fit in CHUNK_BYTES,
+def _chunks(shape: tuple[int, ...], bytes_per_point: int, caps: dict[int, int] | None = None,
+            budget: int = CHUNK_BYTES) -> tuple[int, ...]:
+    """Chunk shape over the point dimensions: the whole kappa axis, then as many chains as fit in `budget` bytes,
     filling the innermost dimensions first (at most caps[axis] along an axis). Few, larger chunks keep each
     batch of writes to a few operations per variable (each Zarr chunk operation costs the client about a
     millisecond)."""
-    room = max(1, CHUNK_BYTES // max(1, bytes_per_point * shape[-1]))
+    room = max(1, budget // max(1, bytes_per_point * shape[-1]))
     out = [shape[-1]]
     for axis in reversed(range(len(shape) - 1)):
         take = max(1, min(shape[axis], room, (caps or {}).get(axis, shape[axis])))

@@ -232,12 +232,16 @@ class StoreWriter:
         """A chain complete (swept back to its fixed point, its rescues done): flag its points (written
         directly; a handful of chunk writes). The pending results go into the arrays first: one of these points
         still pending would otherwise carry its unflagged value over the flag at the next flush (issue 22, item
-        2). A kill between the writes leaves the chain partly flagged, and a partly flagged chain is not
-        complete: the next run solves it again whole (pipeline/sweep/run.py, complete_chains)."""
+        2). One read-modify-write per chunk the chain's points lie in (one point at a time, a 640-point store
+        spent 2.4 s of the client's time here); a kill between the writes leaves the chain partly flagged, and a
+        partly flagged chain is not complete: the next run solves it again whole (pipeline/sweep/run.py,
+        complete_chains)."""
         self.flush()
-        arr = self._arrays["swept_back"]
-        for idx in indices:
-            arr[idx] = 1
+        flags = {tuple(int(i) for i in idx): {"swept_back": np.int8(1)} for idx in indices}
+        if not flags:
+            return
+        for w in self._chunk_writes("swept_back", flags):
+            _write_block(*w)
             kill_at.reached("mark")  # tests only: a kill with the chain partly flagged
 
     def results(self) -> xr.Dataset:
