@@ -12,6 +12,14 @@ Run: .venv/bin/python benchmarks/bench_reference.py configs/sweeps/fig4_oei.yaml
 
 from __future__ import annotations
 
+import os
+
+# Single-threaded BLAS, as a sweep's workers run (pipeline/sweep/cluster.py THREAD_ENV): with the library's own
+# threads the factorizations sum in another order, and a diagram whose chain of warm starts can follow either of
+# two local minima (certification_oei) then finds another h_c than its store holds.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import json
 import time
