@@ -61,8 +61,8 @@ LAYOUT_VERSION = 4
 CHUNK_BYTES = 4 << 20
 # The warm group's chunks hold fewer chains (at least one): a point's NLP solution is ~800-1,000 numbers a row,
 # so at CHUNK_BYTES a certification store's warm rows were one 4-5 MB chunk per array, read, decompressed and
-# written again at every flush (each chain's completion flushes): 0.13 s of the client's time a flush, 6 s of a
-# 640-point sweep, on a core the workers share. A chain's own chunk is a few hundred kB.
+# written again at every flush (each chain's completion flushes). A chain's own chunk is a few hundred kB: on
+# certification_oei's 45 flushes the client's time went from 6.0 to 5.3 s (the rest is Zarr's per-array cost).
 WARM_CHUNK_BYTES = 256 << 10
 # Along a Monte Carlo store's `sample` dimension at most this many samples a chunk: samples are solved in
 # order, so a batch of writes touches a chunk or two per variable instead of rewriting one chunk that holds
