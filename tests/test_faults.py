@@ -100,9 +100,12 @@ def test_a_second_sweep_is_refused_and_a_killed_driver_resumes_keeping_its_resul
         if first.poll() is None:
             os.killpg(first.pid, signal.SIGKILL)
             first.wait(60)
-    assert (store / StoreWriter.JOURNAL).exists()  # what arrived was kept, not yet in the arrays
+    journal = store / StoreWriter.JOURNAL
+    assert journal.exists() and journal.stat().st_size > 0  # what arrived was kept, not yet in the arrays
     summary = _resume(spec, store)
-    assert summary["reused"] >= 1 and summary["reused"] + summary["computed"] == 8  # the journal was replayed
+    # The journal is replayed into the arrays; the chain it belongs to was left incomplete by the kill, so it is
+    # solved again whole (issue 22, item 2: a resumed store holds what an uninterrupted run stores).
+    assert summary["reused"] + summary["computed"] == 8
     assert summary["counts"]["verified"] == 8 and not (store / StoreWriter.JOURNAL).exists()
 
 
