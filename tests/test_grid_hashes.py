@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "68327ce55f44"
+FINGERPRINT = "108840e2e505"
 RECORDED = {
-    "certification_aei.yaml": "a1d86a486ba9f3f4", "certification_oei.yaml": "2307382997be5d6d",
-    "fig4_oei.yaml": "9a33e1dd7521dea3", "fig7_aei.yaml": "96dd4445b9697023", "monte_carlo.yaml": "9ab85dcdbfe6247e",
-    "monte_carlo_1000.yaml": "5a3c4f825c5d2473", "quick.yaml": "ef778a24a8f48715",
-    "sec8_constant_nacelle.yaml": "7f7b2be55b8d732e", "sec8_delay.yaml": "c43da3b22d8b5a4b",
-    "sec8_omega_min.yaml": "3b0108f084721140", "sec8_rate_limits.yaml": "3f500f75cbbba34f",
-    "table2_nodes.yaml": "9d2361f70181c638", "table3_delay.yaml": "498056581b5a4325",
-    "table4_parameters.yaml": "5e6875083b1fdb05", "margin_field_oei.yaml": "93f6b301d30e606b",
-    "certification_oei_paper.yaml": "947f4961434227ca", "certification_aei_paper.yaml": "0656b7e4d621165d",
-    "fig4_oei_flight.yaml": "44463939575ca7fe", "fig7_aei_flight.yaml": "d14865a876f41e6b",
+    "certification_aei.yaml": "b253083edae8f23f", "certification_oei.yaml": "2c6245c2fcb9476a",
+    "fig4_oei.yaml": "5f19f0d966cda554", "fig7_aei.yaml": "6390fc0bd6e8f1e0", "monte_carlo.yaml": "7403474bf7b80d5a",
+    "monte_carlo_1000.yaml": "36fe458ee991e891", "quick.yaml": "4496979b41ffc6a1",
+    "sec8_constant_nacelle.yaml": "23bb26e307f75e56", "sec8_delay.yaml": "038e6b89e099e34b",
+    "sec8_omega_min.yaml": "6f8c93fa599c88e9", "sec8_rate_limits.yaml": "275ba4f78610bd43",
+    "table2_nodes.yaml": "7cdee99c5d281863", "table3_delay.yaml": "7247d083cc50695e",
+    "table4_parameters.yaml": "f71f50dbc3d31a7e", "margin_field_oei.yaml": "5312e90e1d5edec8",
+    "certification_oei_paper.yaml": "6a7577d517d8baa7", "certification_aei_paper.yaml": "9333caa60241c050",
+    "fig4_oei_flight.yaml": "b2628607c4f286ed", "fig7_aei_flight.yaml": "e3c2716f5e37289b",
 }
 
 

@@ -37,6 +37,45 @@ def test_until_safe_stops_at_the_first_cold_start_that_verifies_safe(v14):
 
 
 @pytest.mark.solver
+def test_until_safe_stops_at_the_first_offered_start_that_verifies_safe(v14):
+    """Of two neighbours offered, a safe answer from the first ends the solve; an unsafe one sees the second."""
+    structure = margin_structure(N11)
+    low = solve_margin(v14, "oei", 0.0, 4.0, structure, MarginOptions(multistart=True, until_safe=True))
+    high = solve_margin(v14, "oei", 0.0, 64.0, structure, MarginOptions(multistart=True, until_safe=True))
+    assert low.safe and high.safe is False
+    starts = (("near0", low.warm), ("near1", high.warm))
+    first = solve_margin(v14, "oei", 0.0, 5.0, structure, MarginOptions(until_safe=True), starts)
+    both = solve_margin(v14, "oei", 0.0, 5.0, structure, MarginOptions(), starts)
+    assert first.safe and both.safe and both.margin <= first.margin
+    assert [a["strategy"] for a in first.attempts] == ["warm:near0"]
+    assert [a["strategy"] for a in both.attempts] == ["warm:near0", "warm:near1"]
+    unsafe = solve_margin(v14, "oei", 0.0, 56.0, structure, MarginOptions(until_safe=True), starts[::-1])
+    assert unsafe.safe is False and len(unsafe.attempts) >= 2
+
+
+def test_a_scan_offers_the_safer_neighbour_first(monkeypatch):
+    """A check between a safe and an unsafe margin is warm from the safe one first, whichever side it is on."""
+    from model.ocp import reference
+    from model.ocp.reference import Branch, Check, _Scan
+    from model.ocp.result import WarmStart
+
+    offered = []
+
+    def record(vehicle, case, h, V, structure, delay_s, near, *args, **kwargs):
+        offered.append([c.h_ft for c in near])
+        return Check(h, V, True, "verified", 5.0, -0.1)
+
+    monkeypatch.setattr(reference, "margin_check", record)
+    warm = WarmStart(N11, [0.0], None, None)
+    for safe_h, unsafe_h in ((10.0, 40.0), (40.0, 10.0)):  # the low end's bracket, then the high end's
+        scan = _Scan(None, "oei", 0.0, Branch(N11, 0.0), {}, [], 300)
+        scan.verdicts = {safe_h: Check(safe_h, 0.0, True, "verified", 5.0, -0.2, warm),
+                         unsafe_h: Check(unsafe_h, 0.0, False, "verified", 5.0, 0.3, warm)}
+        scan(20.0, cold=False)
+        assert offered[-1] == [safe_h, unsafe_h]
+
+
+@pytest.mark.solver
 def test_a_deeply_safe_diagram_ends_its_lines_before_the_top_of_the_scan():
     """The flight vehicle at 13,000 lb, sea level, ISA (certification_oei): safe everywhere, most margins on e's
     floor. Each line ends two floor margins above its largest (from 64 ft up) instead of climbing to 1,024 ft

@@ -108,7 +108,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # margin.py sets it (MARGIN_MAX_RESTO_ITER); the option and the constant are in the code fingerprint (every store
 # goes stale with it), so STRATEGY_VERSION stays 10. Session 17: driver.py passes SolverOptions.max_hessian_perturbation
 # and margin.py sets it (MARGIN_MAX_HESSIAN_PERTURBATION): in the fingerprint, every stored answer the same; 10 stays.
-RECORDED = (10, "987cc1999232dbcb1da0da6b6dfd8cca2bcca581f701c2a2e1b1380af588c86c")
+RECORDED = (11, "47d6be7c74cde6816e0a76c9fa272458fbf2adb835a16e19b19bd6b7a1846247")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

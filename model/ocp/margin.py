@@ -123,8 +123,8 @@ class MarginOptions:
     refine_max_iter: int = 150
     tf_guesses_s: tuple[float, ...] = (2.0, 6.0, 16.0)
     multistart: bool = False
-    # With multistart: stop at the first cold start that verifies safe (a safe verdict needs no second opinion;
-    # an unsafe one still sees every cold start). The reference search's checks decide a sign, not a value.
+    # Stop at the first start that verifies safe, offered or cold (a safe verdict needs no second opinion; an
+    # unsafe one still sees every start). The reference search's checks decide a sign, not a value.
     until_safe: bool = False
     refine: bool = True
     cluster_grading: float = 1.6
@@ -186,9 +186,10 @@ def margin_bounds(tr: HermiteSimpson, vehicle: Vehicle, cond: Conditions, scales
 def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structure: Structure,
                  options: MarginOptions = MarginOptions(), starts: tuple[tuple[str, WarmStart], ...] = (),
                  delay_s: float = 0.0, scales: MarginScales | None = None, **conditions) -> MarginResult:
-    """m(V, h): the offered starts first (a neighbouring margin's solution, or a ray landing), then cold
-    starts when none verified (or always, with multistart); the lowest verified e wins. A converged answer that
-    fails the interval check is solved again on a finer mesh, up to max_nodes."""
+    """m(V, h): the offered starts first (a neighbouring margin's solution, or a ray landing; with until_safe,
+    up to the first that verifies safe), then cold starts when none verified (or always, with multistart); the
+    lowest verified e wins. A converged answer that fails the interval check is solved again on a finer mesh, up
+    to max_nodes."""
     t0 = time.perf_counter()
     scales = scales or margin_scales()
     fns = model_functions(features=vehicle.features())
@@ -197,6 +198,8 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     search = _MarginSearch(fns, vehicle, cond, q, scales, options)
     for label, warm in starts:
         search.from_start(label, warm, structure)
+        if options.until_safe and search.best is not None and search.best[0] <= 0:
+            break
     # Where the offered starts gave nothing verified, the cold starts run until one verifies safe, else all of
     # them (the lowest verified wins): an unsafe answer is then the cold starts' own, and a caller need not run
     # them again (reference.py); a verified safe landing needs no second opinion.

@@ -143,11 +143,15 @@ class _Scan:
     def __call__(self, h: float, cold: bool = True) -> Check:
         if h not in self.verdicts:
             # The nearest verified margin on each side: near an end of the interval, one is safe and one unsafe,
-            # and the lower of the two answers wins (a warm start may follow a worse local minimum).
+            # and the lower of the two answers wins (a warm start may follow a worse local minimum). The safer
+            # neighbour goes first, and a safe answer from it ends the check (MarginOptions.until_safe): the
+            # unsafe neighbour's family would only lower a margin already safe, and a chain that keeps the safe
+            # family's landings finds the same roots (within 0.02 ft on fig4, fig7 and certification_oei,
+            # docs/measurements.md, session 18); taken in side order it followed worse minima (up to 7 ft).
             known = [c for c in self.verdicts.values() if c.warm is not None]
-            near = tuple(n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
-                                         key=lambda c: abs(c.h_ft - h), default=None) for side in (-1, 1))
-                         if n is not None)
+            near = tuple(sorted((n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
+                                                 key=lambda c: abs(c.h_ft - h), default=None) for side in (-1, 1))
+                                 if n is not None), key=lambda c: c.margin))
             c = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s,
                              near, self.max_iter, cold, **self.conditions)
             self.verdicts[h] = c
