@@ -146,7 +146,7 @@ class _Scan:
             # and the lower of the two answers wins (a warm start may follow a worse local minimum). The safer
             # neighbour goes first, and a safe answer from it ends the check (MarginOptions.until_safe): the
             # unsafe neighbour's family would only lower a margin already safe, and a chain that keeps the safe
-            # family's landings finds the same roots (within 0.02 ft on fig4, fig7 and certification_oei,
+            # family's landings finds the same roots (within 0.13 ft on fig4, fig7 and the certification specs,
             # docs/measurements.md, session 18); taken in side order it followed worse minima (up to 7 ft).
             known = [c for c in self.verdicts.values() if c.warm is not None]
             near = tuple(sorted((n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
