@@ -7,7 +7,13 @@ starts ran), `ray` (the rays of an open top). `capped` counts the offered warm s
 cap (MarginOptions.warm_max_iter) and were discarded. The solvers are built on the first solve of each mesh, inside
 the first search's time.
 
-Run: .venv/bin/python benchmarks/bench_reference.py configs/sweeps/fig4_oei.yaml [--diagrams 0,2] [--json]
+Phases (`--phases`): which part of the search asked for each solve: `scan` (the margins up the scan heights,
+_Scan.ascend), `confirm` (an unsafe bounding height from every cold start), `root` (a Brent step on an end),
+`continued` (the rays of an open top), `other`; and, for the scan, each (speed, height) by kind. Iterations do not
+depend on the machine's load; seconds do.
+
+Run: .venv/bin/python benchmarks/bench_reference.py configs/sweeps/fig4_oei.yaml [--diagrams 0,2] [--phases]
+     [--json]
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
+import inspect
 import json
 import time
 from collections import Counter
@@ -32,6 +39,15 @@ from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
 KINDS = ("cold", "warm", "fell back", "ray")
+# The reference module's functions that ask for solves, innermost first: the phase a solve belongs to.
+PHASES = (("confirm", "confirm"), ("m", "root"), ("ascend", "scan"), ("_continued_end", "continued"),
+          ("end", "root"))
+
+
+def phase() -> str:
+    """The phase of the search that called the solve being logged (from the call stack)."""
+    names = {f.function for f in inspect.stack()[2:14]}
+    return next((label for name, label in PHASES if name in names), "other")
 
 
 class Log:
@@ -48,14 +64,15 @@ class Log:
             cold = any(a["strategy"].startswith("cold") for a in r.attempts)
             kind = "cold" if not starts else "fell back" if cold else "warm"
             capped = sum(a["strategy"].startswith("warm:") and a["status"] == "iteration_limit" for a in r.attempts)
-            self.solves.append({"kind": kind, "iterations": r.iterations, "seconds": r.solve_s, "capped": capped})
+            self.solves.append({"kind": kind, "iterations": r.iterations, "seconds": r.solve_s, "capped": capped,
+                                "phase": phase(), "V_kn": args[2], "h_ft": args[3]})
             return r
 
         def ray(*args, **kwargs):
             start = time.perf_counter()
             r = self._ray(*args, **kwargs)
             self.solves.append({"kind": "ray", "iterations": r.iterations, "seconds": time.perf_counter() - start,
-                                "capped": 0})
+                                "capped": 0, "phase": phase()})
             return r
 
         reference.solve_margin, reference.solve_point = margin, ray
@@ -69,6 +86,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("spec", help="a sweep spec with `h_c_ft: auto`")
     ap.add_argument("--diagrams", help="which of the spec's reference searches, by position (default: all)")
+    ap.add_argument("--phases", action="store_true", help="also by phase of the search, and the scan by height")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = ap.parse_args()
     spec_path = Path(args.spec)
@@ -78,6 +96,8 @@ def main() -> None:
         raise SystemExit(f"{spec_path}: no reference search (reference.h_c_ft is not 'auto')")
     chosen = range(len(jobs)) if not args.diagrams else [int(k) for k in args.diagrams.split(",")]
     rows, total = [], {k: Counter() for k in KINDS}
+    phases: dict[str, Counter] = {}
+    scan: dict[tuple[float, float], dict[str, Counter]] = {}
     for k in chosen:
         index, job = jobs[k]
         with Log() as log:
@@ -88,14 +108,27 @@ def main() -> None:
         for s in log.solves:
             total[s["kind"]].update({"solves": 1, "iterations": s["iterations"], "capped": s["capped"]})
             total[s["kind"]]["seconds"] += s["seconds"]
+            phases.setdefault(s["phase"], Counter()).update({"solves": 1, "iterations": s["iterations"]})
+            phases[s["phase"]]["seconds"] += s["seconds"]
+            if s["phase"] == "scan":
+                at = scan.setdefault((s["V_kn"], s["h_ft"]), {}).setdefault(s["kind"], Counter())
+                at.update({"solves": 1, "iterations": s["iterations"]})
+                at["seconds"] += s["seconds"]
         rows.append({"diagram": list(index), "status": ref.status, "h_low_ft": ref.h_low_ft,
                      "h_high_ft": ref.h_high_ft, "solves": len(log.solves),
                      "iterations": sum(s["iterations"] for s in log.solves), "seconds": round(seconds, 2)})
     iterations = sum(t["iterations"] for t in total.values()) or 1
     kinds = {k: {"solves": t["solves"], "iterations": t["iterations"], "share": round(t["iterations"] / iterations, 3),
                  "capped_warm_starts": t["capped"], "seconds": round(t["seconds"], 2)} for k, t in total.items()}
+    by_phase = {p: {"solves": c["solves"], "iterations": c["iterations"], "seconds": round(c["seconds"], 2)}
+                for p, c in sorted(phases.items(), key=lambda pc: -pc[1]["iterations"])}
+    by_height = [{"V_kn": V, "h_ft": h, **{k: dict(c) for k, c in kinds_at.items()}}
+                 for (V, h), kinds_at in sorted(scan.items())]
     if args.json:
-        print(json.dumps({"spec": str(spec_path), "diagrams": rows, "kinds": kinds}, indent=2, default=float))
+        out = {"spec": str(spec_path), "diagrams": rows, "kinds": kinds}
+        if args.phases:
+            out.update(phases=by_phase, scan=by_height)
+        print(json.dumps(out, indent=2, default=float))
         return
     for r in rows:
         print(f"{tuple(r['diagram'])!s:24s} {r['status']:10s} h_low {r['h_low_ft']:8.2f}"
@@ -103,6 +136,14 @@ def main() -> None:
     for k, t in kinds.items():
         print(f"{k:10s} {t['solves']:4d} solves {t['iterations']:6d} it ({100 * t['share']:4.1f} %) "
               f"{t['seconds']:7.2f} s, {t['capped_warm_starts']} warm starts capped")
+    if not args.phases:
+        return
+    for p, c in by_phase.items():
+        print(f"phase {p:10s} {c['solves']:4d} solves {c['iterations']:6d} it {c['seconds']:7.2f} s")
+    for row in by_height:
+        kinds_at = "  ".join(f"{k} {c['solves']}x {c['iterations']} it {c['seconds']:.1f} s"
+                             for k, c in row.items() if k not in ("V_kn", "h_ft"))
+        print(f"scan V {row['V_kn']:4g} kn h {row['h_ft']:6g} ft: {kinds_at}")
 
 
 if __name__ == "__main__":
