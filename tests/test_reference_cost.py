@@ -1,5 +1,6 @@
-"""What the reference search no longer spends (issue 18's speed): a safe verdict from the first cold start that
-verifies safe, and a deeply safe line of starts ended early. Neither rule decides a verdict."""
+"""What the reference search no longer spends (issue 18's speed): a safe verdict from the first start that verifies
+safe (cold, or a neighbour's, the safer neighbour first), and a deeply safe line of starts ended early. No rule
+decides a verdict."""
 
 from __future__ import annotations
 
