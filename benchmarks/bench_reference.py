@@ -46,7 +46,7 @@ PHASES = (("confirm", "confirm"), ("m", "root"), ("ascend", "scan"), ("_continue
 
 def phase() -> str:
     """The phase of the search that called the solve being logged (from the call stack)."""
-    names = {f.function for f in inspect.stack()[2:14]}
+    names = {f.function for f in inspect.stack(0)[2:14]}  # no source context: cheap
     return next((label for name, label in PHASES if name in names), "other")
 
 
