@@ -67,7 +67,7 @@ SMALL_SPEC = {
 def shared_cluster():
     """The session's one real dask.distributed LocalCluster, started at its first use: 2 single-threaded worker
     processes on loopback with the settings `hv sweep`'s embedded cluster has (pipeline/sweep/cluster.py
-    connect: THREAD_ENV, QUIET, LOOPBACK), and a client on it. Tests share it; a test that kills a worker,
+    connect: THREAD_ENV, WORKER_CONFIG, LOOPBACK), and a client on it. Tests share it; a test that kills a worker,
     changes the cluster's configuration or counts its memory starts its own.
 
     The client is the current one only inside `with shared_cluster.as_current():` (what the `cluster` fixture
@@ -78,9 +78,9 @@ def shared_cluster():
     import dask
     from distributed import Client, LocalCluster
 
-    from pipeline.sweep.cluster import LOOPBACK, QUIET, THREAD_ENV
+    from pipeline.sweep.cluster import LOOPBACK, THREAD_ENV, WORKER_CONFIG
 
-    with dask.config.set(QUIET):
+    with dask.config.set(WORKER_CONFIG):
         local = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, env=THREAD_ENV, host=LOOPBACK,
                              dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     with local, Client(local, set_as_default=False) as client:

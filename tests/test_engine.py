@@ -1,5 +1,6 @@
 """The embedded cluster listens on loopback only, and the dashboard opens wider only when asked to."""
 
+import os
 from urllib.parse import urlparse
 
 import psutil
@@ -37,6 +38,17 @@ def test_an_embedded_cluster_listens_on_loopback_only():
     assert ("127.0.0.1", scheduler.port) in opened and ("127.0.0.1", dashboard.port) in opened
     assert len(opened) >= 4  # scheduler, dashboard, nanny, worker
     assert {ip for ip, _ in opened} <= LOOPBACK, opened
+
+
+@pytest.mark.cluster
+def test_an_embedded_clusters_workers_run_single_threaded_math_on_glibcs_own_allocator():
+    """THREAD_ENV, and no MALLOC_TRIM_THRESHOLD_: distributed's nanny sets one by default, which fixes glibc's
+    mmap threshold and costs every solve about 30 % in page faults (pipeline/sweep/cluster.py NATIVE_MALLOC)."""
+    names = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    with connect(workers=1, dashboard_address=None) as client:
+        (env,) = client.run(lambda: {k: os.environ.get(k) for k in names}).values()
+    assert env == {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                   "MKL_NUM_THREADS": "1"}
 
 
 @pytest.mark.parametrize("text, expected", [

@@ -9,7 +9,9 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -21,6 +23,7 @@ import zarr
 from helpers import HV, cheap_solver, run_main, write_spec
 
 from model.paths import ROOT
+from pipeline.sweep.slurm import SlurmOptions, _job_kwargs
 
 SCRIPT = ROOT / "scripts" / "local-slurm"
 QUICK = ROOT / "configs" / "sweeps" / "quick.yaml"
@@ -218,6 +221,20 @@ def test_the_job_script_is_one_single_threaded_worker_on_one_cpu(capsys, tmp_pat
     for arg in ("--nthreads 1", "--memory-limit 3.91GiB", "--host 127.0.0.1", "--lifetime 7140s"):
         assert arg in worker, (arg, worker)
     assert not (tmp_path / "s.zarr").exists()
+
+
+def test_the_job_script_starts_its_worker_on_glibcs_own_allocator():
+    """The job's exports leave the nanny no MALLOC_TRIM_THRESHOLD_ to set (pipeline/sweep/cluster.py
+    NATIVE_MALLOC), and keep one BLAS thread: read back by a shell and Python as the job would."""
+    prologue = _job_kwargs(SlurmOptions(), None)["job_script_prologue"]
+    read = ("import json, distributed.nanny as n;"
+            " print(json.dumps(n._get_env_variables('distributed.nanny.pre-spawn-environ')))")
+    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_" and not k.startswith("DASK_")}
+    job = "\n".join([*prologue, f"{shlex.quote(sys.executable)} -c {shlex.quote(read)}"])
+    out = subprocess.run(["bash", "-c", job], env=env, capture_output=True, text=True, check=True).stdout
+    spawn_env = json.loads(out)
+    assert "MALLOC_TRIM_THRESHOLD_" not in spawn_env, spawn_env
+    assert "export OPENBLAS_NUM_THREADS=1" in prologue
 
 
 def test_no_sbatch_on_path_is_exit_3_in_one_line(tmp_path, capsys, monkeypatch):

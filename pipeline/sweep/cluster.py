@@ -35,6 +35,15 @@ THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.interval": "2s",
          "distributed.worker.memory.monitor-interval": "1s", "distributed.scheduler.work-stealing-interval": "500ms"}
 
+# glibc's allocator in a worker as in a plain process. distributed's nanny starts every worker with
+# MALLOC_TRIM_THRESHOLD_=65536 (to hand freed memory back to the OS); setting it at all also fixes glibc's mmap
+# threshold at 128 KiB, so every larger block that IPOPT, MUMPS and CasADi allocate is mapped and unmapped again
+# on each solve. Measured on 2 cores: a worker's reference search took 30 % longer than the same search in a plain
+# process, in page faults and munmap (docs/measurements.md, session 19). None unsets it for the nanny
+# (distributed.nanny._get_env_variables); the allocator changes no number a solve computes.
+NATIVE_MALLOC = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+WORKER_CONFIG = QUIET | NATIVE_MALLOC
+
 
 LOOPBACK = "127.0.0.1"
 # The dashboard is served to this machine only unless asked otherwise (dask's own default, ':8787', listens
@@ -187,7 +196,7 @@ def connect(scheduler: str | None = None, workers: int | None = None,
 def _embedded(n: int, dashboard_address: str | None) -> Iterator[Client]:
     """A LocalCluster of n single-threaded worker processes on loopback, and a client on it."""
     # host: explicit, not left to distributed's default, so that no version of it can open the scheduler.
-    with dask.config.set(QUIET):
+    with dask.config.set(WORKER_CONFIG):
         with _sigint_ignored():  # only while the worker processes are spawned
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
                                    host=LOOPBACK, dashboard_address=dashboard_address, silence_logs=logging.ERROR)

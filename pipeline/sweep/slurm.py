@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -134,7 +135,7 @@ def memory_bytes(text: str) -> str:
 def _job_kwargs(opts: SlurmOptions, host: str | None) -> dict:
     """SLURMCluster's job parameters: dask-jobqueue's configuration (jobqueue.slurm.*, e.g.
     ~/.config/dask/jobqueue.yaml) first, the command line's --slurm-option over it, hv's fixed shape last."""
-    from pipeline.sweep.cluster import QUIET, THREAD_ENV
+    from pipeline.sweep.cluster import NATIVE_MALLOC, QUIET, THREAD_ENV
 
     conf = partial(dask.config.get, default=None)
     kwargs: dict = {"job_name": JOB_NAME}
@@ -149,6 +150,10 @@ def _job_kwargs(opts: SlurmOptions, host: str | None) -> dict:
     kwargs.setdefault("memory", conf("jobqueue.slurm.memory") or DEFAULT_MEMORY)
     # The workers' Dask settings as the embedded cluster's (QUIET), through the environment the job exports.
     quiet = {"DASK_" + k.upper().replace(".", "__").replace("-", "_"): str(v) for k, v in QUIET.items()}
+    # The nanny's environment without MALLOC_TRIM_THRESHOLD_ (cluster.NATIVE_MALLOC). Dask lowercases the keys of
+    # its environment variables, so the variable's name travels inside the value, a literal it parses.
+    quiet["DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON"] = shlex.quote(repr(
+        {k.rsplit(".", 1)[1]: v for k, v in NATIVE_MALLOC.items()}))
     prologue = list(conf("jobqueue.slurm.job-script-prologue") or [])
     prologue += [f"export {k}={v}" for k, v in (THREAD_ENV | quiet).items()]
     worker_args = list(conf("jobqueue.slurm.worker-extra-args") or [])
