@@ -33,7 +33,9 @@ def sweep(tree: Path | None, spec: Path, store: Path, workers: int) -> tuple[flo
         env["PYTHONPATH"] = str(tree) + os.pathsep + env.get("PYTHONPATH", "")
     env["HV_CACHE_DIR"] = env.get("HV_CACHE_DIR", str(Path.home() / ".cache" / "tiltrotor-hv"))
     shutil.rmtree(store, ignore_errors=True)
-    code = "import sys; from pipeline.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    # The installed command's entry point (`entry`: main without the interpreter's last collections); a baseline
+    # older than it has only `main`.
+    code = ("import sys, pipeline.cli.main as m; sys.exit(getattr(m, 'entry', m.main)(sys.argv[1:]))")
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", code, "sweep", str(spec), "--store", str(store), "--workers",
                     str(workers), "--no-progress"], env=env, check=True, capture_output=True, cwd=tree or ROOT)

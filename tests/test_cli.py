@@ -3,11 +3,14 @@ the real `main` in this process (tests/helpers.py run_main); the main job and --
 console script as a process of its own."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 import xarray as xr
 from helpers import hv, run_main
 
+from model.paths import CONFIG_DIR
 from pipeline.verify import verify
 
 REQUIRED = {"speed_kn", "w_kn", "theta_deg", "thrust_total_lb", "stick", "power_required_hp", "status"}
@@ -99,6 +102,21 @@ def test_fits_figure_says_what_it_wrote(tmp_path, capsys):
     assert code == 0, err
     assert out.strip() == f"wrote {tmp_path / 'fits.svg'}"
     assert (tmp_path / "fits.svg").stat().st_size > 10_000
+
+
+def test_the_installed_command_exits_without_the_interpreters_last_collections(tmp_path):
+    """The console script runs `entry`: main's exit code, then the objects frozen (gc.freeze), so that the exit
+    does not collect through a sweep's driver heap (pipeline/cli/main.py entry)."""
+    from importlib.metadata import entry_points
+
+    (script,) = [ep for ep in entry_points(group="console_scripts") if ep.name == "hv"]
+    assert script.value == "pipeline.cli.main:entry"
+    read = ("import gc, sys, pipeline.cli.main as m; code = m.entry(sys.argv[1:]);"
+            " print(code, gc.get_freeze_count() > 0, file=sys.stderr)")
+    args = ["sweep", CONFIG_DIR / "sweeps" / "quick.yaml", "--store", tmp_path / "q.zarr", "--dry-run"]
+    r = subprocess.run([sys.executable, "-c", read, *map(str, args)], capture_output=True, text=True, check=True)
+    assert r.stderr.split() == ["0", "True"], r.stderr
+    assert not (tmp_path / "q.zarr").exists()
 
 
 def test_version_names_the_package_and_the_model_code():

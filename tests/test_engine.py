@@ -1,5 +1,6 @@
 """The embedded cluster listens on loopback only, and the dashboard opens wider only when asked to."""
 
+import gc
 import os
 from urllib.parse import urlparse
 
@@ -8,7 +9,7 @@ import pytest
 from helpers import run_main
 
 from model.paths import CONFIG_DIR
-from pipeline.sweep.cluster import DEFAULT_DASHBOARD, connect, dashboard_address
+from pipeline.sweep.cluster import DEFAULT_DASHBOARD, _frozen_exit, connect, dashboard_address
 
 pytestmark = pytest.mark.reliability
 
@@ -41,14 +42,17 @@ def test_an_embedded_cluster_listens_on_loopback_only():
 
 
 @pytest.mark.cluster
-def test_an_embedded_clusters_workers_run_single_threaded_math_on_glibcs_own_allocator():
+def test_an_embedded_clusters_workers_run_single_threaded_math_on_glibcs_own_allocator_and_exit_frozen():
     """THREAD_ENV, and no MALLOC_TRIM_THRESHOLD_: distributed's nanny sets one by default, which fixes glibc's
     mmap threshold and costs every solve about 30 % in page faults (pipeline/sweep/cluster.py NATIVE_MALLOC)."""
     names = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     with connect(workers=1, dashboard_address=None) as client:
         (env,) = client.run(lambda: {k: os.environ.get(k) for k in names}).values()
+        _frozen_exit(client)  # what the close of a finished run does first
+        (frozen,) = client.run(gc.get_freeze_count).values()
     assert env == {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
+    assert frozen > 0
 
 
 @pytest.mark.parametrize("text, expected", [

@@ -3,6 +3,7 @@ expected error into one line and its exit code (pipeline/errors.py)."""
 
 from __future__ import annotations
 
+import gc
 import sys
 from collections.abc import Sequence
 
@@ -18,7 +19,7 @@ from pipeline.errors import (
     UsageError,
 )
 
-__all__ = ["EXIT_INTERRUPTED", "EXIT_SCHEDULER", "EXIT_WRITE", "build_parser", "main"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_SCHEDULER", "EXIT_WRITE", "build_parser", "entry", "main"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -46,5 +47,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_WRITE
 
 
+def entry(argv: Sequence[str] | None = None) -> int:
+    """The installed `hv` command: main, then no last garbage collections. A sweep's driver holds hundreds of
+    thousands of objects (the graph, the store's arrays, CasADi's); the interpreter's exit collects through all
+    of them several times, about 0.8 s of a `hv sweep` on 2 cores (perf, docs/measurements.md session 19), while
+    every file is already written and closed. Frozen objects are left to the operating system."""
+    code = main(argv)
+    gc.freeze()
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

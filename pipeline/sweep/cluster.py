@@ -5,6 +5,7 @@ loopback only: its scheduler accepts tasks (code) from anyone who can connect, a
 from __future__ import annotations
 
 import contextlib
+import gc
 import ipaddress
 import logging
 import os
@@ -206,6 +207,15 @@ def _embedded(n: int, dashboard_address: str | None) -> Iterator[Client]:
             except BaseException:  # interrupted or failed: the driver reports it, the workers' close is noise
                 _quiet_shutdown(client)
                 raise
+            _frozen_exit(client)
+
+
+def _frozen_exit(client: Client) -> None:
+    """Before a finished run's cluster closes: each worker's objects frozen (gc.freeze), so that its exit does
+    not collect through the solvers and results it holds. The close waits for every worker process to end:
+    0.5 s of fig4_oei's 11 s on 2 cores, 0.1-0.3 s frozen (docs/measurements.md, session 19). Best effort."""
+    with contextlib.suppress(Exception):  # a worker already gone: the close that follows is what matters
+        client.run(gc.freeze, on_error="ignore")
 
 
 def _quiet_logs() -> None:
