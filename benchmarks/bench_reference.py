@@ -29,6 +29,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse
 import inspect
 import json
+import statistics
 import time
 from collections import Counter
 from pathlib import Path
@@ -96,11 +97,13 @@ def main() -> None:
         raise SystemExit(f"{spec_path}: no reference search (reference.h_c_ft is not 'auto')")
     chosen = range(len(jobs)) if not args.diagrams else [int(k) for k in args.diagrams.split(",")]
     rows, total = [], {k: Counter() for k in KINDS}
+    logs: dict[int, list[dict]] = {}
     phases: dict[str, Counter] = {}
     scan: dict[tuple[float, float], dict[str, Counter]] = {}
     for k in chosen:
         index, job = jobs[k]
         with Log() as log:
+            logs[k] = log.solves
             start = time.perf_counter()
             ref = reference.find_reference(job.vehicle, job.case, job.structure, job.options, job.search,
                                            job.delay_s, job.upper, **job.conditions)
@@ -118,6 +121,12 @@ def main() -> None:
                      "h_high_ft": ref.h_high_ft, "solves": len(log.solves),
                      "iterations": sum(s["iterations"] for s in log.solves), "seconds": round(seconds, 2)})
     iterations = sum(t["iterations"] for t in total.values()) or 1
+    # The hover checks as the search runs them (issue 18's target: median <= 30 iterations, <= 40 ms warm at
+    # N = 11): every margin solve offered a neighbour's solution, whether it was enough or fell back.
+    offered = [(s["iterations"], s["seconds"]) for k in chosen for s in logs[k] if s["kind"] in ("warm", "fell back")]
+    warm = {"solves": len(offered),
+            "median_iterations": float(statistics.median(i for i, _ in offered)) if offered else float("nan"),
+            "median_ms": round(1e3 * statistics.median(t for _, t in offered), 1) if offered else float("nan")}
     kinds = {k: {"solves": t["solves"], "iterations": t["iterations"], "share": round(t["iterations"] / iterations, 3),
                  "capped_warm_starts": t["capped"], "seconds": round(t["seconds"], 2)} for k, t in total.items()}
     by_phase = {p: {"solves": c["solves"], "iterations": c["iterations"], "seconds": round(c["seconds"], 2)}
@@ -125,7 +134,7 @@ def main() -> None:
     by_height = [{"V_kn": V, "h_ft": h, **{k: dict(c) for k, c in kinds_at.items()}}
                  for (V, h), kinds_at in sorted(scan.items())]
     if args.json:
-        out = {"spec": str(spec_path), "diagrams": rows, "kinds": kinds}
+        out = {"spec": str(spec_path), "diagrams": rows, "kinds": kinds, "warm_margins": warm}
         if args.phases:
             out.update(phases=by_phase, scan=by_height)
         print(json.dumps(out, indent=2, default=float))
@@ -136,6 +145,8 @@ def main() -> None:
     for k, t in kinds.items():
         print(f"{k:10s} {t['solves']:4d} solves {t['iterations']:6d} it ({100 * t['share']:4.1f} %) "
               f"{t['seconds']:7.2f} s, {t['capped_warm_starts']} warm starts capped")
+    print(f"warm margins (a neighbour's solution offered): {warm['solves']} solves, median"
+          f" {warm['median_iterations']:g} it, {warm['median_ms']:g} ms")
     if not args.phases:
         return
     for p, c in by_phase.items():
