@@ -119,6 +119,22 @@ def test_the_installed_command_exits_without_the_interpreters_last_collections(t
     assert not (tmp_path / "q.zarr").exists()
 
 
+def test_the_command_silences_zarrs_consolidated_metadata_warning_for_the_whole_run(tmp_path, capsys):
+    """Not only around each write: a Ctrl-C that unwinds a write's own filter while zarr's I/O thread finishes
+    the write let it through (pipeline/cli/main.py CONSOLIDATED_WARNING)."""
+    import warnings
+
+    from pipeline.cli.main import CONSOLIDATED_WARNING
+
+    with warnings.catch_warnings():
+        code, _, err = run_main(["sweep", CONFIG_DIR / "sweeps" / "quick.yaml", "--store", tmp_path / "q.zarr",
+                                 "--dry-run"], capsys)
+        assert code == 0, err
+        installed = [f for f in warnings.filters if f[0] == "ignore" and f[1] is not None
+                     and f[1].pattern == CONSOLIDATED_WARNING]
+    assert installed
+
+
 def test_version_names_the_package_and_the_model_code():
     from model.version import code_fingerprint
 

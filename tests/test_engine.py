@@ -2,6 +2,7 @@
 
 import gc
 import os
+import signal
 from urllib.parse import urlparse
 
 import psutil
@@ -53,6 +54,27 @@ def test_an_embedded_clusters_workers_run_single_threaded_math_on_glibcs_own_all
     assert env == {"MALLOC_TRIM_THRESHOLD_": None, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
     assert frozen > 0
+
+
+@pytest.mark.cluster
+def test_a_ctrl_c_while_a_finished_runs_cluster_closes_is_ignored(monkeypatch):
+    """Every result is written by then: an interrupt would only break distributed's close mid-way, which then
+    prints its traceback (seen in CI's end-to-end stage)."""
+    from pipeline.sweep import cluster
+
+    freeze = cluster._frozen_exit
+
+    def interrupted(client):  # a Ctrl-C arrives as the close begins
+        os.kill(os.getpid(), signal.SIGINT)
+        freeze(client)
+
+    monkeypatch.setattr(cluster, "_frozen_exit", interrupted)
+    try:
+        with connect(workers=1, dashboard_address=None) as client:
+            assert client.submit(sum, [1, 2]).result() == 3
+    except KeyboardInterrupt:
+        pytest.fail("the interrupt escaped the close of a finished run")
+    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # restored after the close
 
 
 @pytest.mark.parametrize("text, expected", [

@@ -98,11 +98,14 @@ def assert_store_valid_and_resumable(spec: Path, store: Path, points: int = 4) -
 
 
 def test_ctrl_c_is_one_line_exit_130_without_worker_tracebacks_and_the_store_resumes(tmp_path):
-    # Twelve rays, and the interrupt sent once the first result is in the journal: the driver ignores SIGINT
+    # Twenty-four rays, and the interrupt sent once the first result is in the journal: the driver ignores SIGINT
     # while its cluster starts (pipeline/sweep/cluster.py), and the store can exist before that start ends (an
-    # interrupt sent then was ignored and the sweep finished: seen in CI's end-to-end stage).
-    spec = tmp_path / "faults12.yaml"
-    spec.write_text(yaml.safe_dump(SPEC | {"axes": SPEC["axes"] | {"kappa_deg": list(range(25, 85, 5))}}))
+    # interrupt sent then was ignored and the sweep finished: seen in CI's end-to-end stage). Twelve rays ended
+    # about a second after the first result, so the interrupt could land in the finished run's close (now
+    # ignored there too) instead of mid-run.
+    kappas = [25.0 + 2.5 * k for k in range(24)]
+    spec = tmp_path / "faults24.yaml"
+    spec.write_text(yaml.safe_dump(SPEC | {"axes": SPEC["axes"] | {"kappa_deg": kappas}}))
     store = tmp_path / "s.zarr"
     sweep = Sweep(spec, store)
     sweep.wait_for(lambda: any(ln.startswith("dashboard: ") for ln in sweep.stderr), "cluster")
@@ -111,13 +114,13 @@ def test_ctrl_c_is_one_line_exit_130_without_worker_tracebacks_and_the_store_res
     rc, lines = sweep.finish()
     assert rc == EXIT_INTERRUPTED == 130, lines
     assert lines == [f"hv: interrupted; the points already written stay in {store}: run again to resume"]
-    assert_store_valid_and_resumable(spec, store, points=12)
+    assert_store_valid_and_resumable(spec, store, points=24)
     # The run again finishes the sweep from where it stopped.
     again = subprocess.run([str(HV), "sweep", str(spec), "--store", str(store), "--workers", "2", "--no-progress",
                             "--dashboard-address", "127.0.0.1:0", "--json"],
                            capture_output=True, text=True, timeout=600, check=False)
     assert again.returncode == 0, again.stderr[-3000:]
-    assert json.loads(again.stdout)["counts"]["verified"] == 12
+    assert json.loads(again.stdout)["counts"]["verified"] == 24
 
 
 def test_a_write_that_fails_is_one_line_exit_4_and_the_store_stays_valid(spec, tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gc
 import sys
+import warnings
 from collections.abc import Sequence
 
 from pipeline.cli.args import check_args
@@ -22,9 +23,16 @@ from pipeline.errors import (
 __all__ = ["EXIT_INTERRUPTED", "EXIT_SCHEDULER", "EXIT_WRITE", "build_parser", "entry", "main"]
 
 
+# hv writes Zarr v3 stores with consolidated metadata on purpose (plain xarray.open_zarr reads them fast), and
+# zarr warns of it at every write. The writers silence it around their calls, but a Ctrl-C that unwinds such a
+# block while zarr's I/O thread still finishes the write let the warning through (seen in CI's end-to-end stage).
+CONSOLIDATED_WARNING = "Consolidated metadata is currently not part"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from model.params import ConfigError
 
+    warnings.filterwarnings("ignore", message=CONSOLIDATED_WARNING)
     args = build_parser().parse_args(argv)
     try:
         check_args(args)  # every number and output path, before anything is loaded, solved or written

@@ -201,13 +201,20 @@ def _embedded(n: int, dashboard_address: str | None) -> Iterator[Client]:
         with _sigint_ignored():  # only while the worker processes are spawned
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=THREAD_ENV,
                                    host=LOOPBACK, dashboard_address=dashboard_address, silence_logs=logging.ERROR)
-        with cluster, Client(cluster) as client:
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(cluster)
+            client = stack.enter_context(Client(cluster))
             try:
                 yield client
             except BaseException:  # interrupted or failed: the driver reports it, the workers' close is noise
                 _quiet_shutdown(client)
                 raise
-            _frozen_exit(client)
+            # A finished run: every result is written, and its close takes under a second. A Ctrl-C there would
+            # only interrupt distributed mid-close, which then prints its traceback (seen in CI's end-to-end
+            # stage); ignored, the command ends as it would have a moment later.
+            with _sigint_ignored():
+                _frozen_exit(client)
+                stack.close()
 
 
 def _frozen_exit(client: Client) -> None:
@@ -234,11 +241,12 @@ def _quiet_shutdown(client: Client) -> None:
 
 @contextmanager
 def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored while the cluster's worker processes are spawned. A Ctrl-C goes to the terminal's whole
-    process group: workers that caught it printed a traceback each while the driver stopped them anyway. A
-    process started with SIGINT ignored keeps it ignored (Python installs its handler only over the default),
-    so the driver alone answers a Ctrl-C: one line, the store kept. The driver ignores it only during the start
-    (a few seconds); a worker that the nanny restarts later is started with the driver's handler."""
+    """SIGINT ignored while the cluster's worker processes are spawned (and while a finished run's cluster
+    closes). A Ctrl-C goes to the terminal's whole process group: workers that caught it printed a traceback
+    each while the driver stopped them anyway. A process started with SIGINT ignored keeps it ignored (Python
+    installs its handler only over the default), so the driver alone answers a Ctrl-C: one line, the store
+    kept. The driver ignores it only during the start (a few seconds) and the close; a worker that the nanny
+    restarts later is started with the driver's handler."""
     if threading.current_thread() is not threading.main_thread():
         yield  # signal handlers can only be set from the main thread; no terminal drives other threads
         return
