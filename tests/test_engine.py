@@ -69,12 +69,16 @@ def test_a_ctrl_c_while_a_finished_runs_cluster_closes_is_ignored(monkeypatch):
         freeze(client)
 
     monkeypatch.setattr(cluster, "_frozen_exit", interrupted)
+    # Python's own handler, as in a terminal (an xdist worker runs with SIGINT ignored: the test would pass anyway)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with connect(workers=1, dashboard_address=None) as client:
             assert client.submit(sum, [1, 2]).result() == 3
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored after the close
     except KeyboardInterrupt:
         pytest.fail("the interrupt escaped the close of a finished run")
-    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # restored after the close
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @pytest.mark.parametrize("text, expected", [
