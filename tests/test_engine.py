@@ -81,6 +81,26 @@ def test_a_ctrl_c_while_a_finished_runs_cluster_closes_is_ignored(monkeypatch):
         signal.signal(signal.SIGINT, previous)
 
 
+@pytest.mark.cluster
+def test_workers_with_a_trim_threshold_get_a_one_line_hint(caplog, shared_cluster, monkeypatch):
+    """hv's own workers run without MALLOC_TRIM_THRESHOLD_ and get no hint; workers that inherit one (a shell
+    that exports it; `dask worker`'s nanny sets it by default, and in its own process too, so it is not started
+    here) get one line."""
+    import logging
+
+    from pipeline.sweep.run import _allocator_hint
+
+    with caplog.at_level(logging.WARNING, logger="pipeline.sweep.run"):
+        _allocator_hint(shared_cluster)
+        assert not caplog.records
+        monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")  # restored when the test ends
+        with connect(workers=1, dashboard_address=None) as client:
+            _allocator_hint(client)
+    (record,) = caplog.records
+    assert record.getMessage().startswith("hv: note: 1 worker(s) run with MALLOC_TRIM_THRESHOLD_ set")
+    assert "docs/clusters.md" in record.getMessage()
+
+
 @pytest.mark.parametrize("text, expected", [
     (DEFAULT_DASHBOARD, "127.0.0.1:8787"), ("localhost:0", "localhost:0"), ("0.0.0.0:8790", "0.0.0.0:8790"),
     ("[::1]:8787", "[::1]:8787"),

@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import time
 from collections import Counter
 from pathlib import Path
@@ -140,6 +141,22 @@ def _same_code(client: Client) -> None:
                         f"(e.g. {min(stray)}); install the same tiltrotor-hv version on every worker")
 
 
+def _trim_threshold() -> str | None:
+    """On a worker: its MALLOC_TRIM_THRESHOLD_. A function of this module, so that it runs on the worker's own
+    environment (`client.run(os.environ.get, ...)` would pickle the caller's os.environ along with the method)."""
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def _allocator_hint(client: Client) -> None:
+    """One line where workers run with MALLOC_TRIM_THRESHOLD_ set (the default of Dask's nanny, on workers of
+    one's own, or exported in the shell): every solve is then about 30 % slower (pipeline/sweep/cluster.py
+    NATIVE_MALLOC, docs/clusters.md). The results are the same either way."""
+    trimmed = [w for w, value in client.run(_trim_threshold).items() if value is not None]
+    if trimmed:
+        log.warning("hv: note: %d worker(s) run with MALLOC_TRIM_THRESHOLD_ set (e.g. %s), which makes every solve"
+                    " about 30 %% slower; unset it on the workers (docs/clusters.md)", len(trimmed), min(trimmed))
+
+
 def run_sweep(spec_path: Path | str, store_path: Path | str, client: Client, force: bool = False,
               overrides: dict[str, float] | None = None, progress: bool = True, stream=None,
               grid: Grid | None = None, retry_failed: bool = False) -> SweepSummary:
@@ -160,6 +177,7 @@ def _run(grid: Grid, store_path: Path, client: Client, force: bool, retry_failed
     fingerprint = code_fingerprint()
     started_before = is_started(client)
     when_started(client, _same_code)  # an on-demand cluster that never starts (nothing to solve) runs no code
+    when_started(client, _allocator_hint)
     attrs = store_attrs(grid, fingerprint, sweep_hash(grid))
     created = not store_path.exists()
     writer = state = None
