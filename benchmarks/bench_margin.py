@@ -2,8 +2,10 @@
 
 Before: a hover check asked IPOPT to prove a fixed start infeasible (the ray problem with rho fixed, cold starts
 tf 2, 4, 8, 16 s and a long one, 150 iterations each), and an unproven check counted as unsafe. Now: the margin,
-cold from every start on a chain's first height, then warm from the height below. Then the reference search on
-Fig. 4's four weights and the safe-VTOL weight, on the margin. Solvers are built before the clock starts.
+cold from every start on a chain's first height, then warm from the height below as the reference search's scan
+starts it (moved to the new height: model/ocp/reference.py, predicted), and beside it warm from the height below as
+it is. Then the reference search on Fig. 4's four weights and the safe-VTOL weight, on the margin. Solvers are
+built before the clock starts.
 
 Run: .venv/bin/python benchmarks/bench_margin.py [--weight 14000]
 """
@@ -46,8 +48,8 @@ def main() -> None:
     solve_margin(v, "oei", 0.0, 50.0, margin_structure(N11))  # builds the margin solvers
     print(f"hover checks, OEI {args.weight:,.0f} lb, 11 nodes")
     print(f"{'h ft':>6} | {'fixed start: verdict':>20} {'it.':>5} {'ms':>7} | {'margin':>7} {'cold it.':>8} "
-          f"{'cold ms':>7} | {'warm it.':>8} {'warm ms':>7}")
-    old_it, old_s, cold_it, cold_s, warm_it, warm_s = [], [], [], [], [], []
+          f"{'cold ms':>7} | {'warm it.':>8} {'warm ms':>7} | {'as is it.':>9} {'as is ms':>8}")
+    old_it, old_s, cold_it, cold_s, warm_it, warm_s, asis_it, asis_s = [], [], [], [], [], [], [], []
     prev: Check | None = None
     for h in HEIGHTS_FT:
         safe, it, s = fixed_start_check(v, h)
@@ -55,11 +57,18 @@ def main() -> None:
         cold = margin_check(v, "oei", h, 0.0, N11)
         cs = time.perf_counter() - t0
         t0 = time.perf_counter()
-        warm = margin_check(v, "oei", h, 0.0, N11, near=(prev,), cold=False) if prev is not None else cold
+        warm = margin_check(v, "oei", h, 0.0, N11, near=(prev,), cold=False, predict=True) if prev is not None else cold
         ws = time.perf_counter() - t0 if prev is not None else np.nan
+        t0 = time.perf_counter()
+        asis = margin_check(v, "oei", h, 0.0, N11, near=(prev,), cold=False) if prev is not None else cold
+        as_s = time.perf_counter() - t0 if prev is not None else np.nan
+        if prev is not None and not (round(warm.margin, 6) == round(cold.margin, 6) == round(asis.margin, 6)):
+            print(f"  note: warm margins {warm.margin:+.6f} (moved), {asis.margin:+.6f} (as is), "
+                  f"cold {cold.margin:+.6f}")
         print(f"{h:6.0f} | {'safe' if safe else 'unsafe (unproven)':>20} {it:5d} {1e3 * s:7.0f} | "
               f"{cold.margin:+7.3f} {cold.iterations:8d} {1e3 * cs:7.0f} | "
-              f"{warm.iterations if prev is not None else 0:8d} {1e3 * ws:7.0f}")
+              f"{warm.iterations if prev is not None else 0:8d} {1e3 * ws:7.0f} | "
+              f"{asis.iterations if prev is not None else 0:9d} {1e3 * as_s:8.0f}")
         old_it.append(it)
         old_s.append(s)
         cold_it.append(cold.iterations)
@@ -67,11 +76,13 @@ def main() -> None:
         if prev is not None:
             warm_it.append(warm.iterations)
             warm_s.append(ws)
+            asis_it.append(asis.iterations)
+            asis_s.append(as_s)
         prev = cold
     print(f"median: fixed start {np.median(old_it):.0f} it. {1e3 * np.median(old_s):.0f} ms; margin cold "
           f"{np.median(cold_it):.0f} it. {1e3 * np.median(cold_s):.0f} ms; warm {np.median(warm_it):.0f} it. "
-          f"{1e3 * np.median(warm_s):.0f} ms; ratio (fixed start / warm margin, time) "
-          f"{np.median(old_s) / np.median(warm_s):.1f}x")
+          f"{1e3 * np.median(warm_s):.0f} ms (as is: {np.median(asis_it):.0f} it. {1e3 * np.median(asis_s):.0f} ms); "
+          f"ratio (fixed start / warm margin, time) {np.median(old_s) / np.median(warm_s):.1f}x")
 
     print("\nreference search on the margin, OEI, 11 nodes (Fig. 4's weights)")
     total = 0.0

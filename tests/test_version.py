@@ -108,7 +108,8 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # margin.py sets it (MARGIN_MAX_RESTO_ITER); the option and the constant are in the code fingerprint (every store
 # goes stale with it), so STRATEGY_VERSION stays 10. Session 17: driver.py passes SolverOptions.max_hessian_perturbation
 # and margin.py sets it (MARGIN_MAX_HESSIAN_PERTURBATION): in the fingerprint, every stored answer the same; 10 stays.
-RECORDED = (11, "47d6be7c74cde6816e0a76c9fa272458fbf2adb835a16e19b19bd6b7a1846247")
+# Session 20: 12, the reference search's predicted warm starts and the probe of its ends (model/ocp/reference.py).
+RECORDED = (12, "e634de18451df977cab9f405d988abda5b1808db88e7e63931416ac49516c3e7")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

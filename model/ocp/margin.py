@@ -127,6 +127,9 @@ class MarginOptions:
     # unsafe one still sees every start). The reference search's checks decide a sign, not a value.
     until_safe: bool = False
     refine: bool = True
+    # Where the offered starts give nothing verified, the cold starts run (False: the margin stays unverified; a
+    # probe that only looks for a safe landing the offered starts lead to, reference.py).
+    fallback: bool = True
     cluster_grading: float = 1.6
     max_nodes: int = 41
     e_guess: float = 1.0
@@ -203,9 +206,9 @@ def solve_margin(vehicle: Vehicle, case: str, V_kn: float, h_ft: float, structur
     # Where the offered starts gave nothing verified, the cold starts run until one verifies safe, else all of
     # them (the lowest verified wins): an unsafe answer is then the cold starts' own, and a caller need not run
     # them again (reference.py); a verified safe landing needs no second opinion.
-    fallback = bool(starts) and search.best is None
+    fallback = bool(starts) and search.best is None and options.fallback
     every_cold = options.multistart or fallback
-    if search.best is None or options.multistart:
+    if (search.best is None and (fallback or not starts)) or options.multistart:
         long_tf = min(round(2.0 + h_ft / 25.0, 1), 0.9 * cond.tf_max_s)  # autorotation sinks at 25-50 ft/s
         for tf in sorted({*options.tf_guesses_s, long_tf}):
             search.cold(structure, tf)
@@ -374,6 +377,11 @@ def _margin_rows_jacobian(tr: HermiteSimpson):
     rows = slice(tr.group_slices["margin_touchdown"].start, len(tr.lbg))
     g = tr.nlp["g"][rows]
     return ca.Function("margin_rows_jac", [tr.w, tr.nlp["p"]], [ca.jacobian(g, tr.w)])
+
+
+def margin_transcription(structure: Structure) -> HermiteSimpson:
+    """The margin problem's transcription on a structure (its decision vector's layout)."""
+    return _transcription(structure, True)
 
 
 def _transcription(structure: Structure, margin: bool) -> HermiteSimpson:

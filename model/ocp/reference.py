@@ -11,12 +11,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from model.normalization import STATE_NAMES
 from model.ocp.margin import (
     MARGIN_BOUNDS,
     SEARCH_MULT_BOUND_PUSH,
     MarginOptions,
     MarginResult,
     margin_structure,
+    margin_transcription,
     solve_margin,
 )
 from model.ocp.problem import Conditions, Structure
@@ -94,20 +96,52 @@ class ReferencePoint:
     checks: list[Check] = field(default_factory=list)
 
 
+# A warm start from a height more than this ratio away (a scan's doubling, Brent's first steps) is first moved to
+# the new height: its height states scaled by h_new/h_old and its flight time by the square root (the time to fall
+# a height at the steady sink and flare grows about as sqrt(h) over the scan's range). Across a doubling the warm
+# margin from the unmoved neighbour took 40 iterations (median, benchmarks/bench_margin.py), from the moved one
+# 12-13, with the same margins (docs/measurements.md, session 20).
+PREDICT_RATIO = 1.25
+# The probe of an end (_Scan.settle): the scan's own heights within this factor of the probed one lend it their
+# landings (the two bracketing heights of a doubling scan); at most PROBE_MOVES moves of one end; each probe
+# start capped as a primal-dual warm start is (MarginOptions.warm_max_iter), since a probe only looks for a safe
+# landing near one it was given and never decides that a start is unsafe.
+PROBE_SPAN = 2.0
+PROBE_MOVES = 3
+PROBE_MAX_ITER = 60
+
+
+def predicted(warm: WarmStart, h_from_ft: float, h_to_ft: float) -> WarmStart:
+    """A margin solution at h_from moved to a start at h_to (multipliers kept), where the heights differ by more
+    than PREDICT_RATIO; else the solution as it is."""
+    ratio = h_to_ft / h_from_ft if h_from_ft > 0 else 1.0
+    tr = margin_transcription(warm.structure)
+    if 1.0 / PREDICT_RATIO <= ratio <= PREDICT_RATIO or len(warm.w) != tr.n_w:
+        return warm
+    u = tr.unpack(np.array(warm.w, float))  # a copy: the neighbour's solution stays as it is
+    h = STATE_NAMES.index("h")
+    u.X[h] *= ratio
+    u.Xm[h] *= ratio
+    u = dataclasses.replace(u, tau_f=u.tau_f * math.sqrt(ratio))
+    return WarmStart(warm.structure, tr.pack(u), warm.lam_x, warm.lam_g)
+
+
 def _as_check(r: MarginResult, h_ft: float, V_kn: float) -> Check:
     return Check(h_ft, V_kn, r.safe, r.status, r.tf_s, r.margin, r.warm, r.iterations, r.every_cold)
 
 
 def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structure: Structure,
                  delay_s: float = 0.0, near: tuple[Check, ...] = (), max_iter: int = 300, cold: bool = True,
-                 clustered: bool = True, mult_bound_push: float = SEARCH_MULT_BOUND_PUSH, **conditions) -> Check:
+                 clustered: bool = True, mult_bound_push: float = SEARCH_MULT_BOUND_PUSH, predict: bool = False,
+                 **conditions) -> Check:
     """m(V, h), warm from the nearby checks given. An unsafe answer from a warm start may sit on a worse local
     minimum than a fresh one: then (with `cold`) the cold starts run too and the lowest verified margin wins.
     `clustered`: on the structure's nodes clustered toward the failure (margin_structure); else on the structure
     as given (to compare with a ray solved on it). `mult_bound_push`: the warm starts' least bound multiplier
     (SEARCH_MULT_BOUND_PUSH for a search along a line of starts)."""
     structure = margin_structure(structure) if clustered else structure
-    starts = tuple((f"near{k}", c.warm) for k, c in enumerate(near) if c.warm is not None)
+    starts = tuple((f"near{k}", predicted(c.warm, c.h_ft, h_ft) if predict else c.warm)
+                   for k, c in enumerate(near) if c.warm is not None)
     options = MarginOptions(max_iter=max_iter, multistart=not starts, until_safe=True,
                             warm_mult_bound_push=mult_bound_push)
     r = solve_margin(vehicle, case, V_kn, h_ft, structure, options, starts, delay_s, **conditions)
@@ -147,18 +181,63 @@ class _Scan:
             # neighbour goes first, and a safe answer from it ends the check (MarginOptions.until_safe): the
             # unsafe neighbour's family would only lower a margin already safe, and a chain that keeps the safe
             # family's landings finds the same roots (within 0.13 ft on fig4, fig7 and the certification specs,
-            # docs/measurements.md, session 18); taken in side order it followed worse minima (up to 7 ft).
+            # docs/measurements.md, session 18); taken in side order it followed worse minima (up to 7 ft). A
+            # neighbour far away (a doubling) is moved to this height first (predicted).
             known = [c for c in self.verdicts.values() if c.warm is not None]
             near = tuple(sorted((n for n in (min((c for c in known if side * (c.h_ft - h) > 0),
                                                  key=lambda c: abs(c.h_ft - h), default=None) for side in (-1, 1))
                                  if n is not None), key=lambda c: c.margin))
             c = margin_check(self.vehicle, self.case, h, self.V, self.branch.structure, self.branch.delay_s,
-                             near, self.max_iter, cold, **self.conditions)
+                             near, self.max_iter, cold, predict=True, **self.conditions)
             self.verdicts[h] = c
             self.checks.append(c)
             if cold or not near or c.every_cold:  # margin_check ran every cold start
                 self.confirmed.add(h)
         return self.verdicts[h]
+
+    def probe(self, h: float, heights: list[float]) -> Check | None:
+        """The margin at h from every verified landing of the scan's own heights near h (within a factor
+        PROBE_SPAN), each as it is and moved to h (predicted): the chains of warm starts that reach h from them
+        may follow different local minima, and a safe landing from any of them is a safe start. Safer ones
+        first, up to the first safe one; the verdict at h becomes this one where its margin is lower."""
+        own = [self.verdicts[x] for x in (1.0, *heights) if x in self.verdicts]
+        near = sorted((c for c in own if c.warm is not None and max(h / c.h_ft, c.h_ft / h) <= PROBE_SPAN),
+                      key=lambda c: c.margin)
+        starts = []
+        for c in near:
+            for label, warm in ((f"h{c.h_ft:g}", c.warm), (f"h{c.h_ft:g}:moved", predicted(c.warm, c.h_ft, h))):
+                if all(warm is not w for _, w in starts):
+                    starts.append((label, warm))
+        if not starts:
+            return None
+        options = MarginOptions(max_iter=PROBE_MAX_ITER, until_safe=True, fallback=False,
+                                warm_mult_bound_push=SEARCH_MULT_BOUND_PUSH)
+        r = solve_margin(self.vehicle, self.case, self.V, h, margin_structure(self.branch.structure), options,
+                         tuple(starts), self.branch.delay_s, **self.conditions)
+        c = _as_check(r, h, self.V)
+        self.checks.append(c)
+        old = self.verdicts.get(h)
+        if old is None or old.safe is None or (c.safe is not None and c.margin < old.margin):
+            self.verdicts[h] = c
+        return self.verdicts[h]
+
+    def settle(self, root: float, h_unsafe: float, heights: list[float], tolerance_ft: float) -> float:
+        """An end found on one chain of warm starts, checked against the others: a margin one tolerance inside the
+        interval, from every landing of the scan near it (probe). Where that start is safe, the chain missed a
+        family of landings, and the end moves to the root between it and the unsafe bracket end (and is checked
+        again): the end is where every family seen is unsafe."""
+        for _ in range(PROBE_MOVES):
+            inside = root + math.copysign(tolerance_ft, h_unsafe - root)
+            if not min(root, h_unsafe) < inside < max(root, h_unsafe):
+                return root
+            c = self.probe(inside, heights)
+            if c is None or not c.safe:
+                return root
+            moved = self.root(inside, h_unsafe, tolerance_ft)
+            if moved is None:
+                return inside
+            root = moved
+        return root
 
     def confirm(self, h: float) -> Check:
         """The verdict at h after every cold start too: an unsafe (or unverified) margin from a warm start may
@@ -245,7 +324,9 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
 
     The margins along the scan (ascending, each warm from the one below) give the unsafe heights (m > 0,
     verified); the most unsafe is h_u. Each end is bracketed by the nearest verified safe height and the nearest
-    unsafe height on that side, then found as the root of m (Brent, warm solves). Unsafe down to the lowest
+    unsafe height on that side, then found as the root of m (Brent, warm solves), and probed one tolerance inside
+    from the landings of the scan's heights around it (_Scan.settle): where one of them gives a safe landing there,
+    the chain followed a worse family of landings, and the end moves. Unsafe down to the lowest
     height scanned, a start 1 ft up decides: safe, it brackets the low end; unsafe, the interval reaches the
     ground (h_low = 0). With no verified safe height above (a long descent whose margin does not verify on this
     mesh), the high end is found by the ray problem in continuation in kappa up to 89 deg from the highest
@@ -280,7 +361,7 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
         def end(scan: _Scan, h_safe: float, h_unsafe: float, kappa: float, branch: Branch, V: float = V) -> float:
             root = scan.root(h_safe, h_unsafe, search.tolerance_ft)
             if root is not None:
-                return root
+                return scan.settle(root, h_unsafe, heights, search.tolerance_ft)
             # The ray from the unsafe end, warm from the safe end's landing (which lies on that ray).
             safe = scan(h_safe)
             w = safe.landing().w.copy()

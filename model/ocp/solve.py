@@ -25,12 +25,14 @@ from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 # solve (trim.py), the numeric bounds (problem.py), the outcome's reading (driver.py, result.py). Symbolic
 # functions, the fits, solver options and module-level constants are hashed as they are and need no bump.
 # tests/test_version.py fails when those modules' code (not comments) changes until the change is recorded.
-STRATEGY_VERSION = 11  # 7: results carry path_error (verify.py), touchdown_sink_earth picks the NLP; 8: a resume
+STRATEGY_VERSION = 12  # 7: results carry path_error (verify.py), touchdown_sink_earth picks the NLP; 8: a resume
 # reuses only complete chains and re-solves a reused root's first point as the seed (issue 22, item 2); 9: the
 # reference search's checks stop at the first cold start that verifies safe and end a deeply safe line early, and
 # a margin's refinement is capped at 150 iterations (issue 18); 10: a warm start's bound multipliers start at 1e-5,
 # not 1e-9 (SolverOptions.warm_mult_bound_push: the same answers within 1e-5 ft, in fewer iterations); 11: a
-# reference search's check tries the safer neighbour first and stops at the first start that verifies safe
+# reference search's check tries the safer neighbour first and stops at the first start that verifies safe; 12: a
+# reference search's warm start from a neighbour far away is moved to the new height, and each end is probed from
+# the scan's landings around it (model/ocp/reference.py: predicted, _Scan.settle)
 
 
 @dataclass(frozen=True)
