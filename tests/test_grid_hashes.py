@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "108840e2e505"
+FINGERPRINT = "35a53734fbf2"
 RECORDED = {
-    "certification_aei.yaml": "b253083edae8f23f", "certification_oei.yaml": "2c6245c2fcb9476a",
-    "fig4_oei.yaml": "5f19f0d966cda554", "fig7_aei.yaml": "6390fc0bd6e8f1e0", "monte_carlo.yaml": "7403474bf7b80d5a",
-    "monte_carlo_1000.yaml": "36fe458ee991e891", "quick.yaml": "4496979b41ffc6a1",
-    "sec8_constant_nacelle.yaml": "23bb26e307f75e56", "sec8_delay.yaml": "038e6b89e099e34b",
-    "sec8_omega_min.yaml": "6f8c93fa599c88e9", "sec8_rate_limits.yaml": "275ba4f78610bd43",
-    "table2_nodes.yaml": "7cdee99c5d281863", "table3_delay.yaml": "7247d083cc50695e",
-    "table4_parameters.yaml": "f71f50dbc3d31a7e", "margin_field_oei.yaml": "5312e90e1d5edec8",
-    "certification_oei_paper.yaml": "6a7577d517d8baa7", "certification_aei_paper.yaml": "9333caa60241c050",
-    "fig4_oei_flight.yaml": "b2628607c4f286ed", "fig7_aei_flight.yaml": "e3c2716f5e37289b",
+    "certification_aei.yaml": "4c440ff5901bc6f6", "certification_oei.yaml": "b63e3dfd45714be5",
+    "fig4_oei.yaml": "f48d32b724c3b39f", "fig7_aei.yaml": "cadda0bfc8960f9e", "monte_carlo.yaml": "9990434845f8b45e",
+    "monte_carlo_1000.yaml": "4dbf907bc592933d", "quick.yaml": "3b3e2b1c527ab005",
+    "sec8_constant_nacelle.yaml": "9fc9ddbcf05c909c", "sec8_delay.yaml": "806439e7e5163f52",
+    "sec8_omega_min.yaml": "e6bf117d2bb67192", "sec8_rate_limits.yaml": "bdb60c5a9c143e3f",
+    "table2_nodes.yaml": "da489cd5ed17e126", "table3_delay.yaml": "93e678229dc446ec",
+    "table4_parameters.yaml": "196f4ae5f6d32f0a", "margin_field_oei.yaml": "7f995e4dea799125",
+    "certification_oei_paper.yaml": "f2cec2ea4e669160", "certification_aei_paper.yaml": "1c8405a6558595c7",
+    "fig4_oei_flight.yaml": "70e4a99874f12119", "fig7_aei_flight.yaml": "d93a1407bbfb3da4",
 }
 
 
