@@ -17,7 +17,7 @@ from tests.helpers import run_main
 pytestmark = [pytest.mark.slow, pytest.mark.cluster]
 
 QUICK = ROOT / "configs" / "sweeps" / "quick.yaml"
-NUMBERS = ("h0_ft", "V0_kn", "rho", "h_c_ft", "h_low_ft", "h_high_ft", "tf_s")
+NUMBERS = ("h0_ft", "V0_kn", "rho", "h_c_ft", "h_low_ft", "h_high_ft", "probe_shift_ft", "tf_s")
 
 
 def _busy(until: float) -> None:

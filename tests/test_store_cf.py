@@ -89,3 +89,13 @@ def test_typed_flags_refuses_codes_that_do_not_fit_the_variable():
         typed_flags(ds)
     assert typed_flags(xr.Dataset({"s": ("x", np.zeros(2, np.int8), {"flag_values": [0, 1]})})).s.attrs[
         "flag_values"].dtype == np.int8
+
+
+def test_the_reference_search_stores_how_far_its_probes_moved_the_ends(quick):
+    """probe_shift_ft (model/ocp/reference.py, _Scan.settle): in feet, per diagram, 0 where every end stands as its
+    chain found it; on Fig. 4's 14,000 lb diagram the margin has one family near both ends."""
+    ds = xr.open_zarr(quick)
+    shift = ds.probe_shift_ft
+    assert shift.attrs["units"] == "ft" and "probes" in shift.attrs["long_name"]
+    assert shift.dims == ds.h_c_ft.dims
+    assert float(shift.squeeze()) == 0.0

@@ -11,19 +11,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from model.normalization import STATE_NAMES
+from model.normalization import NU, NX, STATE_NAMES
 from model.ocp.margin import (
     MARGIN_BOUNDS,
     SEARCH_MULT_BOUND_PUSH,
     MarginOptions,
     MarginResult,
     margin_structure,
-    margin_transcription,
     solve_margin,
 )
 from model.ocp.problem import Conditions, Structure
 from model.ocp.result import WarmStart
 from model.ocp.solve import PointOptions, Start, solve_point
+from model.ocp.transcription import nlp_dimensions
 from model.params import Vehicle
 
 # Statuses of a reference search. hover: an unsafe hover interval exists; off_hover: hover is safe at every
@@ -94,6 +94,10 @@ class ReferencePoint:
     h_high_ft: float = float("nan")
     open_top: bool = False  # unsafe at the highest height scanned: h_high is a lower bound
     checks: list[Check] = field(default_factory=list)
+    # How far the probes moved the ends (ft, every end together; _Scan.settle): 0 where every end stands as its
+    # chain of warm starts found it. More than 0: near that end the margin has another family of landings, safe
+    # where the chain's is not, and the answer rests on the landings the probe found (NaN: no end found).
+    probe_shift_ft: float = float("nan")
 
 
 # A warm start from a height more than this ratio away (a scan's doubling, Brent's first steps) is first moved to
@@ -115,15 +119,16 @@ def predicted(warm: WarmStart, h_from_ft: float, h_to_ft: float) -> WarmStart:
     """A margin solution at h_from moved to a start at h_to (multipliers kept), where the heights differ by more
     than PREDICT_RATIO; else the solution as it is."""
     ratio = h_to_ft / h_from_ft if h_from_ft > 0 else 1.0
-    tr = margin_transcription(warm.structure)
-    if 1.0 / PREDICT_RATIO <= ratio <= PREDICT_RATIO or len(warm.w) != tr.n_w:
+    M, n_w, _ = nlp_dimensions(warm.structure, margin=True)
+    if 1.0 / PREDICT_RATIO <= ratio <= PREDICT_RATIO or len(warm.w) != n_w:
         return warm
-    u = tr.unpack(np.array(warm.w, float))  # a copy: the neighbour's solution stays as it is
+    w = np.array(warm.w, float)  # a copy: the neighbour's solution stays as it is
     h = STATE_NAMES.index("h")
-    u.X[h] *= ratio
-    u.Xm[h] *= ratio
-    u = dataclasses.replace(u, tau_f=u.tau_f * math.sqrt(ratio))
-    return WarmStart(warm.structure, tr.pack(u), warm.lam_x, warm.lam_g)
+    xm = NX * M + NU * M + M + (M - 1)  # the layout of HermiteSimpson.w: X, C, V, Vm, Xm, tau_f, rho, e
+    w[h:NX * M:NX] *= ratio
+    w[xm + h:xm + NX * (M - 1):NX] *= ratio
+    w[-3] *= math.sqrt(ratio)
+    return WarmStart(warm.structure, w, warm.lam_x, warm.lam_g)
 
 
 def _as_check(r: MarginResult, h_ft: float, V_kn: float) -> Check:
@@ -345,6 +350,7 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
                               solver=dataclasses.replace(options.solver, warm_mult_bound_push=SEARCH_MULT_BOUND_PUSH))
     heights = sorted(search.heights_ft)
     unresolved = False
+    shifts: list[float] = []
     for V in (0.0, *search.speeds_kn):
         here = Branch(structure, delay_s)
         scan = _Scan(vehicle, case, V, here, conditions, checks, search.check_max_iter, search.floor_stop_ft)
@@ -361,7 +367,9 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
         def end(scan: _Scan, h_safe: float, h_unsafe: float, kappa: float, branch: Branch, V: float = V) -> float:
             root = scan.root(h_safe, h_unsafe, search.tolerance_ft)
             if root is not None:
-                return scan.settle(root, h_unsafe, heights, search.tolerance_ft)
+                settled = scan.settle(root, h_unsafe, heights, search.tolerance_ft)
+                shifts.append(abs(settled - root))
+                return settled
             # The ray from the unsafe end, warm from the safe end's landing (which lies on that ray).
             safe = scan(h_safe)
             w = safe.landing().w.copy()
@@ -405,7 +413,8 @@ def find_reference(vehicle: Vehicle, case: str, structure: Structure, options: P
             return ReferencePoint("unresolved", checks=checks)
         open_top = not (exact and h_high <= heights[-1])  # also NaN: no safe start found above
         h_high = _within_scan(h_high, heights)
-        return ReferencePoint("hover" if V == 0.0 else "off_hover", h_c, V, h_low, h_high, open_top, checks)
+        return ReferencePoint("hover" if V == 0.0 else "off_hover", h_c, V, h_low, h_high, open_top, checks,
+                              float(sum(shifts)))
     return ReferencePoint("unresolved" if unresolved else "no_region", checks=checks)
 
 

@@ -56,8 +56,8 @@ if TYPE_CHECKING:
 # warm starts in their own group, hashes as hex strings, finished_unix_s a CF time. 3: the landing margin either
 # side of each point (margin_inside, margin_outside), the quality flag not_boundary. 4: the path limits between
 # the nodes (path_error), the quality flag between_nodes. Bump on any change a writer of the previous layout
-# could not read or write.
-LAYOUT_VERSION = 4
+# could not read or write. 5: how far the reference search's probes moved its ends (probe_shift_ft).
+LAYOUT_VERSION = 5
 CHUNK_BYTES = 4 << 20
 # The warm group's chunks hold fewer chains (at least one): a point's NLP solution is ~800-1,000 numbers a row,
 # so at CHUNK_BYTES a certification store's warm rows were one 4-5 MB chunk per array, read, decompressed and

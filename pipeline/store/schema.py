@@ -122,6 +122,9 @@ REFERENCE_VARS = {
     "V_c_kn": ("kn", "reference speed V_c (eq. 41)"),
     "h_low_ft": ("ft", "low end of the unsafe interval at V_c found by the reference search (low hover)"),
     "h_high_ft": ("ft", "high end of the unsafe interval at V_c found by the reference search (high hover)"),
+    "probe_shift_ft": ("ft", ("how far the probes of the reference search moved the ends of the unsafe interval (0:"
+                              " as the chain of warm starts found them; > 0: another family of landings is safe"
+                              " there, and the end rests on it)")),
 }
 TRAJECTORY = {
     "t_s": ("s", "time after the failure"),

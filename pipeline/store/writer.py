@@ -221,7 +221,7 @@ class StoreWriter:
         heads = a["h_c_ft"].shape
         a["h_c_ft"][...] = np.broadcast_to(grid.h_c_ft.reshape(grid.h_c_ft.shape + (1,) * (len(heads) - 2)), heads)
         a["V_c_kn"][...] = np.full(heads, float(grid.spec.reference.V_c_kn))
-        for name in ("h_low_ft", "h_high_ft"):
+        for name in ("h_low_ft", "h_high_ft", "probe_shift_ft"):
             a[name][...] = np.full(heads, np.nan)
         a["reference_status"][...] = np.full(heads, REFERENCE_CODE["fixed"], np.int8)
         a["reference_hash"][...] = np.full(heads, "", dtype=STR)
