@@ -14,17 +14,17 @@ from model.version import code_fingerprint
 from pipeline.sweep.grid import build_grid
 from pipeline.sweep.spec import load_spec
 
-FINGERPRINT = "35a53734fbf2"
+FINGERPRINT = "1180ccf8e443"
 RECORDED = {
-    "certification_aei.yaml": "4c440ff5901bc6f6", "certification_oei.yaml": "b63e3dfd45714be5",
-    "fig4_oei.yaml": "f48d32b724c3b39f", "fig7_aei.yaml": "cadda0bfc8960f9e", "monte_carlo.yaml": "9990434845f8b45e",
-    "monte_carlo_1000.yaml": "4dbf907bc592933d", "quick.yaml": "3b3e2b1c527ab005",
-    "sec8_constant_nacelle.yaml": "9fc9ddbcf05c909c", "sec8_delay.yaml": "806439e7e5163f52",
-    "sec8_omega_min.yaml": "e6bf117d2bb67192", "sec8_rate_limits.yaml": "bdb60c5a9c143e3f",
-    "table2_nodes.yaml": "da489cd5ed17e126", "table3_delay.yaml": "93e678229dc446ec",
-    "table4_parameters.yaml": "196f4ae5f6d32f0a", "margin_field_oei.yaml": "7f995e4dea799125",
-    "certification_oei_paper.yaml": "f2cec2ea4e669160", "certification_aei_paper.yaml": "1c8405a6558595c7",
-    "fig4_oei_flight.yaml": "70e4a99874f12119", "fig7_aei_flight.yaml": "d93a1407bbfb3da4",
+    "certification_aei.yaml": "3e3a7296e4bab129", "certification_oei.yaml": "02594bc410e468ff",
+    "fig4_oei.yaml": "300a846f831d1241", "fig7_aei.yaml": "cf5a32f6513af377", "monte_carlo.yaml": "bcae321f74649eb5",
+    "monte_carlo_1000.yaml": "ddd1332d883aaa65", "quick.yaml": "c9bd86d2e4a3d27a",
+    "sec8_constant_nacelle.yaml": "3ada34f812832bb0", "sec8_delay.yaml": "1b1c1c08da7aa3a8",
+    "sec8_omega_min.yaml": "23b05968a16afbe6", "sec8_rate_limits.yaml": "03bbc960a45d35a0",
+    "table2_nodes.yaml": "f216e23de370f978", "table3_delay.yaml": "dd3e7b145011d8fe",
+    "table4_parameters.yaml": "6d685858e2b8a69d", "margin_field_oei.yaml": "cb16dd167c5da33f",
+    "certification_oei_paper.yaml": "a49c908f61f92d5e", "certification_aei_paper.yaml": "6fc80caefc5f2e46",
+    "fig4_oei_flight.yaml": "a8db652a755e1766", "fig7_aei_flight.yaml": "220ef31e141fa06f",
 }
 
 

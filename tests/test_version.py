@@ -109,7 +109,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # goes stale with it), so STRATEGY_VERSION stays 10. Session 17: driver.py passes SolverOptions.max_hessian_perturbation
 # and margin.py sets it (MARGIN_MAX_HESSIAN_PERTURBATION): in the fingerprint, every stored answer the same; 10 stays.
 # Session 20: 12, the reference search's predicted warm starts and the probe of its ends (model/ocp/reference.py).
-RECORDED = (12, "e634de18451df977cab9f405d988abda5b1808db88e7e63931416ac49516c3e7")
+RECORDED = (12, "e389c602959abb5e22d3fbc5e919732ff51019315da9b4c52bc537e32e9b8c4e")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:
