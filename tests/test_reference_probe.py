@@ -102,19 +102,20 @@ def test_an_end_moves_where_another_family_is_safe_inside_it(high):
 
 
 @pytest.mark.solver
-def test_no_safe_landing_the_search_found_lies_inside_the_unsafe_interval_it_reports():
-    """certification_oei's 14,000 lb diagram at 4,000 ft, ISA+20 (civil delay rule): its high end's margin has two
-    families of landings, each safe where the other is not. The chain alone (before the probe) returned a high end of
-    323.0 ft; the search holds verified safe landings from 314.5 ft up."""
+def test_a_probe_moves_a_high_end_onto_another_family_and_no_safe_landing_lies_inside():
+    """certification_oei's 14,000 lb diagram at 7,000 ft, ISA (civil delay rule): near its high end the margin has
+    two families of landings, each safe where the other is not. The search's chain of warm starts ends above
+    315 ft (before the probe, 315.5 ft); its probe finds a verified safe landing 1 ft inside, and the end moves
+    down onto that family (307.4 ft). No safe landing the search found lies inside the interval it reports."""
     spec = ROOT / "configs" / "sweeps" / "certification_oei.yaml"
     grid = build_grid(load_spec(spec), spec)
     job = next(c.reference for c in grid.chains
-               if c.reference is not None and c.reference.index == (0, 2, 0, 0, 0, 2, 1))
+               if c.reference is not None and c.reference.index == (0, 2, 0, 0, 0, 3, 0))
+    assert job.vehicle["weight_lb"] == 14000
     r = find_reference(job.vehicle, job.case, job.structure, job.options, job.search, job.delay_s, job.upper,
                        **job.conditions)
     assert r.status == "hover" and not r.open_top
-    assert r.h_high_ft < 320.0
+    assert r.probe_shift_ft > 1.0 and r.h_high_ft < 312.0
     upper = [c for c in r.checks if c.V_kn == 0.0 and c.warm is not None and c.warm.structure.delay_nodes > 0]
-    safe_inside = [c.h_ft for c in upper if c.safe and r.h_low_ft + 1.0 < c.h_ft < r.h_high_ft - 1.0]
-    assert not safe_inside
-    assert any(c.safe and c.h_ft <= r.h_high_ft + 1.0 for c in upper)
+    assert not [c.h_ft for c in upper if c.safe and r.h_low_ft + 1.0 < c.h_ft < r.h_high_ft - 1.0]
+    assert any(c.safe and r.h_high_ft - 1.5 <= c.h_ft <= r.h_high_ft + 1.0 for c in upper)
