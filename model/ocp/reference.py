@@ -143,7 +143,8 @@ def margin_check(vehicle: Vehicle, case: str, h_ft: float, V_kn: float, structur
     minimum than a fresh one: then (with `cold`) the cold starts run too and the lowest verified margin wins.
     `clustered`: on the structure's nodes clustered toward the failure (margin_structure); else on the structure
     as given (to compare with a ray solved on it). `mult_bound_push`: the warm starts' least bound multiplier
-    (SEARCH_MULT_BOUND_PUSH for a search along a line of starts)."""
+    (SEARCH_MULT_BOUND_PUSH for a search along a line of starts). `predict`: each nearby check's landing moved to
+    this height first (predicted; the reference search's scan)."""
     structure = margin_structure(structure) if clustered else structure
     starts = tuple((f"near{k}", predicted(c.warm, c.h_ft, h_ft) if predict else c.warm)
                    for k, c in enumerate(near) if c.warm is not None)
@@ -230,7 +231,7 @@ class _Scan:
         """An end found on one chain of warm starts, checked against the others: a margin one tolerance inside the
         interval, from every landing of the scan near it (probe). Where that start is safe, the chain missed a
         family of landings, and the end moves to the root between it and the unsafe bracket end (and is checked
-        again): the end is where every family seen is unsafe."""
+        again): the end is where every family the probes see is unsafe."""
         for _ in range(PROBE_MOVES):
             inside = root + math.copysign(tolerance_ft, h_unsafe - root)
             if not min(root, h_unsafe) < inside < max(root, h_unsafe):
