@@ -17,7 +17,7 @@ from pipeline.sweep.spec import load_spec
 FINGERPRINT = "1180ccf8e443"
 RECORDED = {
     "certification_aei.yaml": "3e3a7296e4bab129", "certification_oei.yaml": "02594bc410e468ff",
-    "fig4_oei.yaml": "300a846f831d1241", "fig7_aei.yaml": "cf5a32f6513af377", "monte_carlo.yaml": "bcae321f74649eb5",
+    "fig4_oei.yaml": "300a846f831d1241", "fig7_aei.yaml": "a61ed9f7432ced38", "monte_carlo.yaml": "bcae321f74649eb5",
     "monte_carlo_1000.yaml": "ddd1332d883aaa65", "quick.yaml": "c9bd86d2e4a3d27a",
     "sec8_constant_nacelle.yaml": "3ada34f812832bb0", "sec8_delay.yaml": "1b1c1c08da7aa3a8",
     "sec8_omega_min.yaml": "23b05968a16afbe6", "sec8_rate_limits.yaml": "03bbc960a45d35a0",

@@ -9,7 +9,9 @@ axes:
   case: [aei]
   weight_lb: [11000, 12000, 13000, 14000, 15000]
   omega_min: [0.6]
-  kappa_deg: {start: -85, stop: 85, count: 18}
+  # Every 10 deg, and -60 as well: between -65 and -55 the low branch climbs from about 13 to 50 ft at 14,000 and
+  # 15,000 lb (the knee), and t_f doubles there; the extra ray resolves it (docs/measurements.md, session 20).
+  kappa_deg: [-85, -75, -65, -60, -55, -45, -35, -25, -15, -5, 5, 15, 25, 35, 45, 55, 65, 75, 85]
   nodes: [11]
 reference:
   V_c_kn: 0
