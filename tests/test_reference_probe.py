@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from model.normalization import STATE_NAMES
-from model.ocp.margin import margin_structure, margin_transcription
+from model.ocp.margin import _transcription, margin_structure
 from model.ocp.problem import Structure
 from model.ocp.reference import PREDICT_RATIO, Branch, Check, _Scan, find_reference, margin_check, predicted
 from model.ocp.result import WarmStart
@@ -26,7 +26,7 @@ H = STATE_NAMES.index("h")
 
 def test_a_warm_start_from_far_away_is_moved_to_the_new_height():
     structure = margin_structure(N11)
-    tr = margin_transcription(structure)
+    tr = _transcription(structure, True)  # HermiteSimpson's own layout, built
     rng = np.random.default_rng(0)
     w = rng.uniform(0.5, 1.5, tr.n_w)
     lam_x, lam_g = rng.normal(size=tr.n_w), rng.normal(size=len(tr.lbg))

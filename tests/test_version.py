@@ -109,7 +109,7 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # goes stale with it), so STRATEGY_VERSION stays 10. Session 17: driver.py passes SolverOptions.max_hessian_perturbation
 # and margin.py sets it (MARGIN_MAX_HESSIAN_PERTURBATION): in the fingerprint, every stored answer the same; 10 stays.
 # Session 20: 12, the reference search's predicted warm starts and the probe of its ends (model/ocp/reference.py).
-RECORDED = (12, "e389c602959abb5e22d3fbc5e919732ff51019315da9b4c52bc537e32e9b8c4e")
+RECORDED = (12, "da3e8f6ea83bd5304e662f6e4c19a791256e11d975fbc24927c2bafe2074cd52")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:

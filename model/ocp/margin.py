@@ -379,11 +379,6 @@ def _margin_rows_jacobian(tr: HermiteSimpson):
     return ca.Function("margin_rows_jac", [tr.w, tr.nlp["p"]], [ca.jacobian(g, tr.w)])
 
 
-def margin_transcription(structure: Structure) -> HermiteSimpson:
-    """The margin problem's transcription on a structure (its decision vector's layout)."""
-    return _transcription(structure, True)
-
-
 def _transcription(structure: Structure, margin: bool) -> HermiteSimpson:
     """The transcription the drivers of this structure share (built once per process, driver._nlp)."""
     return nlp_for(structure, model_functions(), margin).transcription
