@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from scipy.optimize import brentq
-
 from model.atmosphere import (
     LAPSE_K_PER_FT,
     OAT_RANGE_C,
@@ -17,6 +15,7 @@ from model.atmosphere import (
     power_available_aeo_hp,
 )
 from model.params import Vehicle
+from model.roots import brentq
 from model.trim import OUT_OF_GROUND_EFFECT_FT, trim
 
 # TM-81244 and TM X-62407 Figs. 5.1.1-5.1.2 quote hover ceilings at takeoff power with thrust = weight: the model's

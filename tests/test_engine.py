@@ -81,6 +81,31 @@ def test_a_ctrl_c_while_a_finished_runs_cluster_closes_is_ignored(monkeypatch):
         signal.signal(signal.SIGINT, previous)
 
 
+def _heavy_modules() -> list[str]:
+    import sys
+
+    return sorted(m for m in ("xarray", "zarr", "pandas", "dask.array", "scipy.optimize") if m in sys.modules)
+
+
+@pytest.mark.cluster
+def test_a_worker_imports_the_solver_and_not_the_store():
+    """A sweep's worker starts (the client's checks on it) and solves (pipeline/sweep/tasks.py) without
+    importing the store's stack (xarray, zarr, pandas) or scipy.optimize: 1-1.5 s of each worker's start on 2
+    cores (docs/measurements.md, session 21). The driver alone writes the store."""
+    from model.params import load_vehicle
+    from pipeline.sweep.grid import TrimJob
+    from pipeline.sweep.run import _allocator_hint, _same_code
+    from pipeline.sweep.tasks import trim_task
+
+    with connect(workers=1, dashboard_address=None) as client:
+        _same_code(client)
+        _allocator_hint(client)
+        out = client.submit(trim_task, TrimJob((0,), load_vehicle().with_weight(13000.0), (0.0, 40.0))).result()
+        assert len(out.points) == 2 and all(p.residual < 1e-6 for p in out.points)
+        (loaded,) = client.run(_heavy_modules).values()
+    assert loaded == []
+
+
 @pytest.mark.cluster
 def test_workers_with_a_trim_threshold_get_a_one_line_hint(caplog, shared_cluster, monkeypatch):
     """hv's own workers run without MALLOC_TRIM_THRESHOLD_ and get no hint; workers that inherit one (a shell

@@ -9,7 +9,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from model.normalization import NU, NX, STATE_NAMES
 from model.ocp.margin import (
@@ -25,6 +24,7 @@ from model.ocp.result import WarmStart
 from model.ocp.solve import PointOptions, Start, solve_point
 from model.ocp.transcription import nlp_dimensions
 from model.params import Vehicle
+from model.roots import brentq
 
 # Statuses of a reference search. hover: an unsafe hover interval exists; off_hover: hover is safe at every
 # height tried, but a start at a small speed is not (h_c, V_c there); no_region: every start tried has a

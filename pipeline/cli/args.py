@@ -9,7 +9,6 @@ from pathlib import Path
 
 from pipeline.errors import UsageError
 from pipeline.limits import LIMITS
-from pipeline.store.integrity import store_containing
 
 # argparse destination -> its limit, wherever the option appears (None values are "not given").
 OPTION_LIMITS = {
@@ -118,6 +117,10 @@ def store_path(text: str, option: str = "--store", write: bool = True) -> Path:
     if not parent.is_dir():
         what = "is not a directory" if parent.exists() else "does not exist"
         raise UsageError(f"{option} {text}: the directory {parent} {what}")
+    # Imported here: zarr is 0.2 s of each worker's start, and every worker imports this module (multiprocessing's
+    # spawn runs the hv script, which imports pipeline.cli.main, as __mp_main__).
+    from pipeline.store.integrity import store_containing
+
     outer = store_containing(path)
     if outer is not None:
         raise UsageError(f"{option} {text}: lies inside the sweep store {outer} (its writes would damage that"

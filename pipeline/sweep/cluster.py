@@ -258,6 +258,15 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
 
 
+def trim_threshold() -> str | None:
+    """On a worker: its MALLOC_TRIM_THRESHOLD_ (pipeline/sweep/run.py warns where it is set). A function of a
+    module that a worker imports anyway and that imports little: what a worker unpickles with a function is its
+    module, and from pipeline/sweep/run.py that was the store's stack too (xarray, zarr, pandas: 0.7 s of each
+    worker's start on 2 cores, docs/measurements.md, session 21). `client.run(os.environ.get, ...)` would pickle
+    the caller's os.environ along with the method."""
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
 def worker_threads(client: Client) -> int:
     """Total threads of the connected workers (the parallelism a sweep can use; an OnDemand client not started
     yet: those it would start)."""

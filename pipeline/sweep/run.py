@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 import time
 from collections import Counter
 from pathlib import Path
@@ -33,7 +32,14 @@ from pipeline.store.lock import StoreLock
 from pipeline.store.schema import CODE, FLAGS
 from pipeline.store.state import read_state
 from pipeline.store.writer import StoreWriter
-from pipeline.sweep.cluster import dashboard_link, is_started, start_seconds, when_started, worker_threads
+from pipeline.sweep.cluster import (
+    dashboard_link,
+    is_started,
+    start_seconds,
+    trim_threshold,
+    when_started,
+    worker_threads,
+)
 from pipeline.sweep.graph import ChainGraph, complete_chains
 from pipeline.sweep.grid import Grid, build_grid
 from pipeline.sweep.progress import Progress
@@ -141,17 +147,11 @@ def _same_code(client: Client) -> None:
                         f"(e.g. {min(stray)}); install the same tiltrotor-hv version on every worker")
 
 
-def _trim_threshold() -> str | None:
-    """On a worker: its MALLOC_TRIM_THRESHOLD_. A function of this module, so that it runs on the worker's own
-    environment (`client.run(os.environ.get, ...)` would pickle the caller's os.environ along with the method)."""
-    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
-
-
 def _allocator_hint(client: Client) -> None:
     """One line where workers run with MALLOC_TRIM_THRESHOLD_ set (the default of Dask's nanny, on workers of
     one's own, or exported in the shell): every solve is then about 30 % slower (pipeline/sweep/cluster.py
     NATIVE_MALLOC, docs/clusters.md). The results are the same either way."""
-    trimmed = [w for w, value in client.run(_trim_threshold).items() if value is not None]
+    trimmed = [w for w, value in client.run(trim_threshold).items() if value is not None]
     if trimmed:
         log.warning("hv: note: %d worker(s) run with MALLOC_TRIM_THRESHOLD_ set (e.g. %s), which makes every solve"
                     " about 30 %% slower; unset it on the workers (docs/clusters.md)", len(trimmed), min(trimmed))
