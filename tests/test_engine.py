@@ -183,3 +183,29 @@ def test_a_rerun_on_a_current_store_starts_no_cluster(store_copy):
         assert not client.started and listening() == before
     assert (summary.computed, summary.reused, summary.workers, summary.dashboard) == (0, 3, 2, "")
     assert summary.counts["verified"] == 3
+
+
+@pytest.mark.cluster
+@pytest.mark.solver
+def test_the_reference_searches_run_before_any_ray_point(tmp_path):
+    """Task priorities (pipeline/sweep/graph.py REFERENCE_PRIORITY): on one worker, every diagram's reference
+    search and every trim runs before the first segment of rays, though the first diagram's segments are ready
+    as soon as its search ends (in submission order they ran first, and the second search after them)."""
+    import yaml
+    from distributed import get_task_stream
+    from helpers import cheap_solver
+
+    from pipeline.sweep.run import run_sweep
+
+    spec = tmp_path / "two.yaml"
+    spec.write_text(yaml.safe_dump({
+        "name": "two", "axes": {"case": ["oei"], "weight_lb": [13000, 14000], "omega_min": [0.78],
+                                "kappa_deg": [-40, 40], "nodes": [11]},
+        "reference": {"V_c_kn": 0, "h_c_ft": "auto"}, "solver": cheap_solver(), "trim": {"speeds_kn": [0]}}))
+    with connect(workers=1, dashboard_address=None) as client, get_task_stream(client) as stream:
+        assert run_sweep(spec, tmp_path / "two.zarr", client, progress=False).counts["verified"] == 4
+    started = sorted((min(s["start"] for s in t["startstops"] if s["action"] == "compute"), t["key"].split("-")[1])
+                     for t in stream.data if any(s["action"] == "compute" for s in t["startstops"]))
+    kinds = [kind for _, kind in started]
+    assert sorted(kinds[:4]) == ["reference", "reference", "trim", "trim"], kinds
+    assert kinds.count("points") >= 2 and kinds.count("back") == 2

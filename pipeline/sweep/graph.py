@@ -83,6 +83,18 @@ class EarlyStop:
     stopped: dict = field(default_factory=dict)
 
 
+# Dask's task priorities (higher runs first among the tasks that are ready; the segments of the chains have 0), by
+# how much of the run waits on a task. A reference search heads its diagram's whole chain; a sweep back ends one
+# (1-2 s each on fig4_oei, with the mesh checks) and, queued behind every segment submitted before it, the sweeps
+# back all ran last, four of them on two workers. In submission order a worker that finished a search took that
+# diagram's segments before the next diagram's search, which then started late: fig4_oei's 15,000 lb search 5.2 s
+# into the run (docs/measurements.md, session 21). The order in which tasks run changes no stored number: each
+# chain is the same sequence of solves whenever it runs.
+REFERENCE_PRIORITY = 2
+SWEEP_BACK_PRIORITY = 1
+TRIM_PRIORITY = 2  # 10 ms each: at the start, never behind the last chain
+
+
 def rescue_can_change(grid: Grid) -> bool:
     """Whether the rescue in weight may change a chain after its sweep back: it is on and there is a neighbour in
     weight to start from."""
@@ -167,7 +179,9 @@ class ChainGraph:
                                  float(st.V_c_kn[job.index]), float(st.h_low_ft[job.index]),
                                  float(st.h_high_ft[job.index]), bool(st.h_high_open[job.index]))
         else:
-            ref = self.client.submit(reference_task, job, pure=False,
+            # Ahead of every point: a search heads its diagram's whole chain (its segments, the sweep back), so
+            # the searches first and the chains after keeps both workers busy to the end (REFERENCE_PRIORITY).
+            ref = self.client.submit(reference_task, job, pure=False, priority=REFERENCE_PRIORITY,
                                      key=f"hv-reference-{self.run_id}-{'-'.join(map(str, job.index))}")
             self.ref_futures[ref] = job
         self.references[job.index] = ref
@@ -246,7 +260,7 @@ class ChainGraph:
             self.pending = deque(sorted(self.pending, key=lambda c: (c.head[self.sample_axis], c.head)))
         st = self.state
         self.trims = {self.client.submit(trim_task, t, key=f"hv-trim-{self.run_id}-{'-'.join(map(str, t.index))}",
-                                         pure=False): t
+                                         pure=False, priority=TRIM_PRIORITY): t
                       for t in grid.trims
                       if self.force or st is None or st.trim_hash[t.index] != np.uint64(t.trim_hash)}
 
@@ -313,6 +327,7 @@ class ChainGraph:
         parts = [self.latest.get(i) or self.stored_point(i) for i in order]
         fut = self.client.submit(sweep_back, tuple(self.grid.jobs[i] for i in order), parts,
                                  self.reference_value(chain), chain.start, 6, spec.solver.mesh_check, pure=False,
+                                 priority=SWEEP_BACK_PRIORITY,
                                  key=f"hv-back-{self.run_id}-{'-'.join(map(str, chain.head))}-{len(self.backs)}")
         self.backs[fut] = chain
         if self.queue is not None:
