@@ -99,3 +99,18 @@ def test_the_reference_search_stores_how_far_its_probes_moved_the_ends(quick):
     assert shift.attrs["units"] == "ft" and "probes" in shift.attrs["long_name"]
     assert shift.dims == ds.h_c_ft.dims
     assert float(shift.squeeze()) == 0.0
+
+
+def test_the_boundary_analysis_carries_the_probes_shift_to_hv_boundary(quick):
+    """probe_shift_ft in the boundary group and in `hv boundary --json`'s rows (the report's characteristic CSV
+    and JSON are those rows): where the hover heights rest on a probe's landing, a reader of the characteristic
+    points sees it."""
+    from pipeline.analysis.boundary import analyze, characteristic_rows
+
+    ds = xr.open_zarr(quick)
+    bds = analyze(ds)
+    assert bds.probe_shift_ft.attrs["units"] == "ft" and bds.probe_shift_ft.dims == bds.boundary_status.dims
+    assert [r["probe_shift_ft"] for r in characteristic_rows(bds)] == [0.0]
+    moved = analyze(ds.assign(probe_shift_ft=ds.probe_shift_ft + 2.5))
+    assert [r["probe_shift_ft"] for r in characteristic_rows(moved)] == [2.5]
+    assert "probe_shift_ft" not in characteristic_rows(analyze(ds.drop_vars("probe_shift_ft")))[0]  # layout < 5

@@ -43,7 +43,7 @@ LEFT_OUT_FLAGS = ("backward", "ground_contact", "spike", "reference_safe")
 KEPT_STATUSES = BOUNDARY  # the statuses whose h0/V0 are a boundary point (pipeline/store/schema.py)
 # What the analysis reads from a store: never the trajectories or warm starts.
 POINT_VARS = ("h0_ft", "V0_kn", "status", "quality")
-DIAGRAM_VARS = ("h_c_ft", "V_c_kn", "h_low_ft", "h_high_ft", "h_high_open", "reference_status")
+DIAGRAM_VARS = ("h_c_ft", "V_c_kn", "h_low_ft", "h_high_ft", "h_high_open", "reference_status", "probe_shift_ft")
 
 
 @dataclass(frozen=True)
@@ -398,6 +398,9 @@ def _to_dataset(sub: xr.Dataset, heads, results, reasons_code, reasons, options,
             "hover_check: the reference search's hover interval; ray: a ray at +-90 deg; extrapolated: the"
             " spline beyond the outermost ray"))
     data["rays_used"] = (heads, used, {"units": "1", "long_name": "rays that entered the boundary"})
+    if "probe_shift_ft" in sub:  # the reference search's, carried along: where the hover heights rest on a probe
+        data["probe_shift_ft"] = (heads, _diagram_value(sub, "probe_shift_ft", heads, np.nan).astype(float),
+                                  dict(sub["probe_shift_ft"].attrs))
     counts = np.stack([(reasons_code == i + 1).sum(axis=-1) for i in range(len(reasons))], axis=-1)
     data["left_out"] = ((*heads, "reason"), counts.astype(np.int32),
                         {"units": "1", "long_name": "points left out of the boundary, by first reason"})
@@ -474,6 +477,8 @@ def characteristic_rows(bds: xr.Dataset) -> list[dict]:
         row["high_hover_source"] = flag_name(one["high_hover_source"], int(one["high_hover_source"]))
         row["low_hover_source"] = flag_name(one["low_hover_source"], int(one["low_hover_source"]))
         row["rays_used"] = int(one["rays_used"])
+        if "probe_shift_ft" in one:  # how far the probes moved the hover interval's ends (store layout 5 on)
+            row["probe_shift_ft"] = json_value(one["probe_shift_ft"].values)
         row["left_out"] = {str(r): int(n) for r, n in zip(bds["reason"].values, one["left_out"].values) if n}
         rows.append(row)
     return rows
