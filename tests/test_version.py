@@ -99,7 +99,7 @@ def test_the_vehicle_file_is_not_read():
 # The modules whose Python logic (not their graphs) decides what a solve returns; see STRATEGY_VERSION.
 STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/verify.py", "model/ocp/guess.py",
                     "model/ocp/problem.py", "model/ocp/driver.py", "model/ocp/result.py", "model/trim.py",
-                    "model/ocp/margin.py")
+                    "model/ocp/margin.py", "model/roots.py")
 # (STRATEGY_VERSION, code hash) last recorded: update both together, deliberately (see the test's message).
 # Session 11: driver.py gives nlpsol an MX oracle with every derivative supplied and g evaluated through the
 # compiled f_bar (the same evaluations bitwise: fig4_oei's every h0_ft, V0_kn, h_c, h_low, h_high and status
@@ -109,7 +109,9 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # goes stale with it), so STRATEGY_VERSION stays 10. Session 17: driver.py passes SolverOptions.max_hessian_perturbation
 # and margin.py sets it (MARGIN_MAX_HESSIAN_PERTURBATION): in the fingerprint, every stored answer the same; 10 stays.
 # Session 20: 12, the reference search's predicted warm starts and the probe of its ends (model/ocp/reference.py).
-RECORDED = (12, "da3e8f6ea83bd5304e662f6e4c19a791256e11d975fbc24927c2bafe2074cd52")
+# Session 21: model/roots.py's brentq in place of scipy's (the same points evaluated and the same root, to the bit:
+# tests/test_roots.py; every stored answer of the four paper specs the same), so 12 stays.
+RECORDED = (12, "6de26095c2b3ec0d9f803ff1acfd84de6919669f5d99c2ffaf6473f8c2295c1f")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:
