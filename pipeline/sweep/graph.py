@@ -179,8 +179,6 @@ class ChainGraph:
                                  float(st.V_c_kn[job.index]), float(st.h_low_ft[job.index]),
                                  float(st.h_high_ft[job.index]), bool(st.h_high_open[job.index]))
         else:
-            # Ahead of every point: a search heads its diagram's whole chain (its segments, the sweep back), so
-            # the searches first and the chains after keeps both workers busy to the end (REFERENCE_PRIORITY).
             ref = self.client.submit(reference_task, job, pure=False, priority=REFERENCE_PRIORITY,
                                      key=f"hv-reference-{self.run_id}-{'-'.join(map(str, job.index))}")
             self.ref_futures[ref] = job
