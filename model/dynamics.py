@@ -120,10 +120,16 @@ def build_model_functions(aero: AeroModel, features: ModelFeatures = PAPER_MODEL
     return ModelFunctions(f, f_bar, f_sim, outputs, aero, features)
 
 
-@lru_cache(maxsize=8)
 def model_functions(aero_path: Path = AERO_FITS_JSON, features: ModelFeatures = PAPER_MODEL) -> ModelFunctions:
-    """The process-wide built model for a fit file and a set of optional terms (building takes a fraction of a
-    second; do it once). A vehicle's own model: model_functions(features=vehicle.features())."""
+    """The process-wide built model for a fit file and a set of optional terms (building takes 0.3-0.6 s; done
+    once). A vehicle's own model: model_functions(features=vehicle.features()). However the arguments are given
+    (or left out), the same model is the same object: the solvers, transcriptions and compiled parts built on it
+    are cached by it (a cache keyed by the call's own spelling built the paper's model twice in every worker)."""
+    return _built(Path(aero_path), features)
+
+
+@lru_cache(maxsize=8)
+def _built(aero_path: Path, features: ModelFeatures) -> ModelFunctions:
     return build_model_functions(_aero(aero_path), features)
 
 

@@ -269,10 +269,14 @@ class _NLP:
         return oracle, options | nlp_derivatives(tr, self.fns, compiled, parts[2:] if parts else None)
 
 
-@lru_cache(maxsize=32)
 def nlp_for(structure: Structure, fns: ModelFunctions, margin: bool, earth_sink: bool = False) -> _NLP:
     """The process-wide NLP of a structure (transcription, constraint and derivative functions), shared by
-    every driver of it."""
+    every driver of it, however the arguments are spelled."""
+    return _nlp(structure, fns, bool(margin), bool(earth_sink))
+
+
+@lru_cache(maxsize=32)
+def _nlp(structure: Structure, fns: ModelFunctions, margin: bool, earth_sink: bool) -> _NLP:
     return _NLP(structure, fns, margin, earth_sink)
 
 
