@@ -351,15 +351,22 @@ def ray_duals(tr: HermiteSimpson, w_ray, lam_x_ray, lam_g_ray, q) -> tuple[np.nd
         return None
     if tr.group_slices["margin_touchdown"].start != n_ray:
         return None
-    J = _margin_rows_jacobian(tr)(np.append(w_ray, 0.0), q).sparse().tocsr()
+    J = _margin_rows_jacobian(tr)(np.append(w_ray, 0.0), q)
+    # Its structural entries (a structural zero counts: the row depends on that variable), read from CasADi's
+    # own sparsity rather than through scipy.sparse, whose import was 0.2 s of every worker's first margin.
+    rows, cols = J.sparsity().get_triplet()
+    values = J.nonzeros()
+    entries: list[list[tuple[int, float]]] = [[] for _ in range(J.size1())]
+    for i, j, v in zip(rows, cols, values):
+        if j < tr.n_w - 1:  # the one state or control the row limits (e, the last variable, is in every row)
+            entries[i].append((j, v))
     lam_x = np.append(np.asarray(lam_x_ray, float), 0.0)
     lam_r = np.zeros(len(tr.lbg) - n_ray)
-    for i in range(J.shape[0]):
-        cols = [j for j in J.getrow(i).indices if j < tr.n_w - 1]  # the one state or control the row limits
-        if len(cols) != 1:
+    for i, row in enumerate(entries):
+        if len(row) != 1:
             return None
-        j = cols[0]
-        lam_r[i] = lam_x[j] / J[i, j]
+        j, v = row[0]
+        lam_r[i] = lam_x[j] / v
         lam_x[j] = 0.0  # that bound is open in the margin problem
     total = lam_r.sum()
     if not total < -1e-12:  # no relaxed limit active at the ray's answer: nothing to scale by
