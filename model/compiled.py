@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 
 def cache_dir() -> Path:
@@ -21,11 +22,31 @@ def cache_dir() -> Path:
     return Path(os.environ.get("HV_CACHE_DIR", Path.home() / ".cache" / "tiltrotor-hv"))
 
 
-def compile_functions(functions: tuple[ca.Function, ...],
-                      flags: tuple[str, ...] = ("-O1",)) -> tuple[ca.Function, ...]:
-    """The functions as C in one shared library, built at most once per machine: the library's name is the
-    hash of its source and flags, so any change to the model makes a new one and a process reuses an old one.
-    -O1: compiles in seconds and runs within a few percent of -O2 here."""
+def compile_functions(functions: tuple[ca.Function, ...], flags: tuple[str, ...] = ("-O1",),
+                      key: str | None = None) -> tuple[ca.Function, ...]:
+    """The functions as C in one shared library, built at most once per machine. -O1: compiles in seconds and
+    runs within a few percent of -O2 here.
+
+    Without `key` the library's name is the hash of its source and flags, so any change to the model makes a new
+    one and a process reuses an old one; finding it costs generating the C (0.1-0.2 s a process for the node
+    derivatives). With `key` (which must determine the functions, as Deferred's does) the name is the key's hash
+    and a process that finds the library generates nothing; it is probed first (each function evaluated as C and
+    on the SX virtual machine at one input: bitwise the same, else the source-hashed library is used)."""
+    if key is not None:
+        lib = keyed_library(functions, key, flags)
+        if lib.exists():
+            try:
+                compiled = tuple(ca.external(f.name(), str(lib)) for f in functions)
+            except RuntimeError:  # unreadable or foreign library
+                compiled = None
+            if compiled is not None and all(_same(f, c) for f, c in zip(functions, compiled)):
+                return compiled
+        else:
+            with tempfile.TemporaryDirectory() as tmp:
+                c_file = Path(tmp, "hv_lib.c")
+                c_file.write_bytes(_source(functions))
+                _gcc(c_file, lib, flags)
+            return tuple(ca.external(f.name(), str(lib)) for f in functions)
     source = _source(functions)
     lib = cache_dir() / f"hv_lib_{hashlib.sha256(source + ' '.join(flags).encode()).hexdigest()[:16]}.so"
     if not lib.exists():
@@ -34,6 +55,27 @@ def compile_functions(functions: tuple[ca.Function, ...],
             c_file.write_bytes(source)
             _gcc(c_file, lib, flags)
     return tuple(ca.external(f.name(), str(lib)) for f in functions)
+
+
+def keyed_library(functions: tuple[ca.Function, ...], key: str, flags: tuple[str, ...] = ("-O1",)) -> Path:
+    """Where compile_functions keeps the library of these functions under `key`."""
+    digest = hashlib.sha256(f"{key} {' '.join(f.name() for f in functions)} {' '.join(flags)}".encode())
+    return cache_dir() / f"hv_key_{digest.hexdigest()[:16]}.so"
+
+
+def _same(f: ca.Function, compiled: ca.Function) -> bool:
+    """Whether a library's function is the SX function: the same shapes, and the same outputs to the bit at one
+    input of its own (uniform in [0.1, 1.1], a fixed seed)."""
+    if (f.n_in(), f.n_out()) != (compiled.n_in(), compiled.n_out()) or any(
+            f.sparsity_in(k) != compiled.sparsity_in(k) for k in range(f.n_in())):
+        return False
+    rng = np.random.default_rng(20261225)
+    args = [rng.uniform(0.1, 1.1, f.nnz_in(k)) for k in range(f.n_in())]
+    try:
+        want, got = f.call(args), compiled.call(args)
+    except RuntimeError:
+        return False
+    return all(np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True) for a, b in zip(want, got))
 
 
 def _gcc(c_file: Path, lib: Path, flags: tuple[str, ...]) -> None:
@@ -46,12 +88,12 @@ def _gcc(c_file: Path, lib: Path, flags: tuple[str, ...]) -> None:
     os.replace(partial, lib)
 
 
-def compiled_or_interpreted(functions: tuple[ca.Function, ...]) -> tuple[ca.Function, ...]:
-    """Compiled where gcc works; else the functions themselves (same values on the SX virtual machine).
-    HV_COMPILE=0 turns compilation off."""
+def compiled_or_interpreted(functions: tuple[ca.Function, ...], key: str | None = None) -> tuple[ca.Function, ...]:
+    """Compiled where gcc works (named by `key` where given: compile_functions); else the functions themselves
+    (same values on the SX virtual machine). HV_COMPILE=0 turns compilation off."""
     if os.environ.get("HV_COMPILE", "1") != "0":
         try:
-            return compile_functions(functions)
+            return compile_functions(functions, key=key)
         except (OSError, subprocess.CalledProcessError, RuntimeError):
             pass  # no compiler, or it failed: slower, not wrong
     return functions

@@ -53,7 +53,9 @@ def model_key(fns: ModelFunctions) -> str:
 def node_derivatives(fns: ModelFunctions, compiled: bool = True) -> tuple[ca.Function, ca.Function, ca.Function]:
     """The per-evaluation functions, compiled where gcc works (else the SX virtual machine, same values)."""
     functions = node_functions(fns)
-    return compiled_or_interpreted(functions) if compiled else functions  # type: ignore[return-value]
+    if not compiled:
+        return functions
+    return compiled_or_interpreted(functions, key=f"node functions {model_key(fns)}")  # type: ignore[return-value]
 
 
 def constraint_parts(tr, fns: ModelFunctions) -> tuple[ca.Function, ca.Function]:

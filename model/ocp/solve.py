@@ -15,7 +15,7 @@ from model.ocp.driver import SolverOptions, SolverOutcome, driver_for
 from model.ocp.guess import constant_guess, interpolate
 from model.ocp.problem import POINT_PARAMS, Conditions, Structure, bounds, point_parameters, start_on_ray
 from model.ocp.result import PointResult, Trajectory, WarmStart
-from model.ocp.verify import DEFAULT_TOLERANCE, GROUND_TOLERANCE_FT, prepare_verification, verify
+from model.ocp.verify import DEFAULT_TOLERANCE, GROUND_TOLERANCE_FT, mapped, prepare_verification, verify
 from model.params import PAPER_MODEL, ModelFeatures, SymParams, Vehicle, earth_axis_sink
 from model.units import FT_S_TO_KN, HP_TO_FT_LB_S
 
@@ -434,7 +434,7 @@ def _result(fns, vehicle, cond, structure, cand, attempts, q, b, elapsed, build_
     p = q[:fns.n_p]
     P = SymParams(p)
     P_case = q[fns.n_p + POINT_PARAMS.index("P_case_ft_lb_s")]
-    outputs = np.asarray(fns.outputs.map(tr.M)(X, C, V[None, :], p))
+    outputs = np.asarray(mapped(fns.outputs, tr.M)(X, C, V[None, :], p))
     P_a = (P_r0 - P_case) * np.exp(-t / P.t_p_s) + P_case
     ver = cand.verification
     u = tr.unpack(out.w)

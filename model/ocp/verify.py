@@ -73,7 +73,7 @@ class Verification:
     def integrator_error(self) -> float:
         """Normalized estimate of the RK4 error itself (step halving)."""
         f = self._flight
-        coarse = np.asarray(interval_flow(f.fns, f.substeps // 2).map(f.X.shape[1] - 1)(f.start, f.aux, f.p))
+        coarse = np.asarray(mapped(interval_flow(f.fns, f.substeps // 2), f.X.shape[1] - 1)(f.start, f.aux, f.p))
         return float(np.max(np.abs(f.fine - coarse) / f.tolerance[:, None]))
 
     @cached_property
@@ -124,6 +124,12 @@ def rk4_step(fns: ModelFunctions, substeps: int) -> ca.Function:
                        [ca.vertcat(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), s + h)])
 
 
+@lru_cache(maxsize=128)
+def mapped(f: ca.Function, n: int) -> ca.Function:
+    """f mapped over n columns, built once per function and count (every check of a mesh maps the same ones)."""
+    return f.map(n)
+
+
 @lru_cache(maxsize=8)
 def interval_flow(fns: ModelFunctions, substeps: int) -> ca.Function:
     """x(t_k) -> x(t_k+1) by classical RK4 with `substeps` steps, controls linear in time."""
@@ -146,7 +152,10 @@ def open_loop(fns: ModelFunctions, substeps: int, intervals: int) -> ca.Function
 def interval_path(fns: ModelFunctions, substeps: int) -> ca.Function:
     """x(t_k) -> the state after each of the `substeps` RK4 steps to t_k+1 (NX x substeps; the last is
     interval_flow's), controls linear in time."""
-    (step,) = compiled_or_interpreted((rk4_step(fns, substeps),))  # the check runs after every solve: compiled
+    from model.ocp.derivatives import model_key
+
+    # The check runs after every solve: compiled (the library named by the model, found without generating C).
+    (step,) = compiled_or_interpreted((rk4_step(fns, substeps),), key=f"rk4 step {substeps} {model_key(fns)}")
     many = step.mapaccum("rk4_steps", substeps)
     xs0, aux_in, p_in = ca.MX.sym("xs0", NX + 1), ca.MX.sym("aux", step.size1_in(1)), ca.MX.sym("p", fns.n_p)
     out = many(xs0, ca.repmat(aux_in, 1, substeps), ca.repmat(p_in, 1, substeps))
@@ -218,7 +227,7 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
     aux = np.vstack([C[:, :-1], C[:, 1:], t[None, :-1], np.diff(t)[None, :], np.full((1, M - 1), P_r0),
                      np.full((1, M - 1), P_case)])
     start = np.vstack([X[:, :-1], np.zeros((1, M - 1))])
-    path = np.asarray(interval_path(fns, substeps).map(M - 1)(start, aux, p))  # (7, substeps (M-1)), by interval
+    path = np.asarray(mapped(interval_path(fns, substeps), M - 1)(start, aux, p))  # (7, substeps (M-1)), by interval
     fine = path[:, substeps - 1::substeps]
     errors = np.abs(fine - X[:, 1:])
     scaled = errors / tolerance[:, None]
@@ -231,7 +240,7 @@ def verify(fns: ModelFunctions, X: np.ndarray, C: np.ndarray, t: np.ndarray, P_r
     path_err, limit, sample = path_limit_error(path, C_path, p, tolerance)
     inflow_err = 0.0
     if V is not None:
-        v_sim = np.asarray(newton_inflow(fns).map(M)(X, C, p)).ravel()
+        v_sim = np.asarray(mapped(newton_inflow(fns), M)(X, C, p)).ravel()
         inflow_err = float(np.max(np.abs(v_sim - np.asarray(V).ravel())) / INFLOW_TOLERANCE)
     return Verification(
         max_interval_error=max_error,
