@@ -229,3 +229,37 @@ def test_a_stopped_or_zombie_builder_holds_no_lock(tmp_path):
     finally:
         child.kill()
         child.wait()
+
+
+def test_a_library_named_by_its_key_is_found_without_generating_c_and_probed(tmp_path, monkeypatch):
+    """compile_functions(key=...): the second process finds the library by the key alone (no C generated); a
+    library under that name that disagrees with the SX functions (stale, foreign, garbled) is not used: the
+    source-hashed library is, with the SX functions' values. (Each planted library has a path this process has
+    not loaded: a loaded library is never overwritten, here as in the builds, which rename into place.)"""
+    from model import compiled
+
+    monkeypatch.setenv("HV_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("hv_test_f", [x], [ca.sin(x) * ca.exp(x[0])])
+    arg = np.array([0.3, 0.7])
+    (first,) = compiled.compile_functions((f,), key="test key")
+    assert compiled.keyed_library((f,), "test key").exists()
+    assert np.array_equal(np.asarray(first(arg)), np.asarray(f(arg)))
+
+    generated = []
+    real_source = compiled._source
+    monkeypatch.setattr(compiled, "_source", lambda fs: generated.append(fs) or real_source(fs))
+    (found,) = compiled.compile_functions((f,), key="test key")
+    assert generated == [] and np.array_equal(np.asarray(found(arg)), np.asarray(f(arg)))
+
+    # The right name, other C (a stale or foreign library): probed, refused, the source's own used.
+    (other,) = compiled.compile_functions((ca.Function("hv_test_f", [x], [ca.cos(x)]),))
+    (built,) = tmp_path.glob("hv_lib_*.so")
+    shutil.copy(built, compiled.keyed_library((f,), "planted key"))
+    generated.clear()
+    (used,) = compiled.compile_functions((f,), key="planted key")
+    assert len(generated) == 1 and np.array_equal(np.asarray(used(arg)), np.asarray(f(arg)))
+    assert not np.array_equal(np.asarray(other(arg)), np.asarray(f(arg)))
+    compiled.keyed_library((f,), "garbled key").write_bytes(b"not a library")
+    (again,) = compiled.compile_functions((f,), key="garbled key")
+    assert np.array_equal(np.asarray(again(arg)), np.asarray(f(arg)))

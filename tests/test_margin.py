@@ -129,3 +129,74 @@ def test_the_reference_search_does_not_take_the_ray_solves_warm_start_setting():
                                                                                    warm_mult_bound_push=1e-3)))
     assert (other.h_low_ft, other.h_high_ft, other.h_c_ft) == (usual.h_low_ft, usual.h_high_ft, usual.h_c_ft)
     assert [(c.h_ft, c.margin) for c in other.checks] == [(c.h_ft, c.margin) for c in usual.checks]
+
+
+def _ray_duals_through_scipy(tr, w_ray, lam_x_ray, lam_g_ray, q):
+    """ray_duals as it read the Jacobian's entries before (scipy.sparse), to compare against."""
+    from model.ocp.margin import _margin_rows_jacobian
+
+    n_ray = len(lam_g_ray)
+    J = _margin_rows_jacobian(tr)(np.append(w_ray, 0.0), q).sparse().tocsr()
+    lam_x = np.append(np.asarray(lam_x_ray, float), 0.0)
+    lam_r = np.zeros(len(tr.lbg) - n_ray)
+    for i in range(J.shape[0]):
+        cols = [j for j in J.getrow(i).indices if j < tr.n_w - 1]
+        assert len(cols) == 1
+        lam_r[i] = lam_x[cols[0]] / J[i, cols[0]]
+        lam_x[cols[0]] = 0.0
+    c = -1.0 / lam_r.sum()
+    lam_x *= c
+    lam_x[-2] = 0.0
+    return lam_x, np.concatenate([c * np.asarray(lam_g_ray, float), c * lam_r])
+
+
+def test_the_margins_multipliers_at_a_ray_landing_are_read_from_its_jacobian_exactly(v14):
+    """ray_duals reads the relaxed rows' Jacobian from CasADi's sparsity (no scipy.sparse in a worker): the same
+    multipliers, to the bit, as through scipy.sparse, at the Table 2 landing (14,000 lb, kappa 40 deg)."""
+    from model.dynamics import model_functions
+    from model.ocp.driver import driver_for
+    from model.ocp.margin import margin_conditions, margin_parameters, margin_scales, ray_duals
+    from model.ocp.problem import Conditions
+    from model.ocp.solve import PointOptions, solve_point
+
+    r = solve_point(v14, Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0, V_c_kn=0.0), N11, PointOptions())
+    assert r.status == "verified" and r.warm is not None
+    tr = driver_for(r.warm.structure, margin=True).transcription
+    cond = margin_conditions("oei", r.V0_kn, r.h0_ft)
+    q = margin_parameters(model_functions(), v14, cond, margin_scales())
+    got = ray_duals(tr, r.warm.w, r.warm.lam_x, r.warm.lam_g, q)
+    want = _ray_duals_through_scipy(tr, r.warm.w, r.warm.lam_x, r.warm.lam_g, q)
+    assert got is not None
+    for a, b in zip(got, want):
+        assert a.shape == b.shape and np.array_equal(a, b)
+    assert np.count_nonzero(got[1][len(r.warm.lam_g):]) > 0  # some relaxed limit is active: a real test
+
+
+def test_a_solving_process_builds_the_model_once_and_imports_no_scipy_sparse(tmp_path):
+    """What a worker's first point costs beyond its solves (docs/measurements.md, session 22): a fresh process
+    that checks a ray point against the margin (the ray solve, both margins from its landing: ray_duals) builds
+    the paper's model once, however model_functions is called, and never imports scipy.sparse (0.2 s). (The first
+    process after a change to the model's code also builds the model with every optional term, for the code
+    fingerprint: model/version.py.)"""
+    import subprocess
+    import sys
+
+    script = """
+import sys
+import model.dynamics as D
+built = []
+real = D.build_model_functions
+D.build_model_functions = lambda aero, features=D.PAPER_MODEL: built.append(features) or real(aero, features)
+from model.ocp.consistency import checked_point
+from model.ocp.problem import Conditions, Structure
+from model.ocp.solve import PointOptions
+from model.params import load_vehicle
+r = checked_point(load_vehicle().with_weight(14000), Conditions(case="oei", kappa_deg=40.0, h_c_ft=40.0),
+                  Structure(nodes=11), PointOptions(margin_check=True))
+assert D.model_functions() is D.model_functions(features=D.PAPER_MODEL) is D.model_functions(D.AERO_FITS_JSON)
+print(r.status, r.margin_inside > 0 >= r.margin_outside, built.count(D.PAPER_MODEL), "scipy.sparse" in sys.modules)
+"""
+    run = subprocess.run([sys.executable, "-c", script], check=False, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-2000:]
+    out = run.stdout
+    assert out.split() == ["verified", "True", "1", "False"]

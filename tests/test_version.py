@@ -111,7 +111,9 @@ STRATEGY_MODULES = ("model/ocp/solve.py", "model/ocp/reference.py", "model/ocp/v
 # Session 20: 12, the reference search's predicted warm starts and the probe of its ends (model/ocp/reference.py).
 # Session 21: model/roots.py's brentq in place of scipy's (the same points evaluated and the same root, to the bit:
 # tests/test_roots.py; every stored answer of the four paper specs the same), so 12 stays.
-RECORDED = (12, "6de26095c2b3ec0d9f803ff1acfd84de6919669f5d99c2ffaf6473f8c2295c1f")
+# Session 22: a worker builds less (the model once, however model_functions is called; the node and RK4 libraries
+# found by the model's key; ray_duals without scipy.sparse; mapped functions cached): the same numbers, so 12 stays.
+RECORDED = (12, "a2d6d5fbe4d349f6566c16cd9ef3fe773177fcd35a281d3cddfeacf24de7d737")
 
 
 def strategy_code_hash(root: Path = ROOT) -> str:
