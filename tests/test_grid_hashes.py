@@ -25,6 +25,7 @@ RECORDED = {
     "table4_parameters.yaml": "6d685858e2b8a69d", "margin_field_oei.yaml": "cb16dd167c5da33f",
     "certification_oei_paper.yaml": "a49c908f61f92d5e", "certification_aei_paper.yaml": "6fc80caefc5f2e46",
     "fig4_oei_flight.yaml": "a8db652a755e1766", "fig7_aei_flight.yaml": "220ef31e141fa06f",
+    "margin_field_fig4.yaml": "193d6383b71d7f16", "margin_field_fig7.yaml": "3604b3d35faeba17",
 }
 
 
