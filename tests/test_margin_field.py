@@ -88,6 +88,22 @@ def test_field_sweep_refuses_a_ray_store(tmp_path, capsys):
     assert sorted(p.name for p in copy.iterdir()) == before
 
 
+def test_field_sweep_refuses_a_store_of_another_layout(field_store, capsys):
+    import warnings
+
+    import zarr
+
+    group = zarr.open_group(field_store, mode="r+")
+    group.attrs["field_layout_version"] = 1  # before `across`
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # zarr: consolidated metadata is not in the v3 specification
+        zarr.consolidate_metadata(field_store)
+    before = {p.relative_to(field_store): p.stat().st_mtime_ns for p in field_store.rglob("*") if p.is_file()}
+    code, _, err = run_main(["sweep", TINY, "--store", field_store, "--workers", "1"], capsys)
+    assert code != 0 and "margin-field store of layout 1" in err and len(err.strip().splitlines()) == 1
+    assert {p.relative_to(field_store): p.stat().st_mtime_ns for p in field_store.rglob("*") if p.is_file()} == before
+
+
 def test_ray_sweep_and_verify_refuse_a_field_store(field_store, capsys):
     from model.paths import CONFIG_DIR
 
@@ -225,6 +241,45 @@ def test_tiny_field_stored_and_resumed(shared_cluster, tmp_path):
     assert third.reused == 10 and third.computed == 2 and third.counts["verified"] == 12
     assert np.allclose(xr.open_zarr(store)["margin"].squeeze().values, m, atol=1e-4)
     assert len(json.loads(xr.open_zarr(store).attrs["runs"])) == 3
+    # a planted wrong minimum: 30 kn at 40 ft (safe) stored as verified unsafe, m = +3, as a column's chain of
+    # warm starts can leave it; the pass across solves it again from its safe neighbour above and stores that
+    across = group["across"][...].reshape(m.shape)
+    assert (across[m <= 0] == 0).all() and (across[m > 0] == 1).any()  # safe: never tried; unsafe: some tried, kept
+    for name, value in (("margin", 3.0), ("safe", 2)):
+        arr = group[name][...]
+        arr[..., 2, 1] = value
+        group[name][...] = arr
+    fourth = run_sweep(TINY, store, shared_cluster, progress=False)
+    # (its unsafe neighbour at 10 kn is offered the new landing in a second round: the pass only ever lowers)
+    assert fourth.reused == 12 and fourth.computed == 0 and fourth.improved >= 1 and fourth.across_tried >= 1
+    ds = xr.open_zarr(store).squeeze()
+    assert ds["margin"].values[2, 1] <= 0 and ds["safe"].values[2, 1] == 1 and ds["across"].values[2, 1] == 2
+    after = ds["margin"].values.copy()
+    after[2, 1] = m[2, 1]
+    assert (after <= m + 1e-4).all() and json.loads(ds.attrs["runs"])[-1]["across_improved"] == fourth.improved
+
+
+def test_across_candidates_are_unsafe_starts_next_to_safe_ones():
+    from pipeline.store.field import FieldPoint
+    from pipeline.sweep.field import across_candidates, build_field_grid
+
+    grid = build_field_grid(load_spec(TINY), TINY)  # 3 speeds x 4 heights
+    safe = np.array([[True, False, False, True], [True, False, True, True], [True, True, True, True]])
+    pts = {idx: FieldPoint(idx, job.point_hash, "verified", bool(safe[idx[-2:]]), -1.0 if safe[idx[-2:]] else 0.5,
+                           3.0, 10, 0.1, np.zeros(4), 11, 1.6)
+           for idx, job in grid.jobs.items()}
+    head = (0, 0, 0, 0, 0)
+    got = across_candidates(grid, pts)
+    # (0 kn, 40 ft): safe above? no (120 ft unsafe), beside it 10 kn unsafe: no offer; the rest have one
+    assert sorted(i[-2:] for i in got) == [(0, 2), (1, 1)]
+    assert got[(*head, 1, 1)] == [(*head, 1, 2), (*head, 2, 1)]  # the start above and the next speed
+    pts[(*head, 1, 1)].across = 1
+    assert sorted(i[-2:] for i in across_candidates(grid, pts)) == [(0, 2)]
+    # in a later round only the starts next to one that turned safe
+    assert list(across_candidates(grid, pts, turned_safe={(*head, 2, 1)})) == [(*head, 1, 1)]
+    for i in ((*head, 0, 3), (*head, 1, 2)):  # a neighbour without a verified landing offers nothing
+        pts[i].status = "unverified"
+    assert list(across_candidates(grid, pts)) == []
 
 
 def test_the_report_overlays_the_field_on_the_rays(field_store, tmp_path, capsys):

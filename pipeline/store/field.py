@@ -36,7 +36,8 @@ from pipeline.store.schema import (
     text_coordinates,
 )
 
-FIELD_LAYOUT_VERSION = 1
+# 2: `across`, the pass across speeds (a layout-1 store is refused: it has no place for it).
+FIELD_LAYOUT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class FieldPoint:
     warm_w: np.ndarray | None = None
     warm_nodes: int = 0
     warm_grading: float = float("nan")
+    across: int = 0  # the pass across: 0 not tried, 1 tried and kept, 2 improved by a neighbour's landing
 
 
 def _attrs(dim: str) -> dict:
@@ -124,6 +126,10 @@ def check_field_store(path: Path, inputs: FieldInputs) -> None:
             kind = group.attrs.get("store_kind")
             if kind != FIELD_KIND:
                 raise SpecError(f"{path}: not a margin-field store (a ray store?); give another --store")
+            layout = group.attrs.get("field_layout_version", 1)
+            if layout != FIELD_LAYOUT_VERSION:
+                raise SpecError(f"{path}: a margin-field store of layout {layout} (this version writes layout "
+                                f"{FIELD_LAYOUT_VERSION}); give another --store")
             for d in inputs.dims:
                 stored = np.asarray(group[d][...])
                 want = list(inputs.coords[d])
@@ -149,6 +155,7 @@ def read_field_points(path: Path) -> dict[tuple[int, ...], FieldPoint]:
         hashes = hash_ints(np.asarray(group["point_hash"][...], dtype=object))
         values = {n: np.asarray(group[n][...]) for n in ("margin", "tf_s", "iterations", "solve_s", "safe",
                                                            "warm_nodes", "warm_grading")}
+        across = np.asarray(group["across"][...]) if "across" in group else np.zeros(status.shape, np.int8)
         warm = np.asarray(group[WARM_GROUP]["warm_w"][...])
     out = {}
     for idx in zip(*np.nonzero(status != CODE["not_run"])):
@@ -158,7 +165,8 @@ def read_field_points(path: Path) -> dict[tuple[int, ...], FieldPoint]:
         out[idx] = FieldPoint(idx, int(hashes[idx]), FLAGS[int(status[idx])],
                               {0: None, 1: True, 2: False}[int(values["safe"][idx])], float(values["margin"][idx]),
                               float(values["tf_s"][idx]), int(values["iterations"][idx]), float(values["solve_s"][idx]),
-                              w[np.isfinite(w)] if n else None, n, float(values["warm_grading"][idx]))
+                              w[np.isfinite(w)] if n else None, n, float(values["warm_grading"][idx]),
+                              int(across[idx]))
     return out
 
 
@@ -181,13 +189,14 @@ class FieldWriter:
             columns.setdefault(p.index[:-1], []).append(p)
         now = time.time()
         order = ("margin", "tf_s", "solve_s", "warm_grading", "iterations", "finished_unix_s", "warm_nodes",
-                 "safe", "point_hash", "status")
+                 "across", "safe", "point_hash", "status")
         for head, col in columns.items():
             values = {
                 "margin": [p.margin for p in col], "tf_s": [p.tf_s for p in col], "solve_s": [p.solve_s for p in col],
                 "warm_grading": [p.warm_grading for p in col], "iterations": [p.iterations for p in col],
                 "finished_unix_s": [now] * len(col),
                 "warm_nodes": [p.warm_nodes if p.warm_w is not None else 0 for p in col],
+                "across": [p.across for p in col],
                 "safe": [0 if p.safe is None else 1 if p.safe else 2 for p in col],
                 "point_hash": [hash_hex(p.point_hash) for p in col], "status": [CODE[p.status] for p in col]}
             rows = [p.index[-1] for p in col]

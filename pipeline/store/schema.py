@@ -214,6 +214,9 @@ FIELD_SCALARS = {
     "finished_unix_s": ("seconds since 1970-01-01", "when the point was written (UTC)", "f8"),
     "warm_nodes": ("1", "free-phase nodes of the verified margin's mesh (0: none stored)", "i4"),
     "warm_grading": ("1", "node clustering exponent of the verified margin's mesh", "f8"),
+    # The pass across (pipeline/sweep/field.py): an unsafe start solved again from its safe neighbours' landings.
+    "across": ("1", ("pass across: 0 not tried, 1 tried from its safe neighbours and kept, 2 a neighbour's "
+                     "landing gave a lower verified margin (stored)"), "i1"),
 }
 # The verdict of a start: none where its margin did not verify (never counted as safe or unsafe).
 SAFE_FLAGS = ("no_verdict", "safe", "unsafe")

@@ -3,7 +3,9 @@ solved up in height (each start warm from the one below, model.ocp.reference.mar
 
 A second, independent H-V method: no rays and no reference search; the boundary is the contour m = 0
 (pipeline/analysis/field.py). Points already stored with the same content hash and an outcome that says
-something about the point are reused, and still seed the start above them.
+something about the point are reused, and still seed the start above them. After the columns, the pass across
+solves every unsafe start next to a safe one again from the safe neighbours' landings (a column's chain of warm
+starts can follow a worse local minimum up the column; a verified lower margin from elsewhere is the better one).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model.ocp.margin import margin_structure
+from model.ocp.margin import MarginOptions, margin_structure, solve_margin
 from model.ocp.problem import Structure
 from model.ocp.reference import Check, margin_check
 from model.ocp.result import WarmStart
@@ -36,6 +38,11 @@ FIELD_MAX_ITER = 300  # IPOPT iterations per margin attempt (an iteration cap, n
 FIELD_MAX_NODES = 41  # a margin that does not verify is refined up to this many nodes (model/ocp/margin.py)
 # Outcomes that say nothing about the point itself: always solved again.
 FIELD_RETRY = ("not_run", "crashed", "time_limit")
+# Rounds of the pass across: a start that turns safe offers its landing to its own unsafe neighbours next round.
+ACROSS_ROUNDS = 4
+# A margin lower by less than this is the same minimum found again (measured on Fig. 7's fields: 122 of the 188
+# lowered margins moved by less than 1e-6, the rest by 1e-3 to 4): the stored answer stays.
+ACROSS_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -183,6 +190,55 @@ def solve_column(jobs: list[FieldJob], stored: dict[int, FieldPoint]) -> list[Fi
         p, below = solve_start(job, below)
         out.append(p)
     return out
+
+
+def neighbours(grid: FieldGrid, idx: tuple[int, ...]) -> list[tuple[int, ...]]:
+    """The starts next to one in its diagram: the next speed either side at the same height, and the start above
+    (the one below is where its column's warm start came from)."""
+    *head, isp, ih = idx
+    out = [(*head, isp + ds, ih + dh) for ds, dh in ((-1, 0), (1, 0), (0, 1))]
+    return [i for i in out if i in grid.jobs]
+
+
+def across_candidates(grid: FieldGrid, points: dict[tuple[int, ...], FieldPoint],
+                      turned_safe: set[tuple[int, ...]] | None = None) -> dict[tuple[int, ...], list]:
+    """The starts the pass across solves again, each with its safe neighbours (the safest first): verified unsafe
+    starts next to a verified safe start with a stored landing, not tried yet (across 0), or, in a later round
+    (`turned_safe` given), next to a start that turned safe in the last round."""
+    out = {}
+    for idx, p in sorted(points.items()):
+        if not (p.status == "verified" and p.safe is False):
+            continue
+        offers = [i for i in neighbours(grid, idx) if i in points and points[i].status == "verified"
+                  and points[i].safe and points[i].warm_w is not None]
+        fresh = p.across == 0 if turned_safe is None else any(i in turned_safe for i in offers)
+        if offers and fresh:
+            out[idx] = sorted(offers, key=lambda i: (points[i].margin, i))
+    return out
+
+
+def solve_across(job: FieldJob, point: FieldPoint, offers: list[tuple[FieldJob, FieldPoint]]) -> FieldPoint:
+    """One unsafe start solved again from its safe neighbours' landings (up to the first that verifies safe; no
+    cold starts: the column tried those). A verified margin lower by more than ACROSS_TOLERANCE replaces the stored
+    one (across 2); otherwise the stored answer stands (across 1). Either way its iterations and time are added to
+    the point's."""
+    t0 = time.perf_counter()
+    nodes = max([job.structure.nodes, point.warm_nodes] + [p.warm_nodes for _, p in offers])
+    structure = margin_structure(dataclasses.replace(job.structure, nodes=nodes))
+    starts = tuple((f"across{k}", as_check(p, j).warm) for k, (j, p) in enumerate(offers))
+    options = MarginOptions(max_iter=FIELD_MAX_ITER, until_safe=True, fallback=False)
+    try:
+        r = solve_margin(job.vehicle, job.case, job.speed_kn, job.height_ft, structure, options, starts,
+                         job.delay_s, **job.conditions)
+    except Exception:  # noqa: BLE001 - a crash here leaves the column's answer as it was
+        return dataclasses.replace(point, across=1, solve_s=point.solve_s + time.perf_counter() - t0)
+    spent = {"iterations": point.iterations + int(r.iterations), "solve_s": point.solve_s + time.perf_counter() - t0}
+    if r.status == "verified" and r.warm is not None and r.margin < point.margin - ACROSS_TOLERANCE:
+        w = r.warm
+        return FieldPoint(job.index, job.point_hash, "verified", r.safe, float(r.margin), float(r.tf_s),
+                          warm_w=np.asarray(w.w, float), warm_nodes=int(w.structure.nodes),
+                          warm_grading=float(w.structure.grading), across=2, **spent)
+    return dataclasses.replace(point, across=1, **spent)
 
 
 def reusable(grid: FieldGrid, stored: dict[tuple[int, ...], FieldPoint], force: bool = False,

@@ -1,5 +1,5 @@
 """A margin-field run: the grid checked against the store, one task per speed column on the client, each
-column written as it completes, the run recorded (a crash loses only the columns in flight)."""
+column written as it completes, then the pass across, the run recorded (a crash loses only the tasks in flight)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,16 @@ from pipeline.store.layout import versions
 from pipeline.store.lock import StoreLock
 from pipeline.store.schema import FAILED, FLAGS
 from pipeline.sweep.cluster import dashboard_link, is_started, start_seconds, worker_threads
-from pipeline.sweep.field import FieldGrid, build_field_grid, field_sweep_hash, reusable, solve_column
+from pipeline.sweep.field import (
+    ACROSS_ROUNDS,
+    FieldGrid,
+    across_candidates,
+    build_field_grid,
+    field_sweep_hash,
+    reusable,
+    solve_across,
+    solve_column,
+)
 from pipeline.sweep.progress import Progress
 from pipeline.sweep.spec import SweepSpec
 from pipeline.sweep.summary import SweepSummary
@@ -55,6 +64,39 @@ def preview_field(grid: FieldGrid, store_path: Path | str, force: bool = False, 
 def crashed(job) -> FieldPoint:
     """A start whose column task died (its worker lost): no answer, solved again by the next run."""
     return FieldPoint(job.index, job.point_hash, "crashed", None, float("nan"), float("nan"), 0, 0.0)
+
+
+def across_pass(grid: FieldGrid, store_path: Path, client: Client, writer) -> tuple[int, set, float]:
+    """Every verified unsafe start next to a verified safe one, solved again from the safe neighbours' landings
+    (pipeline/sweep/field.py, solve_across), in rounds: a start that turned safe offers its landing to its own
+    unsafe neighbours in the next. Each round's starts are fixed before it runs and each task's answer depends
+    only on what the store held then, so the stored numbers do not depend on which task finishes first. Returns
+    (starts tried, the starts whose margin a neighbour's landing lowered, their solve time)."""
+    points = read_field_points(store_path)
+    tried, improved, solve_s = 0, set(), 0.0
+    turned: set | None = None
+    for _ in range(ACROSS_ROUNDS):
+        todo = across_candidates(grid, points, turned)
+        if not todo:
+            break
+        futures = {client.submit(solve_across, grid.jobs[i], points[i], [(grid.jobs[j], points[j]) for j in offers],
+                                 pure=False, key=f"hv-across-{'-'.join(map(str, i))}-{time.time_ns()}"): i
+                   for i, offers in todo.items()}
+        turned = set()
+        for fut in as_completed(list(futures), loop=client.loop):
+            try:
+                p = fut.result()
+            except Exception:  # noqa: BLE001, S112 - a lost worker: the start keeps its column's answer, tried next run
+                continue
+            writer.write([p])
+            solve_s += p.solve_s - points[p.index].solve_s
+            tried += 1
+            if p.across == 2:
+                improved.add(p.index)
+                if p.safe:
+                    turned.add(p.index)
+            points[p.index] = p
+    return tried, improved, solve_s
 
 
 def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bool = False, progress: bool = True,
@@ -100,6 +142,8 @@ def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bo
                     bar.update(p.status)
         finally:
             bar.close()
+        tried, improved, across_s = across_pass(grid, store_path, client, writer)
+        solve_s += across_s
         final = read_field_points(store_path)
         counts = {name: 0 for name in FLAGS}
         counts["not_run"] = len(grid.jobs) - len(final)
@@ -111,12 +155,14 @@ def run_field(grid: FieldGrid, store_path: Path | str, client: Client, force: bo
         summary = SweepSummary(
             store=str(store_path), points=len(grid.jobs), reused=len(keep), computed=sum(computed.values()),
             counts=counts, computed_counts=dict(computed), trims=0, wall_s=wall, solve_s=solve_s, build_s=0.0,
+            improved=len(improved), across_tried=tried,
             workers=threads, parallel_efficiency=solve_s / (wall * threads) if wall > 0 and solve_s > 0 else 0.0,
             dashboard=dashboard_link(client), created_store=created,
             failures=failures[:200], stale=stale, finished=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
         record = {"id": f"{time.time_ns():x}"[-8:], "finished": summary.finished, "force": force,
                   "points": summary.points, "stale": stale, "reused": summary.reused, "computed": summary.computed,
                   "wall_s": wall, "solve_s": solve_s, "workers": threads, "failed": len(failures),
+                  "across_tried": tried, "across_improved": len(improved),
                   "summary": summary.line(), "counts": counts}
         writer.finish(record, attrs)
     return summary

@@ -28,7 +28,8 @@ class SweepSummary:
     created_store: bool = False
     failures: list[dict] = field(default_factory=list)
     quality: dict[str, int] = field(default_factory=dict)  # points carrying each quality flag (analysis/quality.py)
-    improved: int = 0  # points the sweep back improved
+    improved: int = 0  # points the sweep back improved (a margin field: the pass across)
+    across_tried: int = -1  # a margin field: starts the pass across solved again (-1: a ray sweep)
     rescued: int = 0  # failed points solved from a neighbour in weight
     references: int = 0  # reference searches run
     stale: int = 0  # stored results whose hash no longer matched (solved again)
@@ -70,7 +71,9 @@ class SweepSummary:
                  f"  quality flags (a point may have several; docs/sweeps.md): {flags}",
                  (f"  {plural(self.references, 'reference search', 'reference searches')},"
                   f" {plural(self.trims, 'trim')}; the sweep back improved {plural(self.improved, 'point')},"
-                  f" the rescue in weight solved {plural(self.rescued, 'failed point')}")]
+                  f" the rescue in weight solved {plural(self.rescued, 'failed point')}") if self.across_tried < 0
+                 else (f"  the pass across solved {plural(self.across_tried, 'unsafe start')} next to safe ones again"
+                       f" from their landings: {plural(self.improved, 'margin')} lowered")]
         if self.phases:
             p = self.phases
             lines.append(f"  wall {self.wall_s:.1f} s: setup {p['setup_s']:.1f} s, reference search"
