@@ -102,11 +102,14 @@ def test_an_end_moves_where_another_family_is_safe_inside_it(high):
 
 
 @pytest.mark.solver
-def test_a_probe_moves_a_high_end_onto_another_family_and_no_safe_landing_lies_inside():
+def test_a_high_end_lies_on_the_lower_family_and_no_safe_landing_lies_inside():
     """certification_oei's 14,000 lb diagram at 7,000 ft, ISA (civil delay rule): near its high end the margin has
-    two families of landings, each safe where the other is not. The search's chain of warm starts ends above
-    315 ft (before the probe, 315.5 ft); its probe finds a verified safe landing 1 ft inside, and the end moves
-    down onto that family (307.4 ft). No safe landing the search found lies inside the interval it reports."""
+    two families of landings, each safe where the other is not. The end lies on the lower one (307.4 ft), and no
+    safe landing the search found lies inside the interval it reports. Which step finds that family depends on the
+    last bits of the arithmetic: on the project's machine until 2026-12-25 the chain of warm starts ended at 315.5
+    ft and its probe, a verified safe landing 1 ft inside, moved the end down (probe_shift_ft 8.1); on an AMD EPYC
+    the same tree's chain lands on 307.46 ft itself (probe_shift_ft 0). The probe's own rule is tested without
+    solves above (test_an_end_moves_where_another_family_is_safe_inside_it)."""
     spec = ROOT / "configs" / "sweeps" / "certification_oei.yaml"
     grid = build_grid(load_spec(spec), spec)
     job = next(c.reference for c in grid.chains
@@ -115,7 +118,7 @@ def test_a_probe_moves_a_high_end_onto_another_family_and_no_safe_landing_lies_i
     r = find_reference(job.vehicle, job.case, job.structure, job.options, job.search, job.delay_s, job.upper,
                        **job.conditions)
     assert r.status == "hover" and not r.open_top
-    assert r.probe_shift_ft > 1.0 and r.h_high_ft < 312.0
+    assert r.probe_shift_ft >= 0.0 and r.h_high_ft < 312.0
     upper = [c for c in r.checks if c.V_kn == 0.0 and c.warm is not None and c.warm.structure.delay_nodes > 0]
     assert not [c.h_ft for c in upper if c.safe and r.h_low_ft + 1.0 < c.h_ft < r.h_high_ft - 1.0]
     assert any(c.safe and r.h_high_ft - 1.5 <= c.h_ft <= r.h_high_ft + 1.0 for c in upper)
